@@ -1,0 +1,33 @@
+//! Stages 1 and 2: forward kinematics (positions) and body velocities.
+
+use crate::dynamics::state::{Data, State};
+use crate::model::Model;
+use crate::spatial::{Mat3, Motion, Scalar, Transform};
+
+/// Stage `fwd_position`: `x_parent_from_body[i] = x_parent_from_joint[i] * Rot(axis_i, q_i)` and
+/// `x_world_from_body` down the tree.
+pub fn fwd_position<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
+    let base = Transform::new(state.base_rot(), state.base_pos);
+    data.x_parent_from_body[0] = base;
+    data.x_world_from_body[0] = base;
+    for i in 1..model.nbody() {
+        let joint_rot = Mat3::axis_angle(model.body_axis[i], state.q[i - 1]);
+        let xj = &model.body_x_parent_from_joint[i];
+        let x = Transform::new(xj.rot * joint_rot, xj.pos);
+        data.x_parent_from_body[i] = x;
+        data.x_world_from_body[i] = data.x_world_from_body[model.body_parent[i]].compose(&x);
+    }
+}
+
+/// Stage `fwd_velocity`: body twists in body frames, `v_i = X_i^-1 v_parent + S_i qd_i`, and the
+/// velocity-product accelerations `c_i = v_i x (S_i qd_i)`.
+pub fn fwd_velocity<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
+    data.body_vel[0] = state.base_vel;
+    data.body_bias_acc[0] = Motion::zero();
+    for i in 1..model.nbody() {
+        let vj = Motion::new(model.body_axis[i].scale(state.qd[i - 1]), crate::spatial::Vec3::zero());
+        let v = data.x_parent_from_body[i].motion_to_child(data.body_vel[model.body_parent[i]]) + vj;
+        data.body_vel[i] = v;
+        data.body_bias_acc[i] = v.cross_motion(vj);
+    }
+}

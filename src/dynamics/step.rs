@@ -1,0 +1,60 @@
+//! One control step: the stage chain, repeated for each physics substep.
+
+use rayon::prelude::*;
+
+use crate::dynamics::aba::fwd_acceleration;
+use crate::dynamics::actuation::fwd_actuation;
+use crate::dynamics::config::SimConfig;
+use crate::dynamics::contact::fwd_contact;
+use crate::dynamics::integrate::integrate;
+use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
+use crate::dynamics::state::{Control, Data, State};
+use crate::model::Model;
+use crate::spatial::{Force, Scalar};
+
+/// Advances `state` by one control step `cfg.dt` (`cfg.substeps` physics steps), holding the
+/// control's targets. `data` is scratch space (its contents afterwards describe the last substep).
+/// Returns false if the step produced a non-finite state.
+pub fn step<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    state: &mut State<T>,
+    control: &Control<T>,
+    data: &mut Data<T>,
+) -> bool {
+    let h = cfg.physics_dt();
+    for _ in 0..cfg.substeps.max(1) {
+        fwd_position(model, state, data);
+        fwd_velocity(model, state, data);
+        fwd_actuation(model, cfg, state, control, data);
+        fwd_contact(model, cfg, state, data);
+        if let Some(push) = &control.push {
+            let x = data.x_world_from_body[0];
+            let f = x.rot.tr_mul_vec(push.force);
+            let p = x.rot.tr_mul_vec(push.point - x.pos);
+            data.body_ext_force[0] += Force::at_point(f, p);
+        }
+        fwd_acceleration(model, cfg, state, data);
+        integrate(state, data, h);
+    }
+    state.is_finite()
+}
+
+/// Steps a batch of rollouts, each with its own control, on every core. Each rollout is independent,
+/// so results do not depend on the number of threads. Returns, per rollout, whether it stayed finite.
+pub fn step_batch<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    states: &mut [State<T>],
+    controls: &[Control<T>],
+) -> Vec<bool> {
+    let ngeom = cfg.terrain.ngeom();
+    states
+        .par_iter_mut()
+        .zip(controls.par_iter())
+        .map_init(
+            || Data::new(model, ngeom),
+            |data, (state, control)| step(model, cfg, state, control, data),
+        )
+        .collect()
+}

@@ -1,0 +1,146 @@
+//! The immutable robot model: loaded once, shared by every rollout, flattened once for the GPU.
+//!
+//! Bodies are stored parent-before-child (`body_parent[i] < i`); body 0 is the floating base.
+//! Every other body hangs on exactly one revolute (or continuous) joint, so joint `j` moves body
+//! `j + 1` and `nq == nbody - 1`. Fixed joints are merged into their parent when the model is built.
+
+pub mod flat;
+pub mod shapes;
+pub mod urdf;
+
+use crate::spatial::{Mat3, RigidInertia, Scalar, Transform, Vec3};
+
+pub use shapes::{CollisionSphere, Shape, VisualShape};
+
+/// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
+pub const HYQ2MAX_URDF: &str = include_str!("../../models/hyq2max.urdf");
+
+/// The kind of a movable joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    Revolute,
+    Continuous,
+}
+
+/// One actuated degree of freedom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointInfo {
+    pub name: String,
+    pub kind: JointKind,
+    /// Position limits in rad (`-inf`/`+inf` for continuous joints).
+    pub lower: f64,
+    pub upper: f64,
+    /// Torque limit in N m (`+inf` where the URDF gives none).
+    pub effort: f64,
+    /// Velocity limit in rad/s (`+inf` where the URDF gives none).
+    pub velocity: f64,
+    /// Viscous damping in N m s/rad.
+    pub damping: f64,
+}
+
+/// A named frame rigidly attached to a body (every URDF link, merged ones included).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame<T> {
+    pub name: String,
+    pub body: usize,
+    pub x_body_from_frame: Transform<T>,
+}
+
+/// The robot: kinematic tree, inertias, joint data and shapes.
+#[derive(Clone, Debug)]
+pub struct Model<T> {
+    pub name: String,
+    /// Name of the URDF link each body was built from. `[nbody]`
+    pub body_name: Vec<String>,
+    /// Parent body; `body_parent[0] == 0` for the floating base. `[nbody]`
+    pub body_parent: Vec<usize>,
+    /// Transform from the parent body's frame to this body's joint frame at q = 0. `[nbody]`
+    pub body_x_parent_from_joint: Vec<Transform<T>>,
+    /// Unit joint axis in the body frame (unused for the base). `[nbody]`
+    pub body_axis: Vec<Vec3<T>>,
+    /// Mass, COM and inertia in the body frame, merged links included. `[nbody]`
+    pub body_inertia: Vec<RigidInertia<T>>,
+    /// Rotational inertia about the body-frame origin (cached from `body_inertia`). `[nbody]`
+    pub body_inertia_origin: Vec<Mat3<T>>,
+    /// Actuated joints; joint `j` moves body `j + 1`. `[nq]`
+    pub joints: Vec<JointInfo>,
+    /// Every URDF link as a frame on its body.
+    pub frames: Vec<Frame<T>>,
+    /// Collision spheres.
+    pub spheres: Vec<CollisionSphere<T>>,
+    /// Visual primitives (for replay).
+    pub visuals: Vec<VisualShape>,
+    /// What was skipped or approximated while loading (mesh collision shapes, for instance).
+    pub warnings: Vec<String>,
+}
+
+impl<T: Scalar> Model<T> {
+    /// Number of bodies, the floating base included.
+    pub fn nbody(&self) -> usize {
+        self.body_parent.len()
+    }
+    /// Number of actuated joints.
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+    }
+    /// Total mass in kg.
+    pub fn total_mass(&self) -> T {
+        self.body_inertia
+            .iter()
+            .fold(T::zero(), |acc, b| acc + b.mass)
+    }
+    /// Index of the joint with this URDF name.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+    /// The frame with this URDF link name.
+    pub fn frame(&self, name: &str) -> Option<&Frame<T>> {
+        self.frames.iter().find(|f| f.name == name)
+    }
+    /// The same model in another scalar type.
+    pub fn cast<U: Scalar>(&self) -> Model<U> {
+        Model {
+            name: self.name.clone(),
+            body_name: self.body_name.clone(),
+            body_parent: self.body_parent.clone(),
+            body_x_parent_from_joint: self
+                .body_x_parent_from_joint
+                .iter()
+                .map(|x| x.cast())
+                .collect(),
+            body_axis: self.body_axis.iter().map(|a| a.cast()).collect(),
+            body_inertia: self.body_inertia.iter().map(|i| i.cast()).collect(),
+            body_inertia_origin: self.body_inertia_origin.iter().map(|i| i.cast()).collect(),
+            joints: self.joints.clone(),
+            frames: self
+                .frames
+                .iter()
+                .map(|f| Frame {
+                    name: f.name.clone(),
+                    body: f.body,
+                    x_body_from_frame: f.x_body_from_frame.cast(),
+                })
+                .collect(),
+            spheres: self.spheres.iter().map(|s| s.cast()).collect(),
+            visuals: self.visuals.clone(),
+            warnings: self.warnings.clone(),
+        }
+    }
+    /// Indices of the collision spheres tagged as feet (the sphere of a link named `*foot*`, or the
+    /// lowest sphere of each leg's last body).
+    pub fn foot_spheres(&self) -> Vec<usize> {
+        self.spheres
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.is_foot)
+            .map(|(i, _)| i)
+            .collect()
+    }
+}
+
+impl Model<f64> {
+    /// The embedded default robot (HyQ2Max).
+    pub fn hyq2max() -> Self {
+        urdf::load_from_str(HYQ2MAX_URDF).expect("the embedded HyQ2Max model is valid")
+    }
+}

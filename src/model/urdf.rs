@@ -1,0 +1,445 @@
+//! URDF (through urdf-rs) to [`Model`].
+//!
+//! The root link becomes the floating base; links joined by fixed joints are merged into their
+//! parent (mass, COM, inertia, frames, collision and visual shapes carried over); every revolute or
+//! continuous joint gives a body. Bodies are numbered in depth-first order, so parents come first.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::error::ModelError;
+use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
+use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
+use crate::spatial::{Mat3, RigidInertia, Transform, Vec3};
+
+/// Loads a URDF file.
+pub fn load_from_file(path: impl AsRef<Path>) -> Result<Model<f64>, ModelError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    load_from_str(&text)
+}
+
+/// Loads a URDF from its text.
+pub fn load_from_str(text: &str) -> Result<Model<f64>, ModelError> {
+    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Xml(e.to_string()))?;
+    build(&robot)
+}
+
+fn pose_transform(p: &urdf_rs::Pose) -> Transform<f64> {
+    let [r, pi, y] = p.rpy.0;
+    Transform::new(Mat3::from_rpy(r, pi, y), Vec3::from_f64(p.xyz.0))
+}
+
+fn check_finite(element: &str, field: &str, values: &[f64]) -> Result<(), ModelError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(ModelError::NonFinite {
+            element: element.to_string(),
+            field: field.to_string(),
+        })
+    }
+}
+
+fn pose_values(p: &urdf_rs::Pose) -> Vec<f64> {
+    p.xyz.0.iter().chain(p.rpy.0.iter()).cloned().collect()
+}
+
+fn shape_of(g: &urdf_rs::Geometry, element: &str) -> Result<Shape, ModelError> {
+    let bad = |message: &str| ModelError::BadGeometry {
+        element: element.to_string(),
+        message: message.to_string(),
+    };
+    let shape = match g {
+        urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+        urdf_rs::Geometry::Box { size } => Shape::Box { size: size.0 },
+        urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+            radius: *radius,
+            length: *length,
+        },
+        urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
+            radius: *radius,
+            length: *length,
+        },
+        urdf_rs::Geometry::Mesh { filename, scale } => Shape::Mesh {
+            filename: filename.clone(),
+            scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
+        },
+    };
+    let dims: Vec<f64> = match &shape {
+        Shape::Sphere { radius } => vec![*radius],
+        Shape::Box { size } => size.to_vec(),
+        Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => {
+            vec![*radius, *length]
+        }
+        Shape::Mesh { scale, .. } => scale.to_vec(),
+    };
+    check_finite(element, "geometry", &dims)?;
+    let positive = match &shape {
+        Shape::Capsule { radius, length } => *radius > 0.0 && *length >= 0.0,
+        _ => dims.iter().all(|d| *d > 0.0),
+    };
+    if !positive {
+        return Err(bad("geometry sizes must be positive"));
+    }
+    Ok(shape)
+}
+
+/// Checks a link's inertial: finite, non-negative mass, physically valid inertia.
+fn check_inertial(link: &urdf_rs::Link) -> Result<(), ModelError> {
+    let el = format!("link '{}' <inertial>", link.name);
+    let i = &link.inertial;
+    check_finite(&el, "origin", &pose_values(&i.origin))?;
+    check_finite(&el, "mass", &[i.mass.value])?;
+    let t = &i.inertia;
+    check_finite(&el, "inertia", &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz])?;
+    if i.mass.value < 0.0 {
+        return Err(ModelError::NegativeMass {
+            link: link.name.clone(),
+            mass: i.mass.value,
+        });
+    }
+    let m = nalgebra::Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let eig = m.symmetric_eigen().eigenvalues;
+    let mut e = [eig[0], eig[1], eig[2]];
+    e.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    let scale = e[2].abs().max(1e-12);
+    let tol = 1e-9 * scale;
+    let positive = e[0] >= -tol;
+    // The principal moments of a real body satisfy A + B >= C.
+    let triangle = e[0] + e[1] >= e[2] - 1e-6 * scale;
+    let all_zero = e.iter().all(|v| v.abs() <= 1e-15);
+    if !all_zero && !(positive && triangle) {
+        return Err(ModelError::InertiaNotPositiveDefinite {
+            link: link.name.clone(),
+            moments: e,
+        });
+    }
+    if i.mass.value > 0.0 && !all_zero && e[0] <= tol {
+        return Err(ModelError::InertiaNotPositiveDefinite {
+            link: link.name.clone(),
+            moments: e,
+        });
+    }
+    Ok(())
+}
+
+fn link_inertia(link: &urdf_rs::Link) -> RigidInertia<f64> {
+    let i = &link.inertial;
+    let t = &i.inertia;
+    let x_link_from_inertial = pose_transform(&i.origin);
+    RigidInertia {
+        mass: i.mass.value,
+        com: Vec3::zero(),
+        inertia_com: Mat3::symmetric(t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz),
+    }
+    .transformed(&x_link_from_inertial)
+}
+
+fn material_rgba(robot: &urdf_rs::Robot, m: &Option<urdf_rs::Material>) -> [f64; 4] {
+    let default = [0.6, 0.6, 0.62, 1.0];
+    let Some(m) = m else { return default };
+    if let Some(c) = &m.color {
+        return c.rgba.0;
+    }
+    robot
+        .materials
+        .iter()
+        .find(|g| g.name == m.name)
+        .and_then(|g| g.color.as_ref())
+        .map(|c| c.rgba.0)
+        .unwrap_or(default)
+}
+
+struct Builder<'a> {
+    robot: &'a urdf_rs::Robot,
+    children: HashMap<&'a str, Vec<usize>>,
+    link_index: HashMap<&'a str, usize>,
+    model: Model<f64>,
+    /// Per body: the URDF link it was built from, and the joint that moves it.
+    body_joint: Vec<Option<usize>>,
+}
+
+impl<'a> Builder<'a> {
+    fn visit(
+        &mut self,
+        link_name: &'a str,
+        body: usize,
+        x_body_from_link: Transform<f64>,
+    ) -> Result<(), ModelError> {
+        let link = &self.robot.links[self.link_index[link_name]];
+        // Merge this link's inertia into its body.
+        let inertia = link_inertia(link).transformed(&x_body_from_link);
+        self.model.body_inertia[body] = self.model.body_inertia[body].combined(&inertia);
+        self.model.frames.push(Frame {
+            name: link.name.clone(),
+            body,
+            x_body_from_frame: x_body_from_link,
+        });
+        let is_foot = link.name.to_lowercase().contains("foot");
+        for (k, c) in link.collision.iter().enumerate() {
+            let el = format!("link '{}' <collision> #{}", link.name, k + 1);
+            check_finite(&el, "origin", &pose_values(&c.origin))?;
+            let shape = shape_of(&c.geometry, &el)?;
+            let x_body_from_shape = x_body_from_link.compose(&pose_transform(&c.origin));
+            match spheres_for_shape(&shape) {
+                Some((centres, radius)) => {
+                    for centre in centres {
+                        self.model.spheres.push(CollisionSphere {
+                            body,
+                            center: x_body_from_shape.point(centre),
+                            radius,
+                            link: link.name.clone(),
+                            is_foot,
+                        });
+                    }
+                }
+                None => self.model.warnings.push(format!(
+                    "{el}: mesh collision shape skipped (contact uses spheres only; add sphere, box or cylinder collision shapes)"
+                )),
+            }
+        }
+        for (k, v) in link.visual.iter().enumerate() {
+            let el = format!("link '{}' <visual> #{}", link.name, k + 1);
+            check_finite(&el, "origin", &pose_values(&v.origin))?;
+            let shape = shape_of(&v.geometry, &el)?;
+            self.model.visuals.push(VisualShape {
+                body,
+                link: link.name.clone(),
+                x_body_from_shape: x_body_from_link.compose(&pose_transform(&v.origin)),
+                shape,
+                rgba: material_rgba(self.robot, &v.material),
+            });
+        }
+        let child_joints = self.children.get(link_name).cloned().unwrap_or_default();
+        for j in child_joints {
+            let joint = &self.robot.joints[j];
+            let x_link_from_joint = pose_transform(&joint.origin);
+            let child = joint.child.link.as_str();
+            match joint.joint_type {
+                urdf_rs::JointType::Fixed => {
+                    self.visit(child, body, x_body_from_link.compose(&x_link_from_joint))?;
+                }
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    let axis = Vec3::from_f64(joint.axis.xyz.0);
+                    let n = axis.norm();
+                    if n < 1e-9 {
+                        return Err(ModelError::ZeroAxis {
+                            joint: joint.name.clone(),
+                        });
+                    }
+                    let new_body = self.model.body_parent.len();
+                    self.model.body_parent.push(body);
+                    self.model.body_name.push(child.to_string());
+                    self.model
+                        .body_x_parent_from_joint
+                        .push(x_body_from_link.compose(&x_link_from_joint));
+                    self.model.body_axis.push(axis.scale(1.0 / n));
+                    self.model.body_inertia.push(RigidInertia::zero());
+                    self.body_joint.push(Some(j));
+                    let continuous = joint.joint_type == urdf_rs::JointType::Continuous;
+                    let l = &joint.limit;
+                    let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+                    let (lower, upper) = if continuous {
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    } else {
+                        (l.lower, l.upper)
+                    };
+                    if lower > upper {
+                        return Err(ModelError::InvertedLimits {
+                            joint: joint.name.clone(),
+                            lower,
+                            upper,
+                        });
+                    }
+                    self.model.joints.push(JointInfo {
+                        name: joint.name.clone(),
+                        kind: if continuous {
+                            JointKind::Continuous
+                        } else {
+                            JointKind::Revolute
+                        },
+                        lower,
+                        upper,
+                        effort: positive_or_inf(l.effort),
+                        velocity: positive_or_inf(l.velocity),
+                        damping: joint.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0),
+                    });
+                    self.visit(child, new_body, Transform::identity())?;
+                }
+                _ => unreachable!("joint types are checked before the tree is built"),
+            }
+        }
+        Ok(())
+    }
+}
+
+fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
+    if robot.links.is_empty() {
+        return Err(ModelError::NoLinks);
+    }
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), i).is_some() {
+            return Err(ModelError::DuplicateLink(l.name.clone()));
+        }
+    }
+    let mut joint_names: HashMap<&str, usize> = HashMap::new();
+    let mut parent_joint: HashMap<&str, usize> = HashMap::new();
+    let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+    for (j, joint) in robot.joints.iter().enumerate() {
+        if joint_names.insert(joint.name.as_str(), j).is_some() {
+            return Err(ModelError::DuplicateJoint(joint.name.clone()));
+        }
+        for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+            if !link_index.contains_key(link.as_str()) {
+                return Err(ModelError::UnknownLink {
+                    joint: joint.name.clone(),
+                    role,
+                    link: link.clone(),
+                });
+            }
+        }
+        if let Some(&first) = parent_joint.get(joint.child.link.as_str()) {
+            return Err(ModelError::TwoParents {
+                link: joint.child.link.clone(),
+                first: robot.joints[first].name.clone(),
+                second: joint.name.clone(),
+            });
+        }
+        parent_joint.insert(joint.child.link.as_str(), j);
+        children
+            .entry(joint.parent.link.as_str())
+            .or_default()
+            .push(j);
+    }
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_joint.contains_key(n))
+        .collect();
+    if roots.is_empty() {
+        return Err(ModelError::Cycle(robot.links[0].name.clone()));
+    }
+    if roots.len() > 1 {
+        return Err(ModelError::SeveralRoots(
+            roots
+                .iter()
+                .map(|r| format!("'{r}'"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        ));
+    }
+    // Every link must be reachable from the root; those that are not sit on a cycle.
+    let mut reached = vec![false; robot.links.len()];
+    let mut stack = vec![roots[0]];
+    while let Some(l) = stack.pop() {
+        reached[link_index[l]] = true;
+        for &j in children.get(l).map(|v| v.as_slice()).unwrap_or(&[]) {
+            stack.push(robot.joints[j].child.link.as_str());
+        }
+    }
+    if let Some(i) = reached.iter().position(|r| !r) {
+        return Err(ModelError::Cycle(robot.links[i].name.clone()));
+    }
+    for joint in &robot.joints {
+        let el = format!("joint '{}'", joint.name);
+        let kind = match joint.joint_type {
+            urdf_rs::JointType::Revolute
+            | urdf_rs::JointType::Continuous
+            | urdf_rs::JointType::Fixed => None,
+            urdf_rs::JointType::Prismatic => Some("prismatic"),
+            urdf_rs::JointType::Floating => Some("floating"),
+            urdf_rs::JointType::Planar => Some("planar"),
+            urdf_rs::JointType::Spherical => Some("spherical"),
+        };
+        if let Some(kind) = kind {
+            return Err(ModelError::UnsupportedJoint {
+                joint: joint.name.clone(),
+                kind: kind.to_string(),
+            });
+        }
+        check_finite(&el, "origin", &pose_values(&joint.origin))?;
+        check_finite(&el, "axis", &joint.axis.xyz.0)?;
+        if joint.joint_type == urdf_rs::JointType::Revolute {
+            check_finite(&el, "limit", &[joint.limit.lower, joint.limit.upper])?;
+        }
+        if let Some(d) = &joint.dynamics {
+            check_finite(&el, "dynamics", &[d.damping, d.friction])?;
+        }
+    }
+    for link in &robot.links {
+        check_inertial(link)?;
+    }
+
+    let mut b = Builder {
+        robot,
+        children,
+        link_index,
+        model: Model {
+            name: robot.name.clone(),
+            body_name: vec![roots[0].to_string()],
+            body_parent: vec![0],
+            body_x_parent_from_joint: vec![Transform::identity()],
+            body_axis: vec![Vec3::zero()],
+            body_inertia: vec![RigidInertia::zero()],
+            body_inertia_origin: vec![],
+            joints: vec![],
+            frames: vec![],
+            spheres: vec![],
+            visuals: vec![],
+            warnings: vec![],
+        },
+        body_joint: vec![None],
+    };
+    b.visit(roots[0], 0, Transform::identity())?;
+    let mut model = b.model;
+    model.body_inertia_origin = model
+        .body_inertia
+        .iter()
+        .map(|i| i.inertia_origin())
+        .collect();
+    for (i, &p) in model.body_parent.iter().enumerate().skip(1) {
+        assert!(p < i, "bodies are built parent-before-child");
+    }
+    check_dynamically_valid(&model, &b.body_joint)?;
+    Ok(model)
+}
+
+/// Every joint must move something with inertia about its axis, and the floating base with
+/// everything attached must have mass: otherwise the articulated-body algorithm divides by zero.
+fn check_dynamically_valid(
+    model: &Model<f64>,
+    body_joint: &[Option<usize>],
+) -> Result<(), ModelError> {
+    let base = &model.body_inertia[0];
+    if model.total_mass() <= 0.0 {
+        return Err(ModelError::MasslessRobot(model.body_name[0].clone()));
+    }
+    let d = crate::dynamics::aba::joint_space_inertias(model);
+    for (j, &dj) in d.iter().enumerate() {
+        let scale = model.total_mass() * 1e-12;
+        if !(dj > scale) {
+            let body = j + 1;
+            let _ = body_joint[body];
+            return Err(ModelError::MasslessSubtree {
+                joint: model.joints[j].name.clone(),
+                link: model.body_name[body].clone(),
+            });
+        }
+    }
+    // The base's articulated inertia must be invertible.
+    if !crate::dynamics::aba::base_articulated_inertia_is_invertible(model) {
+        return Err(ModelError::MasslessRobot(format!(
+            "{} (its own mass is {} kg)",
+            model.body_name[0], base.mass
+        )));
+    }
+    Ok(())
+}

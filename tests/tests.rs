@@ -1,0 +1,10 @@
+//! The one integration-test binary (keeps link time down); each module is one area.
+
+mod common;
+
+mod conservation;
+mod contact;
+mod cross_check;
+mod model_file;
+mod pinocchio;
+mod urdf_errors;
