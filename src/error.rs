@@ -47,7 +47,7 @@ pub enum ModelError {
     #[error("link '{link}' has a negative mass ({mass} kg); masses must be zero or positive")]
     NegativeMass { link: String, mass: f64 },
     #[error(
-        "link '{link}' has an inertia that is not positive definite (principal moments {moments:?}, which must be positive and satisfy the triangle inequality)"
+        "link '{link}' has an inertia that is not positive definite: its principal moments are {moments:?} kg m^2 and none may be negative; check the signs of ixx, iyy, izz and the products of inertia"
     )]
     InertiaNotPositiveDefinite { link: String, moments: [f64; 3] },
     #[error(

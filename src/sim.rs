@@ -1,1 +1,219 @@
-pub fn placeholder() {}
+//! Scenarios on top of the step: standing, dropping, lying on the side; trajectory recording.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::dynamics::kinematics::fwd_position;
+use crate::dynamics::{Control, Data, SimConfig, State, step};
+use crate::model::Model;
+use crate::spatial::{Quat, Scalar, Vec3};
+
+/// Nominal standing pose of HyQ2Max (hyq2max.md): HAA -0.075, HFE +-0.63, KFE -+1.32 (front/hind).
+/// For joints whose names do not follow the `lf_/rf_/lh_/rh_` + `haa/hfe/kfe` pattern the pose is
+/// 0, clamped into the joint's limits.
+pub fn nominal_pose<T: Scalar>(model: &Model<T>) -> Vec<f64> {
+    model
+        .joints
+        .iter()
+        .map(|j| {
+            let n = j.name.to_lowercase();
+            let front = n.starts_with("lf") || n.starts_with("rf");
+            let hind = n.starts_with("lh") || n.starts_with("rh");
+            let s = if front {
+                1.0
+            } else if hind {
+                -1.0
+            } else {
+                0.0
+            };
+            let v: f64 = if s == 0.0 {
+                0.0
+            } else if n.contains("haa") {
+                -0.075
+            } else if n.contains("hfe") {
+                0.63 * s
+            } else if n.contains("kfe") {
+                -1.32 * s
+            } else {
+                0.0
+            };
+            v.max(j.lower).min(j.upper)
+        })
+        .collect()
+}
+
+/// Lowest point of the collision spheres, relative to the base origin, for a base at the origin
+/// with orientation `quat` and joint angles `q`.
+pub fn lowest_sphere_point<T: Scalar>(model: &Model<T>, q: &[T], quat: Quat<T>) -> T {
+    let mut state = State::new(model, 1);
+    state.q.copy_from_slice(q);
+    state.base_quat = quat;
+    let mut data = Data::new(model, 1);
+    fwd_position(model, &state, &mut data);
+    model
+        .spheres
+        .iter()
+        .map(|s| data.x_world_from_body[s.body].point(s.center).z - s.radius)
+        .fold(T::infinity(), |a, b| a.min(b))
+}
+
+/// How a simulation starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scenario {
+    /// Nominal pose, feet just touching the ground.
+    Stand,
+    /// Nominal pose, lowest point `height` m above the ground.
+    Drop { height: f64 },
+    /// Rolled 90 degrees onto the left side, nominal pose, lowest point 1 cm above the ground.
+    Side,
+}
+
+/// The initial state of a scenario, and the joint targets that hold its pose.
+pub fn initial_state<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    scenario: Scenario,
+) -> (State<T>, Vec<T>) {
+    let pose: Vec<T> = nominal_pose(model).into_iter().map(T::of).collect();
+    let mut state = State::new(model, cfg.terrain.ngeom());
+    state.q.copy_from_slice(&pose);
+    let (quat, clearance) = match scenario {
+        Scenario::Stand => (Quat::identity(), 0.0),
+        Scenario::Drop { height } => (Quat::identity(), height),
+        Scenario::Side => (
+            Quat::from_rpy(T::of(std::f64::consts::FRAC_PI_2), T::zero(), T::zero()),
+            0.01,
+        ),
+    };
+    state.base_quat = quat;
+    let low = lowest_sphere_point(model, &pose, quat);
+    state.base_pos = Vec3::new(T::zero(), T::zero(), T::of(clearance) - low);
+    (state, pose)
+}
+
+/// One recorded instant of a simulation.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    pub time: f64,
+    pub base_pos: [f64; 3],
+    pub base_rpy: [f64; 3],
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub tau: Vec<f64>,
+    /// Sum of the normal contact forces, N.
+    pub normal_force: f64,
+    /// Deepest penetration of any sphere, m.
+    pub max_penetration: f64,
+}
+
+impl Sample {
+    pub fn record<T: Scalar>(state: &State<T>, data: &Data<T>) -> Self {
+        let f = |v: &[T]| v.iter().map(|x| x.as_f64()).collect();
+        Self {
+            time: state.time,
+            base_pos: state.base_pos.to_f64(),
+            base_rpy: state.base_rpy().to_f64(),
+            q: f(&state.q),
+            qd: f(&state.qd),
+            tau: f(&data.tau_actuator),
+            normal_force: data.total_normal_force.as_f64(),
+            max_penetration: data
+                .contact_depth
+                .iter()
+                .fold(0.0f64, |a, d| a.max(d.as_f64())),
+        }
+    }
+}
+
+/// A recorded simulation.
+#[derive(Clone, Debug, Default)]
+pub struct Trajectory {
+    pub joint_names: Vec<String>,
+    pub samples: Vec<Sample>,
+    /// Whether the simulation stayed finite to the end.
+    pub finite: bool,
+}
+
+/// Holds the pose `targets` under PD (`kp`, `kd`) for `duration` s from `state`, recording every
+/// control step. Stops early if the state goes non-finite.
+pub fn simulate_pd<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    state: &mut State<T>,
+    targets: &[T],
+    kp: f64,
+    kd: f64,
+    duration: f64,
+) -> Trajectory {
+    let control = Control::pd(targets.to_vec(), T::of(kp), T::of(kd));
+    simulate_with(model, cfg, state, duration, |_| control.clone())
+}
+
+/// Simulates `duration` s, asking `control_at(state)` for the control of each step.
+pub fn simulate_with<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    state: &mut State<T>,
+    duration: f64,
+    mut control_at: impl FnMut(&State<T>) -> Control<T>,
+) -> Trajectory {
+    let mut data = Data::new(model, cfg.terrain.ngeom());
+    let steps = (duration / cfg.dt.as_f64()).round() as usize;
+    let mut traj = Trajectory {
+        joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+        samples: Vec::with_capacity(steps + 1),
+        finite: true,
+    };
+    traj.samples.push(Sample::record(state, &data));
+    for _ in 0..steps {
+        let control = control_at(state);
+        if !step(model, cfg, state, &control, &mut data) {
+            traj.finite = false;
+            break;
+        }
+        traj.samples.push(Sample::record(state, &data));
+    }
+    traj
+}
+
+impl Trajectory {
+    /// Writes the trajectory as CSV: time, base position, roll/pitch/yaw, q, qd, tau per joint,
+    /// total normal contact force, deepest penetration. Written to a temporary file first and
+    /// renamed, so an existing file is never left half-written.
+    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("csv.tmp");
+        {
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+            let mut header = vec![
+                "time".to_string(),
+                "base_x".into(),
+                "base_y".into(),
+                "base_z".into(),
+                "roll".into(),
+                "pitch".into(),
+                "yaw".into(),
+            ];
+            for kind in ["q", "qd", "tau"] {
+                for n in &self.joint_names {
+                    header.push(format!("{kind}_{n}"));
+                }
+            }
+            header.push("contact_normal_force".into());
+            header.push("max_penetration".into());
+            writeln!(w, "{}", header.join(","))?;
+            for s in &self.samples {
+                let mut row: Vec<String> = vec![format!("{:.4}", s.time)];
+                row.extend(s.base_pos.iter().map(|v| format!("{v:.6}")));
+                row.extend(s.base_rpy.iter().map(|v| format!("{v:.6}")));
+                for v in s.q.iter().chain(&s.qd).chain(&s.tau) {
+                    row.push(format!("{v:.6}"));
+                }
+                row.push(format!("{:.3}", s.normal_force));
+                row.push(format!("{:.6}", s.max_penetration));
+                writeln!(w, "{}", row.join(","))?;
+            }
+            w.flush()?;
+        }
+        std::fs::rename(&tmp, path)
+    }
+}

@@ -33,3 +33,34 @@ pub fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     let den: f64 = b.iter().map(|y| y * y).sum();
     (num / den.max(1e-300)).sqrt()
 }
+
+/// Other robots' URDFs fetched by `scripts/fetch-example-robots.sh` (the original HyQ, Solo12,
+/// ANYmal). In CI (`HYQ_GPU_REQUIRE_ROBOTS=1`) their absence is a failure; elsewhere the tests that
+/// use them say so and carry on with the HyQ2Max models.
+pub fn example_robots() -> Vec<PathBuf> {
+    let dir = std::env::var_os("HYQ_GPU_ROBOTS_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/example-robots"));
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    if v.is_empty() {
+        if std::env::var("HYQ_GPU_REQUIRE_ROBOTS").is_ok_and(|v| v == "1") {
+            panic!(
+                "no example robots in {}; run scripts/fetch-example-robots.sh",
+                dir.display()
+            );
+        }
+        eprintln!(
+            "note: no example robots in {} (run scripts/fetch-example-robots.sh); testing HyQ2Max only",
+            dir.display()
+        );
+    }
+    v
+}

@@ -68,15 +68,17 @@ pub struct SimConfig<T> {
 }
 
 impl<T: Scalar> Default for ContactParams<T> {
-    /// The authors' ODE values (method.md): 1e5 N/m, 1e3 N s/m, friction 0.9; the stiction spring
-    /// uses the same stiffness and damping.
+    /// Normal: the authors' ODE values (method.md), 1e5 N/m, 1e3 N s/m, friction 0.9.
+    /// Tangential: the same stiffness, 1e5 N/m, and 300 N s/m of damping: 1e3 N s/m makes a standing
+    /// foot chatter at a 1 ms step (explicit damping on the foot's ~1 kg effective mass needs
+    /// h c / m < 1), 300 keeps a margin of about 2.5.
     fn default() -> Self {
         Self {
             stiffness: T::of(1e5),
             damping: T::of(1e3),
             friction: T::of(0.9),
             tangential_stiffness: T::of(1e5),
-            tangential_damping: T::of(1e3),
+            tangential_damping: T::of(300.0),
         }
     }
 }

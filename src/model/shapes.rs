@@ -2,16 +2,25 @@
 //!
 //! Contact is computed for spheres only. URDF collision shapes become spheres as follows:
 //! - `sphere`: used as it is;
-//! - `box`: a grid of spheres of radius r = half the box's smallest side, centres spaced at most r
-//!   apart along each axis and inset by r, so the spheres fill the box and touch its faces
-//!   (edges and corners are rounded by r);
+//! - `box`: a grid of spheres of radius r = half the box's smallest side, centres inset by r from
+//!   the faces and spaced at most r apart along each axis, so the spheres fill the box and touch
+//!   its faces (edges and corners are rounded by r); at most [`MAX_PER_AXIS`] spheres along an
+//!   axis, so a long thin plate gets gaps (describe such parts with spheres or capsules instead);
 //! - `cylinder` (axis z of its frame): spheres of the cylinder's radius along the axis, spaced at
-//!   most r apart and inset by r from the end caps; a disc shorter than its diameter becomes a ring
-//!   of spheres of radius length/2 around the axis;
+//!   most r apart (at most [`MAX_PER_AXIS`]) and inset by r from the end caps; a disc shorter than its
+//!   diameter becomes a ring of at most 12 spheres of radius length/2 around the axis;
 //! - `capsule`: spheres of its radius along the axis from one cap centre to the other;
 //! - `mesh`: skipped with a warning (the replay draws nothing for it either).
 
 use crate::spatial::{Scalar, Transform, Vec3};
+
+/// The most spheres a box or cylinder gets along one axis.
+pub const MAX_PER_AXIS: usize = 6;
+
+/// Number of evenly spaced centres covering `span` at most `spacing` apart, capped.
+fn count(span: f64, spacing: f64) -> usize {
+    ((span / spacing).ceil() as usize + 1).min(MAX_PER_AXIS)
+}
 
 /// A contact sphere rigidly attached to a body.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,8 +76,8 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
             let r = 0.5 * size.iter().cloned().fold(f64::INFINITY, f64::min);
             let axis_points = |len: f64| -> Vec<f64> {
                 let span = (len - 2.0 * r).max(0.0);
-                let n = (span / r).ceil() as usize + 1;
-                if n == 1 {
+                let n = count(span, r);
+                if n == 1 || span <= 0.0 {
                     return vec![0.0];
                 }
                 (0..n)
@@ -89,7 +98,7 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
         Shape::Cylinder { radius, length } => {
             if *length >= 2.0 * radius {
                 let span = length - 2.0 * radius;
-                let n = (span / radius).ceil() as usize + 1;
+                let n = if span > 0.0 { count(span, *radius) } else { 1 };
                 let c = (0..n)
                     .map(|i| {
                         let z = if n == 1 {
@@ -104,7 +113,7 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
             } else {
                 let r = 0.5 * length;
                 let ring = radius - r;
-                let n = ((2.0 * std::f64::consts::PI * ring / r).ceil() as usize).max(1);
+                let n = ((2.0 * std::f64::consts::PI * ring / r).ceil() as usize).clamp(1, 12);
                 let c = (0..n)
                     .map(|i| {
                         let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
@@ -115,7 +124,7 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
             }
         }
         Shape::Capsule { radius, length } => {
-            let n = (length / radius).ceil() as usize + 1;
+            let n = if *length > 0.0 { count(*length, *radius) } else { 1 };
             let c = (0..n)
                 .map(|i| {
                     let z = if n == 1 {

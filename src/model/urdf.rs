@@ -108,19 +108,10 @@ fn check_inertial(link: &urdf_rs::Link) -> Result<(), ModelError> {
     let eig = m.symmetric_eigen().eigenvalues;
     let mut e = [eig[0], eig[1], eig[2]];
     e.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    let scale = e[2].abs().max(1e-12);
-    let tol = 1e-9 * scale;
-    let positive = e[0] >= -tol;
-    // The principal moments of a real body satisfy A + B >= C.
-    let triangle = e[0] + e[1] >= e[2] - 1e-6 * scale;
-    let all_zero = e.iter().all(|v| v.abs() <= 1e-15);
-    if !all_zero && !(positive && triangle) {
-        return Err(ModelError::InertiaNotPositiveDefinite {
-            link: link.name.clone(),
-            moments: e,
-        });
-    }
-    if i.mass.value > 0.0 && !all_zero && e[0] <= tol {
+    // Rotational inertia must be positive semi-definite; whether a body needs a positive-definite
+    // one depends on what it carries, which the joint-space check after building decides.
+    let tol = 1e-9 * e[2].abs() + 1e-12;
+    if e[0] < -tol {
         return Err(ModelError::InertiaNotPositiveDefinite {
             link: link.name.clone(),
             moments: e,

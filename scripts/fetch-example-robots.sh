@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Fetches other robots' URDFs (the original HyQ, Solo12, ANYmal B and C) from the
+# example-robot-data package on PyPI into target/example-robots/, for the loader tests.
+# Nothing fetched is committed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+dest=target/example-robots
+if [ -f "$dest/.complete" ]; then exit 0; fi
+tmp=$(mktemp -d)
+python3 -m pip download --quiet --no-deps -d "$tmp" example-robot-data==6.0.0
+mkdir -p "$dest"
+python3 - "$tmp" "$dest" <<'PY'
+import sys, zipfile, glob, os
+tmp, dest = sys.argv[1], sys.argv[2]
+wheel = glob.glob(os.path.join(tmp, "*.whl"))[0]
+wanted = {
+    "hyq_description/robots/hyq_no_sensors.urdf": "hyq.urdf",
+    "solo_description/robots/solo12.urdf": "solo12.urdf",
+    "anymal_b_simple_description/robots/anymal.urdf": "anymal_b.urdf",
+    "anymal_b_simple_description/robots/anymal-kinova.urdf": "anymal_b_kinova.urdf",
+    "anymal_c_simple_description/urdf/anymal.urdf": "anymal_c.urdf",
+}
+with zipfile.ZipFile(wheel) as z:
+    for name in z.namelist():
+        for suffix, out in wanted.items():
+            if name.endswith(suffix):
+                with open(os.path.join(dest, out), "wb") as f:
+                    f.write(z.read(name))
+PY
+rm -rf "$tmp"
+touch "$dest/.complete"
+ls "$dest"
