@@ -15,18 +15,24 @@ use hyq_gpu::spatial::Scalar;
 use hyq_gpu::{Model, SimConfig};
 
 /// An error caused by the user's input (exit code 2), as opposed to a failure while running (1).
+/// It shows as the error it wraps.
 #[derive(Debug)]
-struct BadInput;
+struct BadInput(anyhow::Error);
 
 impl std::fmt::Display for BadInput {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("bad input")
+        std::fmt::Display::fmt(&self.0, f)
     }
 }
-impl std::error::Error for BadInput {}
+
+impl std::error::Error for BadInput {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
 
 fn bad_input(e: impl Into<anyhow::Error>) -> anyhow::Error {
-    e.into().context(BadInput)
+    anyhow::Error::new(BadInput(e.into()))
 }
 
 fn main() -> ExitCode {
@@ -34,15 +40,18 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let is_bad_input = e.chain().any(|c| c.is::<BadInput>());
-            let mut chain = e.chain().filter(|c| !c.is::<BadInput>());
+            let mut chain = e.chain();
             if let Some(first) = chain.next() {
                 eprintln!("error: {first}");
             }
             for cause in chain {
                 eprintln!("  caused by: {cause}");
             }
-            ExitCode::from(if is_bad_input { 2 } else { 1 })
+            ExitCode::from(if e.downcast_ref::<BadInput>().is_some() {
+                2
+            } else {
+                1
+            })
         }
     }
 }

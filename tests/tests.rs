@@ -7,4 +7,5 @@ mod contact;
 mod cross_check;
 mod model_file;
 mod pinocchio;
+mod cli;
 mod urdf_errors;

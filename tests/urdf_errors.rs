@@ -1,1 +1,183 @@
-//! TODO
+//! Loading URDFs: other robots load without edits; bad input gets a clear error naming the element.
+
+use hyq_gpu::ModelError;
+use hyq_gpu::model::urdf::{load_from_file, load_from_str};
+
+use crate::common::example_robots;
+
+const LINK: &str = r#"<link name="NAME"><inertial><origin xyz="0 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
+
+fn link(name: &str) -> String {
+    LINK.replace("NAME", name)
+}
+
+fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
+    format!(
+        r#"<joint name="{name}" type="{kind}"><origin xyz="0 0 0.1"/><parent link="{parent}"/><child link="{child}"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint>"#
+    )
+}
+
+fn robot(body: &str) -> String {
+    format!(r#"<?xml version="1.0"?><robot name="test">{body}</robot>"#)
+}
+
+/// A valid two-link robot, to be broken by each test.
+fn valid() -> String {
+    robot(&format!("{}{}{}", link("base"), link("arm"), joint("j1", "revolute", "base", "arm")))
+}
+
+fn error_of(text: &str) -> String {
+    match load_from_str(text) {
+        Ok(_) => panic!("expected an error for:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_mentions(msg: &str, words: &[&str]) {
+    for w in words {
+        assert!(msg.contains(w), "message {msg:?} does not mention {w:?}");
+    }
+}
+
+#[test]
+fn the_valid_fixture_loads() {
+    let m = load_from_str(&valid()).unwrap();
+    assert_eq!((m.nbody(), m.nq()), (2, 1));
+}
+
+#[test]
+fn malformed_xml_is_reported() {
+    let msg = error_of(r#"<robot name="x"><link name="a"></robot>"#);
+    assert_mentions(&msg, &["not valid XML"]);
+}
+
+#[test]
+fn a_missing_file_is_reported_with_its_path() {
+    let e = load_from_file("/no/such/robot.urdf").unwrap_err();
+    assert!(matches!(e, ModelError::Read { .. }));
+    assert_mentions(&e.to_string(), &["/no/such/robot.urdf"]);
+}
+
+#[test]
+fn a_joint_with_an_unknown_parent_or_child_is_reported() {
+    let msg = error_of(&robot(&format!("{}{}", link("base"), joint("j1", "revolute", "ghost", "base"))));
+    assert_mentions(&msg, &["joint 'j1'", "parent link 'ghost'"]);
+    let msg = error_of(&robot(&format!("{}{}", link("base"), joint("j1", "revolute", "base", "ghost"))));
+    assert_mentions(&msg, &["joint 'j1'", "child link 'ghost'"]);
+}
+
+#[test]
+fn several_roots_are_reported_by_name() {
+    let msg = error_of(&robot(&format!("{}{}", link("base"), link("loose"))));
+    assert_mentions(&msg, &["several root links", "'base'", "'loose'"]);
+}
+
+#[test]
+fn a_cycle_is_reported() {
+    let msg = error_of(&robot(&format!(
+        "{}{}{}{}{}",
+        link("base"),
+        link("a"),
+        link("b"),
+        joint("ab", "revolute", "a", "b"),
+        joint("ba", "revolute", "b", "a")
+    )));
+    assert_mentions(&msg, &["cycle"]);
+}
+
+#[test]
+fn a_link_with_two_parents_is_reported() {
+    let msg = error_of(&robot(&format!(
+        "{}{}{}{}{}",
+        link("base"),
+        link("a"),
+        link("b"),
+        joint("j1", "revolute", "base", "b"),
+        joint("j2", "revolute", "a", "b")
+    )));
+    assert_mentions(&msg, &["link 'b'", "'j1'", "'j2'", "tree"]);
+}
+
+#[test]
+fn unsupported_joint_types_are_named() {
+    for kind in ["prismatic", "planar", "floating"] {
+        let msg = error_of(&valid().replace("\"revolute\"", &format!("\"{kind}\"")));
+        assert_mentions(&msg, &["joint 'j1'", kind, "not supported"]);
+    }
+}
+
+#[test]
+fn a_negative_mass_is_reported() {
+    let text = valid().replacen(r#"<mass value="1"/>"#, r#"<mass value="-2"/>"#, 1);
+    let msg = error_of(&text);
+    assert_mentions(&msg, &["link 'base'", "negative mass"]);
+}
+
+#[test]
+fn an_inertia_that_is_not_positive_definite_is_reported() {
+    let text = valid().replacen(r#"ixx="0.01""#, r#"ixx="-0.5""#, 1);
+    let msg = error_of(&text);
+    assert_mentions(&msg, &["link 'base'", "not positive definite"]);
+}
+
+#[test]
+fn a_joint_that_moves_nothing_is_reported() {
+    let text = robot(&format!(r#"{}<link name="arm"/>{}"#, link("base"), joint("j1", "revolute", "base", "arm")));
+    let msg = error_of(&text);
+    assert_mentions(&msg, &["joint 'j1'", "no mass or inertia"]);
+}
+
+#[test]
+fn non_finite_numbers_are_reported() {
+    let msg = error_of(&valid().replacen(r#"<mass value="1"/>"#, r#"<mass value="nan"/>"#, 1));
+    assert_mentions(&msg, &["link 'base'", "non-finite", "mass"]);
+    let msg = error_of(&valid().replace(r#"<origin xyz="0 0 0.1"/>"#, r#"<origin xyz="inf 0 0.1"/>"#));
+    assert_mentions(&msg, &["joint 'j1'", "non-finite", "origin"]);
+}
+
+#[test]
+fn duplicate_names_and_zero_axes_are_reported() {
+    let msg = error_of(&robot(&format!("{}{}", link("base"), link("base"))));
+    assert_mentions(&msg, &["'base'", "more than one"]);
+    let msg = error_of(&valid().replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 0 0"/>"#));
+    assert_mentions(&msg, &["joint 'j1'", "zero axis"]);
+}
+
+#[test]
+fn dozens_of_fixed_joints_and_massless_links_are_merged() {
+    // base -> 30 massless links on fixed joints -> a revolute joint -> arm -> 10 more fixed links.
+    let mut body = link("base");
+    let mut parent = "base".to_string();
+    for i in 0..30 {
+        let name = format!("frame{i}");
+        body += &format!(r#"<link name="{name}"/>"#);
+        body += &joint(&format!("fix{i}"), "fixed", &parent, &name);
+        parent = name;
+    }
+    body += &link("arm");
+    body += &joint("hinge", "revolute", &parent, "arm");
+    let mut parent = "arm".to_string();
+    for i in 0..10 {
+        let name = format!("tip{i}");
+        body += &link(&name);
+        body += &joint(&format!("tipfix{i}"), "fixed", &parent, &name);
+        parent = name;
+    }
+    let m = load_from_str(&robot(&body)).unwrap();
+    assert_eq!((m.nbody(), m.nq()), (2, 1));
+    assert!((m.total_mass() - 12.0).abs() < 1e-12);
+    // The hinge sits 31 x 0.1 m above the base; the ten tip links are stacked on the arm.
+    assert!((m.body_x_parent_from_joint[1].pos.z - 3.1).abs() < 1e-9);
+    // Arm (1 kg at 0) plus tips of 1 kg at 0.1, 0.2, ..., 1.0 m: COM at 5.5 / 11 = 0.5 m.
+    assert!((m.body_inertia[1].com.z - 0.5).abs() < 1e-12);
+    assert_eq!(m.frames.len(), 42);
+}
+
+#[test]
+fn other_robots_load_without_edits() {
+    for path in example_robots() {
+        let m = load_from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(m.nq() >= 12, "{}: {} joints", path.display(), m.nq());
+        assert!(m.total_mass() > 1.0, "{}", path.display());
+    }
+}
