@@ -1,1 +1,126 @@
-fn main() {}
+//! Physics throughput on HyQ2Max standing under PD (dt 1 ms, one substep, 21 contact spheres).
+//!
+//! `cargo bench --bench physics`. Each iteration simulates one second (1000 steps) from a settled
+//! standing state restored before every iteration, so the figures read as wall time per simulated
+//! second; the summary line prints simulated seconds per wall second (median).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::{Criterion, Throughput, criterion_group};
+use hyq_gpu::Model;
+use hyq_gpu::dynamics::aba::fwd_acceleration;
+use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
+use hyq_gpu::dynamics::{Control, Data, SimConfig, State, step, step_batch};
+use hyq_gpu::sim::{Scenario, initial_state};
+use hyq_gpu::spatial::Scalar;
+
+/// A standing robot settled for 1 s, and the control that holds it.
+fn settled<T: Scalar>(model: &Model<T>, cfg: &SimConfig<T>) -> (State<T>, Control<T>) {
+    let (mut state, pose) = initial_state(model, cfg, Scenario::Stand);
+    let control = Control::pd(pose, T::of(600.0), T::of(10.0));
+    let mut data = Data::new(model, 1);
+    for _ in 0..1000 {
+        step(model, cfg, &mut state, &control, &mut data);
+    }
+    (state, control)
+}
+
+fn one_second<T: Scalar>(
+    model: &Model<T>,
+    cfg: &SimConfig<T>,
+    start: &State<T>,
+    control: &Control<T>,
+    data: &mut Data<T>,
+) -> State<T> {
+    let mut state = start.clone();
+    for _ in 0..1000 {
+        step(model, cfg, &mut state, control, data);
+    }
+    state
+}
+
+fn bench_standing(c: &mut Criterion) {
+    let mut group = c.benchmark_group("standing_one_thread");
+    group.throughput(Throughput::Elements(1000));
+    group.sample_size(30);
+    let m32: Model<f32> = Model::hyq2max().cast();
+    let cfg32 = SimConfig::<f32>::default();
+    let (s32, c32) = settled(&m32, &cfg32);
+    let mut d32 = Data::new(&m32, 1);
+    group.bench_function("f32_1s", |b| {
+        b.iter(|| black_box(one_second(&m32, &cfg32, &s32, &c32, &mut d32)))
+    });
+    let m64 = Model::hyq2max();
+    let cfg64 = SimConfig::<f64>::default();
+    let (s64, c64) = settled(&m64, &cfg64);
+    let mut d64 = Data::new(&m64, 1);
+    group.bench_function("f64_1s", |b| {
+        b.iter(|| black_box(one_second(&m64, &cfg64, &s64, &c64, &mut d64)))
+    });
+    group.finish();
+}
+
+fn bench_aba(c: &mut Criterion) {
+    let m: Model<f32> = Model::hyq2max().cast();
+    let cfg = SimConfig::<f32>::default();
+    let (state, _) = settled(&m, &cfg);
+    let mut data = Data::new(&m, 1);
+    fwd_position(&m, &state, &mut data);
+    fwd_velocity(&m, &state, &mut data);
+    c.bench_function("aba_f32", |b| {
+        b.iter(|| black_box(fwd_acceleration(&m, &cfg, &state, &mut data)))
+    });
+}
+
+fn bench_batch(c: &mut Criterion) {
+    let m: Model<f32> = Model::hyq2max().cast();
+    let cfg = SimConfig::<f32>::default();
+    let (state, control) = settled(&m, &cfg);
+    let n = 256;
+    let mut group = c.benchmark_group("batch_all_threads");
+    group.throughput(Throughput::Elements(n as u64 * 100));
+    group.sample_size(20);
+    let controls = vec![control; n];
+    group.bench_function("256_rollouts_x_100_steps_f32", |b| {
+        b.iter(|| {
+            let mut states = vec![state.clone(); n];
+            for _ in 0..100 {
+                step_batch(&m, &cfg, &mut states, &controls);
+            }
+            black_box(states)
+        })
+    });
+    group.finish();
+}
+
+/// Median simulated seconds per wall second over `runs` one-second simulations.
+fn summary() {
+    let m: Model<f32> = Model::hyq2max().cast();
+    let cfg = SimConfig::<f32>::default();
+    let (start, control) = settled(&m, &cfg);
+    let mut data = Data::new(&m, 1);
+    let mut rates: Vec<f64> = (0..31)
+        .map(|_| {
+            let t = Instant::now();
+            black_box(one_second(&m, &cfg, &start, &control, &mut data));
+            1.0 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "summary: HyQ2Max standing, f32, one thread: median {:.0} simulated s per wall s ({:.0} steps/s; min {:.0}, max {:.0}, 31 runs)",
+        rates[15],
+        rates[15] * 1000.0,
+        rates[0],
+        rates[30]
+    );
+}
+
+criterion_group!(benches, bench_standing, bench_aba, bench_batch);
+
+fn main() {
+    summary();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

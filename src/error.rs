@@ -83,6 +83,8 @@ pub enum SimError {
         requirement: &'static str,
         value: f64,
     },
-    #[error("the simulation became non-finite at t = {time:.4} s (step {step}); try a smaller time step or more substeps")]
+    #[error(
+        "the simulation became non-finite at t = {time:.4} s (step {step}); try a smaller time step or more substeps"
+    )]
     NonFinite { time: f64, step: usize },
 }

@@ -4,6 +4,9 @@
 //! ([`dynamics`]), the scenarios built on them ([`sim`]) and the spatial algebra underneath
 //! ([`spatial`]). See the README for a tour of the API.
 
+// Tree passes are index loops over `body_parent`, as they will be in the WGSL.
+#![allow(clippy::needless_range_loop)]
+
 pub mod dynamics;
 pub mod error;
 pub mod model;

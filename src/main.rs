@@ -216,7 +216,15 @@ fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
     };
     let (mut state, pose) = initial_state(model, &cfg, scenario);
     let start = std::time::Instant::now();
-    let traj = simulate_pd(model, &cfg, &mut state, &pose, args.kp, args.kd, args.duration);
+    let traj = simulate_pd(
+        model,
+        &cfg,
+        &mut state,
+        &pose,
+        args.kp,
+        args.kd,
+        args.duration,
+    );
     let wall = start.elapsed().as_secs_f64();
     traj.write_csv(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;

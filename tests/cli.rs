@@ -15,13 +15,20 @@ fn tmpdir(name: &str) -> std::path::PathBuf {
 
 fn stdout_of(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
 fn failure_of(cmd: &mut Command) -> (i32, String) {
     let out = cmd.output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8(out.stderr).unwrap())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stderr).unwrap(),
+    )
 }
 
 #[test]
@@ -36,12 +43,26 @@ fn model_prints_the_embedded_robot() {
 fn simulate_writes_a_csv_trajectory() {
     let d = tmpdir("simulate");
     let csv = d.join("stand.csv");
-    let out = stdout_of(hyq().args(["simulate", "--duration", "0.5", "--out"]).arg(&csv));
+    let out = stdout_of(
+        hyq()
+            .args(["simulate", "--duration", "0.5", "--out"])
+            .arg(&csv),
+    );
     assert!(out.contains("wrote"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap();
-    for col in ["time", "base_z", "roll", "pitch", "yaw", "q_lf_haa_joint", "qd_rh_kfe_joint", "tau_lh_hfe_joint", "contact_normal_force"] {
+    for col in [
+        "time",
+        "base_z",
+        "roll",
+        "pitch",
+        "yaw",
+        "q_lf_haa_joint",
+        "qd_rh_kfe_joint",
+        "tau_lh_hfe_joint",
+        "contact_normal_force",
+    ] {
         assert!(header.split(',').any(|c| c == col), "missing column {col}");
     }
     assert_eq!(lines.count(), 501);
@@ -52,7 +73,11 @@ fn simulate_drop_and_side_run() {
     let d = tmpdir("scenarios");
     for s in ["drop", "side"] {
         let csv = d.join(format!("{s}.csv"));
-        stdout_of(hyq().args(["simulate", "--scenario", s, "--duration", "0.3", "--out"]).arg(&csv));
+        stdout_of(
+            hyq()
+                .args(["simulate", "--scenario", s, "--duration", "0.3", "--out"])
+                .arg(&csv),
+        );
         assert!(csv.exists());
     }
 }
@@ -62,11 +87,19 @@ fn an_existing_output_is_not_overwritten_without_force() {
     let d = tmpdir("force");
     let csv = d.join("t.csv");
     std::fs::write(&csv, "precious").unwrap();
-    let (code, err) = failure_of(hyq().args(["simulate", "--duration", "0.1", "--out"]).arg(&csv));
+    let (code, err) = failure_of(
+        hyq()
+            .args(["simulate", "--duration", "0.1", "--out"])
+            .arg(&csv),
+    );
     assert_eq!(code, 2);
     assert!(err.contains("--force"), "{err}");
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), "precious");
-    stdout_of(hyq().args(["simulate", "--duration", "0.1", "--force", "--out"]).arg(&csv));
+    stdout_of(
+        hyq()
+            .args(["simulate", "--duration", "0.1", "--force", "--out"])
+            .arg(&csv),
+    );
     assert_ne!(std::fs::read_to_string(&csv).unwrap(), "precious");
 }
 
@@ -94,6 +127,9 @@ fn impossible_options_are_rejected_with_exit_code_2() {
     ] {
         let (code, err) = failure_of(hyq().args(&args));
         assert_eq!(code, 2, "{args:?}: {err}");
-        assert!(err.contains("must be") || err.contains("at least"), "{args:?}: {err}");
+        assert!(
+            err.contains("must be") || err.contains("at least"),
+            "{args:?}: {err}"
+        );
     }
 }

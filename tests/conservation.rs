@@ -85,7 +85,11 @@ fn energy_error_is_first_order_in_the_step() {
             "halving the step should halve the energy error (first order), ratio {ratio:.3}"
         );
     }
-    assert!(drifts[2].energy < 1e-2, "energy error {:.3e}", drifts[2].energy);
+    assert!(
+        drifts[2].energy < 1e-2,
+        "energy error {:.3e}",
+        drifts[2].energy
+    );
 }
 
 #[test]
@@ -94,7 +98,15 @@ fn momentum_is_conserved_without_external_forces() {
     let fine = run(2.5e-4);
     // Semi-implicit Euler in body coordinates conserves momentum up to its truncation error:
     // small, and shrinking with the step.
-    assert!(fine.linear < 1e-3, "linear momentum drift {:.3e}", fine.linear);
-    assert!(fine.angular < 1e-3, "angular momentum drift {:.3e}", fine.angular);
+    assert!(
+        fine.linear < 1e-3,
+        "linear momentum drift {:.3e}",
+        fine.linear
+    );
+    assert!(
+        fine.angular < 1e-3,
+        "angular momentum drift {:.3e}",
+        fine.angular
+    );
     assert!(fine.linear < coarse.linear && fine.angular < coarse.angular);
 }

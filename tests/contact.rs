@@ -38,7 +38,10 @@ fn standing_under_pd_carries_the_weight_steadily_without_drift() {
     let (mut zmin, mut zmax) = (f32::INFINITY, f32::NEG_INFINITY);
     let mut worst_force = 0.0f64;
     for k in 0..5000 {
-        assert!(step(&m, &cfg, &mut state, &control, &mut data), "NaN at step {k}");
+        assert!(
+            step(&m, &cfg, &mut state, &control, &mut data),
+            "NaN at step {k}"
+        );
         if k >= 4000 {
             zmin = zmin.min(state.base_pos.z);
             zmax = zmax.max(state.base_pos.z);
@@ -46,9 +49,18 @@ fn standing_under_pd_carries_the_weight_steadily_without_drift() {
             worst_force = worst_force.max(rel);
         }
     }
-    assert!(worst_force < 0.01, "normal force off m g by {:.3}%", worst_force * 100.0);
-    assert!(zmax - zmin < 1e-3, "trunk height moved {:.4} m in the last second", zmax - zmin);
-    let drift = ((state.base_pos.x - start.x).powi(2) + (state.base_pos.y - start.y).powi(2)).sqrt();
+    assert!(
+        worst_force < 0.01,
+        "normal force off m g by {:.3}%",
+        worst_force * 100.0
+    );
+    assert!(
+        zmax - zmin < 1e-3,
+        "trunk height moved {:.4} m in the last second",
+        zmax - zmin
+    );
+    let drift =
+        ((state.base_pos.x - start.x).powi(2) + (state.base_pos.y - start.y).powi(2)).sqrt();
     assert!(drift < 1e-3, "horizontal drift {drift:.5} m");
 }
 
@@ -87,13 +99,19 @@ fn a_push_below_the_friction_limit_does_not_slide_the_feet() {
     // robot as a whole starts to slide at about 40% of mu m g; at 30% the feet only deflect their
     // stiction springs (about 0.7 mm).
     let d = feet_displacement_under_push(0.3);
-    assert!(d < 1e-3, "feet moved {d:.4} m under 30% of the friction limit");
+    assert!(
+        d < 1e-3,
+        "feet moved {d:.4} m under 30% of the friction limit"
+    );
 }
 
 #[test]
 fn a_push_above_the_friction_limit_slides_the_feet() {
     let d = feet_displacement_under_push(1.3);
-    assert!(d > 0.1, "feet moved only {d:.4} m under 130% of the friction limit");
+    assert!(
+        d > 0.1,
+        "feet moved only {d:.4} m under 130% of the friction limit"
+    );
 }
 
 /// Simulates `seconds` under PD on the nominal pose; returns the final state, the deepest
@@ -110,7 +128,10 @@ fn settle(
     let mut deepest = 0.0f32;
     let mut speed = vec![0.0f32; seconds.ceil() as usize];
     for k in 0..(seconds * 1000.0) as usize {
-        assert!(step(m, cfg, &mut state, &control, &mut data), "NaN at step {k}");
+        assert!(
+            step(m, cfg, &mut state, &control, &mut data),
+            "NaN at step {k}"
+        );
         deepest = data.contact_depth.iter().fold(deepest, |a, &d| a.max(d));
         speed[k / 1000] = speed[k / 1000].max(state.base_vel.lin.norm());
     }
@@ -125,7 +146,11 @@ fn a_drop_from_30_cm_lands_and_settles() {
     let (state, deepest, data, speed) = settle(&m, &cfg, Scenario::Drop { height: 0.3 }, 5.0);
     // The landing excites a 1.5 Hz fore-aft sway on the PD legs (Kd 10 damps it with a ratio of
     // about 0.08): it must die out.
-    assert!(speed[4] < 0.01, "still moving at {:.4} m/s in the fifth second", speed[4]);
+    assert!(
+        speed[4] < 0.01,
+        "still moving at {:.4} m/s in the fifth second",
+        speed[4]
+    );
     assert!(speed[4] < 0.5 * speed[2], "sway not decaying: {speed:?}");
     assert!(
         (state.base_pos.z - standing.base_pos.z).abs() < 5e-3,
@@ -143,7 +168,10 @@ fn dropped_on_its_side_it_rests_on_trunk_and_legs() {
     let m = model();
     let cfg = SimConfig::<f32>::default();
     let (state, deepest, data, _) = settle(&m, &cfg, Scenario::Side, 4.0);
-    assert!(state.base_vel.lin.norm() < 1e-2 && state.base_vel.ang.norm() < 5e-2, "still moving");
+    assert!(
+        state.base_vel.lin.norm() < 1e-2 && state.base_vel.ang.norm() < 5e-2,
+        "still moving"
+    );
     assert!(deepest < 0.02, "penetration {deepest:.4} m");
     let touching = |pred: &dyn Fn(&str) -> bool| {
         m.spheres
@@ -151,7 +179,10 @@ fn dropped_on_its_side_it_rests_on_trunk_and_legs() {
             .enumerate()
             .any(|(s, sp)| pred(&sp.link) && data.contact_force[s].z > 1.0)
     };
-    assert!(touching(&|l| l == "trunk"), "the trunk does not touch the ground");
+    assert!(
+        touching(&|l| l == "trunk"),
+        "the trunk does not touch the ground"
+    );
     assert!(touching(&|l| l != "trunk"), "no leg touches the ground");
     // Lying down: the trunk is low, not standing.
     assert!(state.base_pos.z < 0.3, "trunk at {:.3} m", state.base_pos.z);
@@ -181,7 +212,10 @@ fn standing_on_a_box_step_rests_on_its_top() {
     }
     let feet_z: Vec<f32> = feet(&m, &state).iter().map(|p| p.z).collect();
     for z in feet_z {
-        assert!((z - (top + 0.02175)).abs() < 5e-3, "foot centre at {z:.4}, box top {top}");
+        assert!(
+            (z - (top + 0.02175)).abs() < 5e-3,
+            "foot centre at {z:.4}, box top {top}"
+        );
     }
     let rel = (data.total_normal_force as f64 - weight(&m)).abs() / weight(&m);
     assert!(rel < 0.01);

@@ -1,12 +1,12 @@
 //! ABA, RNEA and CRBA agree with each other on random states of every model that loads (f64).
 
 use hyq_gpu::Model;
+use hyq_gpu::State;
 use hyq_gpu::dynamics::aba::aba;
 use hyq_gpu::dynamics::crba::crba;
 use hyq_gpu::dynamics::rnea::rnea;
 use hyq_gpu::model::urdf::load_from_file;
-use hyq_gpu::spatial::{Force, Motion, Quat, RigidInertia, Mat3, Transform, Vec3};
-use hyq_gpu::State;
+use hyq_gpu::spatial::{Force, Mat3, Motion, Quat, RigidInertia, Transform, Vec3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -56,7 +56,10 @@ fn models() -> Vec<(String, Model<f64>)> {
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 fn max_abs(a: &[f64]) -> f64 {
@@ -70,7 +73,9 @@ fn rnea_inverts_aba_on_every_model() {
         let mut rng = StdRng::seed_from_u64(7);
         for _ in 0..20 {
             let state = random_state(&model, &mut rng);
-            let tau: Vec<f64> = (0..model.nq()).map(|_| rng.random_range(-50.0..50.0)).collect();
+            let tau: Vec<f64> = (0..model.nq())
+                .map(|_| rng.random_range(-50.0..50.0))
+                .collect();
             let ext: Vec<Force<f64>> = (0..model.nbody())
                 .map(|_| Force {
                     ang: rv(&mut rng, 5.0),
@@ -80,9 +85,15 @@ fn rnea_inverts_aba_on_every_model() {
             let (base_acc, qdd) = aba(&model, g, &state, &tau, Some(&ext));
             let (base_wrench, tau_back) = rnea(&model, g, &state, base_acc, &qdd, Some(&ext));
             let e = max_abs_diff(&tau_back, &tau) / max_abs(&tau);
-            assert!(e < 1e-10, "{name}: RNEA(ABA(tau)) differs from tau by {e:e}");
+            assert!(
+                e < 1e-10,
+                "{name}: RNEA(ABA(tau)) differs from tau by {e:e}"
+            );
             let w = base_wrench.ang.max_abs().max(base_wrench.lin.max_abs());
-            assert!(w < 1e-9, "{name}: free-floating base wrench {w:e} is not zero");
+            assert!(
+                w < 1e-9,
+                "{name}: free-floating base wrench {w:e} is not zero"
+            );
         }
     }
 }
@@ -95,28 +106,52 @@ fn mass_matrix_route_agrees_with_aba_on_every_model() {
         let n = 6 + model.nq();
         for _ in 0..20 {
             let state = random_state(&model, &mut rng);
-            let tau: Vec<f64> = (0..model.nq()).map(|_| rng.random_range(-50.0..50.0)).collect();
+            let tau: Vec<f64> = (0..model.nq())
+                .map(|_| rng.random_range(-50.0..50.0))
+                .collect();
             // H a = [0; tau] - C(q, v),  C = RNEA(q, v, a = 0).
             let h = crba(&model, &state);
-            let (c_base, c_joint) = rnea(&model, g, &state, Motion::zero(), &vec![0.0; model.nq()], None);
+            let (c_base, c_joint) = rnea(
+                &model,
+                g,
+                &state,
+                Motion::zero(),
+                &vec![0.0; model.nq()],
+                None,
+            );
             let hm = nalgebra::DMatrix::from_fn(n, n, |r, c| h[r][c]);
             assert!(
                 (&hm - hm.transpose()).abs().max() < 1e-12 * hm.abs().max(),
                 "{name}: mass matrix is not symmetric"
             );
             let mut rhs = nalgebra::DVector::zeros(n);
-            let cb = [c_base.ang.x, c_base.ang.y, c_base.ang.z, c_base.lin.x, c_base.lin.y, c_base.lin.z];
+            let cb = [
+                c_base.ang.x,
+                c_base.ang.y,
+                c_base.ang.z,
+                c_base.lin.x,
+                c_base.lin.y,
+                c_base.lin.z,
+            ];
             for r in 0..6 {
                 rhs[r] = -cb[r];
             }
             for j in 0..model.nq() {
                 rhs[6 + j] = tau[j] - c_joint[j];
             }
-            let chol = hm.clone().cholesky().unwrap_or_else(|| panic!("{name}: H is not positive definite"));
+            let chol = hm
+                .clone()
+                .cholesky()
+                .unwrap_or_else(|| panic!("{name}: H is not positive definite"));
             let a = chol.solve(&rhs);
             let (base_acc, qdd) = aba(&model, g, &state, &tau, None);
             let mut want = vec![
-                base_acc.ang.x, base_acc.ang.y, base_acc.ang.z, base_acc.lin.x, base_acc.lin.y, base_acc.lin.z,
+                base_acc.ang.x,
+                base_acc.ang.y,
+                base_acc.ang.z,
+                base_acc.lin.x,
+                base_acc.lin.y,
+                base_acc.lin.z,
             ];
             want.extend(&qdd);
             let got: Vec<f64> = a.iter().cloned().collect();
@@ -141,7 +176,12 @@ fn articulated_inertia_transform_equals_moving_the_rigid_body() {
         let b = body.transformed(&x).to_spatial().to_dense();
         for r in 0..6 {
             for c in 0..6 {
-                assert!((a[r][c] - b[r][c]).abs() < 1e-12, "entry ({r},{c}): {} vs {}", a[r][c], b[r][c]);
+                assert!(
+                    (a[r][c] - b[r][c]).abs() < 1e-12,
+                    "entry ({r},{c}): {} vs {}",
+                    a[r][c],
+                    b[r][c]
+                );
             }
         }
     }

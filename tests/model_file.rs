@@ -16,7 +16,12 @@ fn ours_and_reference() -> (Model<f64>, Model<f64>) {
 fn total_mass_agrees_within_0_1_percent() {
     let (ours, reference) = ours_and_reference();
     let rel = (ours.total_mass() - reference.total_mass()).abs() / reference.total_mass();
-    assert!(rel < 1e-3, "total mass {} vs {}", ours.total_mass(), reference.total_mass());
+    assert!(
+        rel < 1e-3,
+        "total mass {} vs {}",
+        ours.total_mass(),
+        reference.total_mass()
+    );
     assert!((ours.total_mass() - 80.51).abs() < 1e-9);
 }
 
@@ -36,7 +41,9 @@ fn joint_positions(model: &Model<f64>, q: &[f64]) -> Vec<(String, [f64; 3])> {
         .collect();
     for f in &model.frames {
         if f.name.contains("foot") {
-            let p = data.x_world_from_body[f.body].compose(&f.x_body_from_frame).pos;
+            let p = data.x_world_from_body[f.body]
+                .compose(&f.x_body_from_frame)
+                .pos;
             v.push((f.name.clone(), p.to_f64()));
         }
     }
@@ -53,7 +60,8 @@ fn every_joint_origin_agrees_within_1_mm_at_zero_and_in_the_nominal_pose() {
         assert_eq!(a.len(), b.len());
         for ((na, pa), (nb, pb)) in a.iter().zip(&b) {
             assert_eq!(na, nb);
-            let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
+            let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2))
+                .sqrt();
             assert!(d < 1e-3, "{na}: {pa:?} vs {pb:?} ({d:.5} m)");
         }
     }
@@ -69,7 +77,11 @@ fn link_inertias_axes_and_limits_agree() {
         let (ia, ib) = (a.inertia_com.to_f64(), b.inertia_com.to_f64());
         for r in 0..3 {
             for c in 0..3 {
-                assert!((ia[r][c] - ib[r][c]).abs() < 1e-7, "{} inertia", ours.body_name[i]);
+                assert!(
+                    (ia[r][c] - ib[r][c]).abs() < 1e-7,
+                    "{} inertia",
+                    ours.body_name[i]
+                );
             }
         }
         assert!((ours.body_axis[i] - reference.body_axis[i]).norm() < 1e-9);
@@ -117,11 +129,24 @@ fn nominal_pose_puts_the_feet_where_the_figures_say() {
 #[test]
 fn collision_spheres_cover_feet_knees_thighs_shins_and_trunk() {
     let m = Model::hyq2max();
-    let count = |pred: &dyn Fn(&hyq_gpu::model::CollisionSphere<f64>) -> bool| m.spheres.iter().filter(|s| pred(s)).count();
-    assert_eq!(count(&|s| s.is_foot && (s.radius - 0.02175).abs() < 1e-9), 4);
+    let count = |pred: &dyn Fn(&hyq_gpu::model::CollisionSphere<f64>) -> bool| {
+        m.spheres.iter().filter(|s| pred(s)).count()
+    };
+    assert_eq!(
+        count(&|s| s.is_foot && (s.radius - 0.02175).abs() < 1e-9),
+        4
+    );
     assert_eq!(count(&|s| (s.radius - 0.0286).abs() < 1e-9), 4, "knees");
-    assert_eq!(count(&|s| (s.radius - 0.0364).abs() < 1e-9), 8, "mid-thigh and mid-shin");
-    assert_eq!(count(&|s| s.link == "trunk" && (s.radius - 0.1).abs() < 1e-9), 5, "trunk");
+    assert_eq!(
+        count(&|s| (s.radius - 0.0364).abs() < 1e-9),
+        8,
+        "mid-thigh and mid-shin"
+    );
+    assert_eq!(
+        count(&|s| s.link == "trunk" && (s.radius - 0.1).abs() < 1e-9),
+        5,
+        "trunk"
+    );
     assert!(!m.visuals.is_empty());
     assert!(m.warnings.is_empty(), "{:?}", m.warnings);
 }

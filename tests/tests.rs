@@ -2,10 +2,10 @@
 
 mod common;
 
+mod cli;
 mod conservation;
 mod contact;
 mod cross_check;
 mod model_file;
 mod pinocchio;
-mod cli;
 mod urdf_errors;

@@ -23,7 +23,12 @@ fn robot(body: &str) -> String {
 
 /// A valid two-link robot, to be broken by each test.
 fn valid() -> String {
-    robot(&format!("{}{}{}", link("base"), link("arm"), joint("j1", "revolute", "base", "arm")))
+    robot(&format!(
+        "{}{}{}",
+        link("base"),
+        link("arm"),
+        joint("j1", "revolute", "base", "arm")
+    ))
 }
 
 fn error_of(text: &str) -> String {
@@ -60,9 +65,17 @@ fn a_missing_file_is_reported_with_its_path() {
 
 #[test]
 fn a_joint_with_an_unknown_parent_or_child_is_reported() {
-    let msg = error_of(&robot(&format!("{}{}", link("base"), joint("j1", "revolute", "ghost", "base"))));
+    let msg = error_of(&robot(&format!(
+        "{}{}",
+        link("base"),
+        joint("j1", "revolute", "ghost", "base")
+    )));
     assert_mentions(&msg, &["joint 'j1'", "parent link 'ghost'"]);
-    let msg = error_of(&robot(&format!("{}{}", link("base"), joint("j1", "revolute", "base", "ghost"))));
+    let msg = error_of(&robot(&format!(
+        "{}{}",
+        link("base"),
+        joint("j1", "revolute", "base", "ghost")
+    )));
     assert_mentions(&msg, &["joint 'j1'", "child link 'ghost'"]);
 }
 
@@ -122,7 +135,11 @@ fn an_inertia_that_is_not_positive_definite_is_reported() {
 
 #[test]
 fn a_joint_that_moves_nothing_is_reported() {
-    let text = robot(&format!(r#"{}<link name="arm"/>{}"#, link("base"), joint("j1", "revolute", "base", "arm")));
+    let text = robot(&format!(
+        r#"{}<link name="arm"/>{}"#,
+        link("base"),
+        joint("j1", "revolute", "base", "arm")
+    ));
     let msg = error_of(&text);
     assert_mentions(&msg, &["joint 'j1'", "no mass or inertia"]);
 }
@@ -131,7 +148,8 @@ fn a_joint_that_moves_nothing_is_reported() {
 fn non_finite_numbers_are_reported() {
     let msg = error_of(&valid().replacen(r#"<mass value="1"/>"#, r#"<mass value="nan"/>"#, 1));
     assert_mentions(&msg, &["link 'base'", "non-finite", "mass"]);
-    let msg = error_of(&valid().replace(r#"<origin xyz="0 0 0.1"/>"#, r#"<origin xyz="inf 0 0.1"/>"#));
+    let msg =
+        error_of(&valid().replace(r#"<origin xyz="0 0 0.1"/>"#, r#"<origin xyz="inf 0 0.1"/>"#));
     assert_mentions(&msg, &["joint 'j1'", "non-finite", "origin"]);
 }
 

@@ -73,7 +73,8 @@ pub fn fwd_acceleration<T: Scalar>(
     for i in 1..model.nbody() {
         let parent = model.body_parent[i];
         // a'_i = X a'_parent + c_i;  qdd = (u - U^T a'_i) / D;  a'_i += S qdd
-        let a = data.x_parent_from_body[i].motion_to_child(data.acc[parent]) + data.body_bias_acc[i];
+        let a =
+            data.x_parent_from_body[i].motion_to_child(data.acc[parent]) + data.body_bias_acc[i];
         let uf = data.u_force[i];
         let qdd = (data.u[i] - (uf.ang.dot(a.ang) + uf.lin.dot(a.lin))) * data.d_inv[i];
         data.qdd[i - 1] = qdd;

@@ -56,7 +56,11 @@ pub fn box_hit<T: Scalar>(b: &TerrainBox<T>, p: Vec3<T>) -> SurfaceHit<T> {
         }
     }
     let comps = [l.x, l.y, l.z];
-    let s = if comps[k] < T::zero() { -T::one() } else { T::one() };
+    let s = if comps[k] < T::zero() {
+        -T::one()
+    } else {
+        T::one()
+    };
     let mut n = [T::zero(); 3];
     n[k] = s;
     SurfaceHit {
@@ -119,7 +123,8 @@ pub fn fwd_contact<T: Scalar>(
             let delta = point - anchor.point;
             let delta_t = delta - n.scale(delta.dot(n));
             let vel_t = vel - n.scale(vn);
-            let mut ft = -(delta_t.scale(p.tangential_stiffness) + vel_t.scale(p.tangential_damping));
+            let mut ft =
+                -(delta_t.scale(p.tangential_stiffness) + vel_t.scale(p.tangential_damping));
             let ft_norm = ft.norm();
             let limit = p.friction * fn_mag;
             if ft_norm > limit {

@@ -25,8 +25,12 @@ pub fn fwd_velocity<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Da
     data.body_vel[0] = state.base_vel;
     data.body_bias_acc[0] = Motion::zero();
     for i in 1..model.nbody() {
-        let vj = Motion::new(model.body_axis[i].scale(state.qd[i - 1]), crate::spatial::Vec3::zero());
-        let v = data.x_parent_from_body[i].motion_to_child(data.body_vel[model.body_parent[i]]) + vj;
+        let vj = Motion::new(
+            model.body_axis[i].scale(state.qd[i - 1]),
+            crate::spatial::Vec3::zero(),
+        );
+        let v =
+            data.x_parent_from_body[i].motion_to_child(data.body_vel[model.body_parent[i]]) + vj;
         data.body_vel[i] = v;
         data.body_bias_acc[i] = v.cross_motion(vj);
     }

@@ -48,7 +48,9 @@ impl<T: Scalar> Model<T> {
             rec.push(b.mass.as_f64());
             rec.extend(b.com.to_f64());
             let m = io.to_f64();
-            rec.extend([m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2], 0.0, 0.0]);
+            rec.extend([
+                m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2], 0.0, 0.0,
+            ]);
             debug_assert_eq!(rec.len(), BODY_FLOATS);
             bodies.extend(rec.iter().map(|v| *v as f32));
         }
@@ -56,7 +58,14 @@ impl<T: Scalar> Model<T> {
         let joints = self
             .joints
             .iter()
-            .flat_map(|j| [clamp(j.lower), clamp(j.upper), clamp(j.effort), j.damping as f32])
+            .flat_map(|j| {
+                [
+                    clamp(j.lower),
+                    clamp(j.upper),
+                    clamp(j.effort),
+                    j.damping as f32,
+                ]
+            })
             .collect();
         let spheres = self
             .spheres

@@ -84,7 +84,11 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
                     .map(|i| -0.5 * span + span * i as f64 / (n - 1) as f64)
                     .collect()
             };
-            let (xs, ys, zs) = (axis_points(size[0]), axis_points(size[1]), axis_points(size[2]));
+            let (xs, ys, zs) = (
+                axis_points(size[0]),
+                axis_points(size[1]),
+                axis_points(size[2]),
+            );
             let mut c = Vec::new();
             for &x in &xs {
                 for &y in &ys {
@@ -124,7 +128,11 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
             }
         }
         Shape::Capsule { radius, length } => {
-            let n = if *length > 0.0 { count(*length, *radius) } else { 1 };
+            let n = if *length > 0.0 {
+                count(*length, *radius)
+            } else {
+                1
+            };
             let c = (0..n)
                 .map(|i| {
                     let z = if n == 1 {

@@ -152,8 +152,6 @@ struct Builder<'a> {
     children: HashMap<&'a str, Vec<usize>>,
     link_index: HashMap<&'a str, usize>,
     model: Model<f64>,
-    /// Per body: the URDF link it was built from, and the joint that moves it.
-    body_joint: Vec<Option<usize>>,
 }
 
 impl<'a> Builder<'a> {
@@ -232,7 +230,6 @@ impl<'a> Builder<'a> {
                         .push(x_body_from_link.compose(&x_link_from_joint));
                     self.model.body_axis.push(axis.scale(1.0 / n));
                     self.model.body_inertia.push(RigidInertia::zero());
-                    self.body_joint.push(Some(j));
                     let continuous = joint.joint_type == urdf_rs::JointType::Continuous;
                     let l = &joint.limit;
                     let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
@@ -387,7 +384,6 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
             visuals: vec![],
             warnings: vec![],
         },
-        body_joint: vec![None],
     };
     b.visit(roots[0], 0, Transform::identity())?;
     let mut model = b.model;
@@ -399,16 +395,13 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
     for (i, &p) in model.body_parent.iter().enumerate().skip(1) {
         assert!(p < i, "bodies are built parent-before-child");
     }
-    check_dynamically_valid(&model, &b.body_joint)?;
+    check_dynamically_valid(&model)?;
     Ok(model)
 }
 
 /// Every joint must move something with inertia about its axis, and the floating base with
 /// everything attached must have mass: otherwise the articulated-body algorithm divides by zero.
-fn check_dynamically_valid(
-    model: &Model<f64>,
-    body_joint: &[Option<usize>],
-) -> Result<(), ModelError> {
+fn check_dynamically_valid(model: &Model<f64>) -> Result<(), ModelError> {
     let base = &model.body_inertia[0];
     if model.total_mass() <= 0.0 {
         return Err(ModelError::MasslessRobot(model.body_name[0].clone()));
@@ -416,9 +409,8 @@ fn check_dynamically_valid(
     let d = crate::dynamics::aba::joint_space_inertias(model);
     for (j, &dj) in d.iter().enumerate() {
         let scale = model.total_mass() * 1e-12;
-        if !(dj > scale) {
+        if dj.is_nan() || dj <= scale {
             let body = j + 1;
-            let _ = body_joint[body];
             return Err(ModelError::MasslessSubtree {
                 joint: model.joints[j].name.clone(),
                 link: model.body_name[body].clone(),
