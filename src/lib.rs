@@ -1,9 +1,4 @@
-//! hyq-gpu: dynamic-motion synthesis for legged robots.
-//!
-//! This crate holds the robot model ([`model`]), the floating-base dynamics with ground contact
-//! ([`dynamics`]), the scenarios built on them ([`sim`]) and the spatial algebra underneath
-//! ([`spatial`]). See the README for a tour of the API.
-
+#![doc = include_str!("../README.md")]
 // Tree passes are index loops over `body_parent`, as they will be in the WGSL.
 #![allow(clippy::needless_range_loop)]
 

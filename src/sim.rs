@@ -87,6 +87,8 @@ pub fn initial_state<T: Scalar>(
     };
     state.base_quat = quat;
     let low = lowest_sphere_point(model, &pose, quat);
+    // A model without collision spheres has nothing to stand on: start its base 1 m up.
+    let low = if low.is_finite() { low } else { T::of(-1.0) };
     state.base_pos = Vec3::new(T::zero(), T::zero(), T::of(clearance) - low);
     (state, pose)
 }

@@ -234,3 +234,44 @@ fn box_query_finds_the_nearest_face_inside_and_the_closest_point_outside() {
     let inside = box_hit(&b, Vec3::new(0.9, 0.0, 0.0));
     assert!((inside.distance + 0.1).abs() < 1e-12 && (inside.normal.x - 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn other_quadrupeds_stand_with_four_substeps() {
+    // Lighter legs than HyQ2Max's need a shorter physics step at the default contact damping:
+    // 1 ms control steps with 4 substeps (0.25 ms) are stable for all of them.
+    for path in crate::common::example_robots() {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if name.contains("kinova") {
+            continue; // an arm on the back: not a standing quadruped test
+        }
+        let m: Model<f32> = hyq_gpu::model::urdf::load_from_file(&path).unwrap().cast();
+        if m.spheres.is_empty() {
+            eprintln!("{name}: no collision spheres (mesh-only collision), skipped");
+            continue;
+        }
+        let cfg = SimConfig::<f32> {
+            substeps: 4,
+            ..SimConfig::default()
+        };
+        let (mut state, pose) = initial_state(&m, &cfg, Scenario::Stand);
+        let control = Control::pd(pose, 600.0, 10.0);
+        let mut data = Data::new(&m, 1);
+        for k in 0..3000 {
+            assert!(
+                step(&m, &cfg, &mut state, &control, &mut data),
+                "{name}: NaN at step {k}"
+            );
+        }
+        let rel = (data.total_normal_force as f64 - weight(&m)).abs() / weight(&m);
+        assert!(
+            rel < 0.01,
+            "{name}: normal force off m g by {:.2}%",
+            rel * 100.0
+        );
+        assert!(
+            state.base_pos.z > 0.2,
+            "{name}: trunk at {:.3} m",
+            state.base_pos.z
+        );
+    }
+}

@@ -56,12 +56,14 @@ fn worst_case_error<T: Scalar>() -> f64 {
 #[test]
 fn aba_f64_matches_pinocchio_within_1e_9() {
     let e = worst_case_error::<f64>();
+    eprintln!("f64: worst relative error {e:.2e}");
     assert!(e <= 1e-9, "worst relative error {e:e}");
 }
 
 #[test]
 fn aba_f32_matches_pinocchio_within_1e_4() {
     let e = worst_case_error::<f32>();
+    eprintln!("f32: worst relative error {e:.2e}");
     assert!(e <= 1e-4, "worst relative error {e:e}");
 }
 

@@ -94,3 +94,25 @@ impl<T: Scalar> Model<T> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_records_have_the_documented_sizes_and_values() {
+        let m = Model::hyq2max();
+        let f = m.flatten();
+        assert_eq!(f.bodies.len(), f.nbody * BODY_FLOATS);
+        assert_eq!(f.joints.len(), f.nq * JOINT_FLOATS);
+        assert_eq!(f.spheres.len(), f.nsphere * SPHERE_FLOATS);
+        assert_eq!(BODY_FLOATS % 4, 0);
+        assert_eq!(SPHERE_FLOATS % 4, 0);
+        // Body 2 (lf_upperleg): parent 1, mass 4.95.
+        let b = &f.bodies[2 * BODY_FLOATS..3 * BODY_FLOATS];
+        assert_eq!(b[0], 1.0);
+        assert_eq!(b[16], 4.95);
+        // Joint 2 (lf_kfe): corrected limits, 250 N m.
+        assert_eq!(&f.joints[8..12], &[-2.9147, -0.0349, 250.0, 0.1]);
+    }
+}
