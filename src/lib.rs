@@ -2,6 +2,7 @@
 // Tree passes are index loops over `body_parent`, as they will be in the WGSL.
 #![allow(clippy::needless_range_loop)]
 
+pub mod cmaes;
 pub mod dynamics;
 pub mod error;
 pub mod model;

@@ -3,6 +3,7 @@
 mod common;
 
 mod cli;
+mod cmaes;
 mod conservation;
 mod contact;
 mod cross_check;
