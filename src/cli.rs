@@ -21,6 +21,95 @@ pub enum Command {
     Model(ModelArgs),
     /// Simulate the robot holding its nominal pose under PD and write a CSV trajectory.
     Simulate(SimulateArgs),
+    /// Synthesise a motion: CMA-ES over kernel policies, every candidate simulated.
+    Optimize(OptimizeArgs),
+    /// Re-simulate a run's best motion, hand over to the balancing controller, print the task's
+    /// success metrics.
+    Replay(ReplayArgs),
+    /// Write a run's joint position and torque references for a robot's controller.
+    Export(ExportArgs),
+    /// List the built-in tasks.
+    Tasks,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// The best available (the CPU backend in this release).
+    Auto,
+    /// Rust on every core.
+    Cpu,
+}
+
+#[derive(Debug, Args)]
+pub struct OptimizeArgs {
+    /// Built-in task name (`hyq-gpu tasks`) or a task file (TOML).
+    #[arg(long, default_value = "rear")]
+    pub task: String,
+    /// CMA-ES population size (default: the task's).
+    #[arg(long)]
+    pub pop: Option<usize>,
+    /// Initial step size in rad (default: the task's).
+    #[arg(long)]
+    pub sigma0: Option<f64>,
+    /// Evaluation budget in rollouts (default: the task's).
+    #[arg(long)]
+    pub max_evals: Option<usize>,
+    /// Random seed; the same seed gives the same run.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Backend that simulates the candidates.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+    /// Worker threads of the CPU backend (0: every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Run directory (default: runs/TASK-seedS).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite an existing run directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Continue the run in DIR from its last checkpoint (other options come from the run).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "pop", "sigma0", "max_evals", "seed", "out", "force"])]
+    pub resume: Option<PathBuf>,
+    /// Keep optimising after the goal is reached (until the budget or another criterion stops it).
+    #[arg(long)]
+    pub keep_going: bool,
+    /// Plain progress lines even on a terminal.
+    #[arg(long)]
+    pub no_progress_bar: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// Run directory written by `hyq-gpu optimize`.
+    pub dir: PathBuf,
+    /// Seconds of the balancing controller after the policy (default: the task's, else 2).
+    #[arg(long)]
+    pub balance: Option<f64>,
+    /// Trajectory CSV to write (default: DIR/replay.csv).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    Csv,
+    Json,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// Run directory written by `hyq-gpu optimize`.
+    pub dir: PathBuf,
+    /// Sample rate in Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    #[arg(long, value_enum, default_value_t = FormatArg::Csv)]
+    pub format: FormatArg,
+    /// Output file (default: DIR/references.csv or .json).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

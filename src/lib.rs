@@ -2,12 +2,16 @@
 // Tree passes are index loops over `body_parent`, as they will be in the WGSL.
 #![allow(clippy::needless_range_loop)]
 
+pub mod backend;
 pub mod cmaes;
 pub mod dynamics;
 pub mod error;
 pub mod model;
+pub mod policy;
+pub mod run;
 pub mod sim;
 pub mod spatial;
+pub mod task;
 
 pub use dynamics::{Control, Data, SimConfig, State, step, step_batch};
 pub use error::{ModelError, SimError};

@@ -7,11 +7,18 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 
-use cli::{Cli, Command, ModelArgs, PrecisionArg, ScenarioArg, SimulateArgs};
+use cli::{
+    BackendArg, Cli, Command, ExportArgs, FormatArg, ModelArgs, OptimizeArgs, PrecisionArg,
+    ReplayArgs, ScenarioArg, SimulateArgs,
+};
+use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::dynamics::ContactParams;
 use hyq_gpu::model::urdf::load_from_file;
+use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions, RunError};
 use hyq_gpu::sim::{Scenario, initial_state, simulate_pd};
 use hyq_gpu::spatial::Scalar;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::{BUILTIN, Task};
 use hyq_gpu::{Model, SimConfig};
 
 /// An error caused by the user's input (exit code 2), as opposed to a failure while running (1).
@@ -60,6 +67,10 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Model(args) => cmd_model(args),
         Command::Simulate(args) => cmd_simulate(args),
+        Command::Optimize(args) => cmd_optimize(args),
+        Command::Replay(args) => cmd_replay(args),
+        Command::Export(args) => cmd_export(args),
+        Command::Tasks => cmd_tasks(),
     }
 }
 
@@ -255,5 +266,314 @@ fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
             last.time
         );
     }
+    Ok(())
+}
+
+/// Task and run-directory errors caused by the user's input get exit code 2.
+fn classify_run_error(e: RunError) -> anyhow::Error {
+    match e {
+        RunError::Exists(_)
+        | RunError::NotARun { .. }
+        | RunError::Corrupt { .. }
+        | RunError::Finished(..)
+        | RunError::Task(_) => bad_input(e),
+        other => other.into(),
+    }
+}
+
+fn cmd_tasks() -> Result<()> {
+    for (name, text) in BUILTIN {
+        let t = Task::from_toml(text, name).map_err(bad_input)?;
+        println!("{name:<14} {}", t.description);
+        println!(
+            "{:<14} population {}, sigma0 {}, budget {} rollouts, {} parameters ({:?} map)",
+            "",
+            t.search.population,
+            t.search.sigma0,
+            t.search.max_evals,
+            t.policy.kernels
+                * if t.policy.map == hyq_gpu::policy::MapKind::Independent {
+                    12
+                } else {
+                    6
+                },
+            t.policy.map
+        );
+    }
+    println!(
+        "\nA task file (TOML) with the same fields can be passed to --task; `hyq-gpu optimize` stores the resolved task in its run directory as task.toml."
+    );
+    Ok(())
+}
+
+fn make_backend(arg: BackendArg, threads: usize) -> Result<Box<dyn Backend>> {
+    let be = CpuBackend::new(threads)?;
+    if arg == BackendArg::Auto {
+        eprintln!(
+            "backend: auto -> {} (this release has the CPU backend only)",
+            be.name()
+        );
+    }
+    Ok(Box::new(be))
+}
+
+/// Progress: a bar on a terminal, otherwise a plain line at most every second.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    last_line: std::time::Instant,
+    start_rollouts: usize,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    fn new(total: usize, plain: bool, done: usize) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!plain && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(total as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30.cyan/blue} {pos}/{len} rollouts  {msg}  ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            b.set_position(done as u64);
+            b
+        });
+        Self {
+            bar,
+            last_line: std::time::Instant::now() - std::time::Duration::from_secs(10),
+            start_rollouts: done,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) {
+        let rate = (row.rollouts - self.start_rollouts) as f64
+            / self.start.elapsed().as_secs_f64().max(1e-9);
+        let msg = format!(
+            "gen {} best {:.3} median {:.3} sigma {:.4} {:.0} rollouts/s{}",
+            row.generation,
+            row.best_so_far,
+            row.median,
+            row.sigma,
+            rate,
+            match ck.first_success_rollouts {
+                Some(n) => format!(" goal reached at {n}"),
+                None => String::new(),
+            }
+        );
+        match &self.bar {
+            Some(b) => {
+                b.set_position(row.rollouts as u64);
+                b.set_message(msg);
+            }
+            None => {
+                if self.last_line.elapsed().as_secs_f64() >= 1.0 || ck.stop_reason.is_some() {
+                    eprintln!("rollouts {}/{}: {msg}", row.rollouts, ck.max_evals);
+                    self.last_line = std::time::Instant::now();
+                }
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+fn print_outcome(outcome: &run::RunOutcome) {
+    let ck = &outcome.checkpoint;
+    println!(
+        "\nstopped: {}",
+        ck.stop_reason.as_deref().unwrap_or("interrupted")
+    );
+    let last = ck.rows.last();
+    println!(
+        "{} rollouts, {} generations, {:.1} s",
+        last.map_or(0, |r| r.rollouts),
+        last.map_or(0, |r| r.generation),
+        ck.wall_seconds
+    );
+    match ck.first_success_rollouts {
+        Some(n) => println!(
+            "goal first reached after {n} rollouts ({:.1} s)",
+            ck.first_success_seconds.unwrap_or(0.0)
+        ),
+        None => println!("goal not reached"),
+    }
+    if let Some(c) = &ck.chosen {
+        println!(
+            "kept candidate: cost {:.4} (rollout {})",
+            c.cost, c.rollouts
+        );
+    }
+    if let Some(r) = &outcome.report {
+        println!("{r}");
+    }
+    println!("run directory: {}", outcome.dir.display());
+}
+
+fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
+    let mut backend = make_backend(args.backend, args.threads)?;
+    if let Some(dir) = &args.resume {
+        let ck: Checkpoint = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("checkpoint.json")).map_err(|_| {
+                classify_run_error(RunError::NotARun {
+                    dir: dir.clone(),
+                    what: "checkpoint.json",
+                })
+            })?,
+        )
+        .map_err(|e| {
+            bad_input(anyhow::anyhow!(
+                "{}: {e}",
+                dir.join("checkpoint.json").display()
+            ))
+        })?;
+        let done = ck.rows.last().map_or(0, |r| r.rollouts);
+        let mut progress = Progress::new(ck.max_evals, args.no_progress_bar, done);
+        eprintln!("resuming {} at {} rollouts", dir.display(), done);
+        let outcome = run::resume(dir, backend.as_mut(), &mut |row, ck| {
+            progress.update(row, ck)
+        })
+        .map_err(classify_run_error)?;
+        progress.finish();
+        print_outcome(&outcome);
+        return Ok(());
+    }
+    let mut task = Task::load(&args.task).map_err(bad_input)?;
+    if let Some(p) = args.pop {
+        if p < 2 {
+            return Err(bad_input(anyhow::anyhow!(
+                "--pop must be at least 2, got {p}"
+            )));
+        }
+        task.search.population = p;
+    }
+    if let Some(s) = args.sigma0 {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(bad_input(anyhow::anyhow!(
+                "--sigma0 must be a positive finite number, got {s}"
+            )));
+        }
+        task.search.sigma0 = s;
+    }
+    if let Some(m) = args.max_evals {
+        if m < 1 {
+            return Err(bad_input(anyhow::anyhow!("--max-evals must be at least 1")));
+        }
+        task.search.max_evals = m;
+    }
+    task.validate().map_err(bad_input)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
+    let problem_check = Problem::new(&task).map_err(bad_input)?;
+    eprintln!(
+        "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
+        task.name,
+        problem_check.nparams(),
+        task.search.population,
+        task.search.sigma0,
+        task.search.max_evals,
+        backend.name(),
+        out.display()
+    );
+    drop(problem_check);
+    let opts = OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: args.seed,
+        force: args.force,
+        stop_on_success: !args.keep_going,
+        active_cma: true,
+    };
+    let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
+    let outcome = run::optimize(&opts, backend.as_mut(), &mut |row, ck| {
+        progress.update(row, ck)
+    })
+    .map_err(classify_run_error)?;
+    progress.finish();
+    print_outcome(&outcome);
+    Ok(())
+}
+
+fn cmd_replay(args: ReplayArgs) -> Result<()> {
+    let task = run::load_run_task(&args.dir).map_err(classify_run_error)?;
+    let best = run::load_best(&args.dir).map_err(classify_run_error)?;
+    let seconds = args.balance.or(task.success.balance_seconds).unwrap_or(2.0);
+    if !(seconds.is_finite() && seconds >= 0.0) {
+        return Err(bad_input(anyhow::anyhow!(
+            "--balance must be a finite number >= 0, got {seconds}"
+        )));
+    }
+    let problem = Problem::new(&task).map_err(bad_input)?;
+    if best.params.len() != problem.nparams() {
+        return Err(bad_input(anyhow::anyhow!(
+            "best.json has {} parameters but the task needs {}",
+            best.params.len(),
+            problem.nparams()
+        )));
+    }
+    let replay = run::replay_params(&problem, &best.params, seconds);
+    let out = args.out.unwrap_or_else(|| args.dir.join("replay.csv"));
+    replay
+        .trajectory
+        .write_csv(&out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    let s = &replay.summary;
+    println!(
+        "task {} (cost {:.4}, kept at rollout {})",
+        task.name, s.cost, best.rollouts
+    );
+    println!(
+        "at T = {:.2} s: trunk ({:.3}, {:.3}, {:.3}) m, roll/pitch/yaw ({:.2}, {:.2}, {:.2}) deg, |v| {:.3} m/s, |omega| {:.3} rad/s, peak torque {:.0}% of the limit",
+        problem.policy.horizon,
+        s.final_position[0],
+        s.final_position[1],
+        s.final_position[2],
+        s.final_rpy[0].to_degrees(),
+        s.final_rpy[1].to_degrees(),
+        s.final_rpy[2].to_degrees(),
+        s.final_linear_velocity
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt(),
+        s.final_angular_velocity
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt(),
+        s.peak_torque_ratio * 100.0
+    );
+    if let Some(b) = &replay.balance {
+        println!(
+            "balancing controller for {:.1} s: max |roll| {:.2} deg, max |pitch| {:.2} deg",
+            b.seconds, b.max_roll_deg, b.max_pitch_deg
+        );
+    }
+    println!("{}", replay.report);
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn cmd_export(args: ExportArgs) -> Result<()> {
+    if !(args.rate.is_finite() && args.rate > 0.0) {
+        return Err(bad_input(anyhow::anyhow!(
+            "--rate must be a positive number of Hz, got {}",
+            args.rate
+        )));
+    }
+    let format = match args.format {
+        FormatArg::Csv => run::export::Format::Csv,
+        FormatArg::Json => run::export::Format::Json,
+    };
+    let path =
+        run::export::export(&args.dir, args.rate, format, args.out).map_err(classify_run_error)?;
+    println!("wrote {}", path.display());
     Ok(())
 }

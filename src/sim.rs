@@ -81,7 +81,7 @@ pub fn initial_state<T: Scalar>(
         Scenario::Stand => (Quat::identity(), 0.0),
         Scenario::Drop { height } => (Quat::identity(), height),
         Scenario::Side => (
-            Quat::from_rpy(T::of(std::f64::consts::FRAC_PI_2), T::zero(), T::zero()),
+            Quat::from_rpy(T::of(-std::f64::consts::FRAC_PI_2), T::zero(), T::zero()),
             0.01,
         ),
     };
@@ -106,12 +106,42 @@ pub struct Sample {
     pub normal_force: f64,
     /// Deepest penetration of any sphere, m.
     pub max_penetration: f64,
+    /// PD targets of the joints (empty where the run has none to record). `[nq]`
+    pub q_target: Vec<f64>,
+    /// Contact force on each foot sphere, world frame, N. `[nfeet]`
+    pub foot_forces: Vec<[f64; 3]>,
 }
 
 impl Sample {
     pub fn record<T: Scalar>(state: &State<T>, data: &Data<T>) -> Self {
+        Self::record_with(state, data, &[], &[], 1)
+    }
+
+    /// Records the PD targets and the contact forces on the given foot spheres too (`ngeom`
+    /// terrain geometries per sphere).
+    pub fn record_with<T: Scalar>(
+        state: &State<T>,
+        data: &Data<T>,
+        q_target: &[T],
+        feet: &[usize],
+        ngeom: usize,
+    ) -> Self {
         let f = |v: &[T]| v.iter().map(|x| x.as_f64()).collect();
+        // Sum over the (sphere, geometry) slots of sphere s.
+        let per_sphere = |s: usize| -> [f64; 3] {
+            let mut acc = [0.0; 3];
+            for g in 0..ngeom {
+                if let Some(c) = data.contact_force.get(s * ngeom + g) {
+                    acc[0] += c.x.as_f64();
+                    acc[1] += c.y.as_f64();
+                    acc[2] += c.z.as_f64();
+                }
+            }
+            acc
+        };
         Self {
+            q_target: f(q_target),
+            foot_forces: feet.iter().map(|&s| per_sphere(s)).collect(),
             time: state.time,
             base_pos: state.base_pos.to_f64(),
             base_rpy: state.base_rpy().to_f64(),
@@ -131,6 +161,8 @@ impl Sample {
 #[derive(Clone, Debug, Default)]
 pub struct Trajectory {
     pub joint_names: Vec<String>,
+    /// Names of the feet whose contact forces the samples carry.
+    pub foot_names: Vec<String>,
     pub samples: Vec<Sample>,
     /// Whether the simulation stayed finite to the end.
     pub finite: bool,
@@ -163,6 +195,7 @@ pub fn simulate_with<T: Scalar>(
     let steps = (duration / cfg.dt.as_f64()).round() as usize;
     let mut traj = Trajectory {
         joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+        foot_names: vec![],
         samples: Vec::with_capacity(steps + 1),
         finite: true,
     };
@@ -202,6 +235,24 @@ impl Trajectory {
             }
             header.push("contact_normal_force".into());
             header.push("max_penetration".into());
+            let first = self.samples.first();
+            let has_targets = first.is_some_and(|s| !s.q_target.is_empty());
+            if has_targets {
+                for n in &self.joint_names {
+                    header.push(format!("target_{n}"));
+                }
+            }
+            let nfeet = first.map_or(0, |s| s.foot_forces.len());
+            for k in 0..nfeet {
+                let name = self
+                    .foot_names
+                    .get(k)
+                    .cloned()
+                    .unwrap_or(format!("foot{k}"));
+                for axis in ["x", "y", "z"] {
+                    header.push(format!("force_{name}_{axis}"));
+                }
+            }
             writeln!(w, "{}", header.join(","))?;
             for s in &self.samples {
                 let mut row: Vec<String> = vec![format!("{:.4}", s.time)];
@@ -212,6 +263,12 @@ impl Trajectory {
                 }
                 row.push(format!("{:.3}", s.normal_force));
                 row.push(format!("{:.6}", s.max_penetration));
+                if has_targets {
+                    row.extend(s.q_target.iter().map(|v| format!("{v:.6}")));
+                }
+                for f in &s.foot_forces {
+                    row.extend(f.iter().map(|v| format!("{v:.3}")));
+                }
                 writeln!(w, "{}", row.join(","))?;
             }
             w.flush()?;

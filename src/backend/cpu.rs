@@ -1,0 +1,45 @@
+//! The CPU backend: one rollout per candidate, candidates spread over every core with rayon.
+//! Each rollout is sequential and independent, so results do not depend on the thread count.
+
+use rayon::prelude::*;
+
+use crate::backend::{Backend, BackendError};
+use crate::task::problem::Problem;
+use crate::task::rollout::{RolloutSummary, rollout};
+
+pub struct CpuBackend {
+    pool: rayon::ThreadPool,
+}
+
+impl CpuBackend {
+    /// `threads = 0` uses every core.
+    pub fn new(threads: usize) -> Result<Self, BackendError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| BackendError::Threads {
+                threads,
+                message: e.to_string(),
+            })?;
+        Ok(Self { pool })
+    }
+}
+
+impl Backend for CpuBackend {
+    fn name(&self) -> String {
+        format!("cpu ({} threads)", self.pool.current_num_threads())
+    }
+
+    fn evaluate(
+        &mut self,
+        problem: &Problem,
+        candidates: &[Vec<f64>],
+    ) -> Result<Vec<RolloutSummary>, BackendError> {
+        Ok(self.pool.install(|| {
+            candidates
+                .par_iter()
+                .map(|params| rollout(problem, params, None).0)
+                .collect()
+        }))
+    }
+}

@@ -1,0 +1,132 @@
+//! Joint position and torque references of a run's best motion, for a robot's controller.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::run::{RunError, load_best, load_run_task, replay_params, write_atomic};
+use crate::task::problem::Problem;
+
+/// Output format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+#[derive(Serialize)]
+struct JsonExport<'a> {
+    task: &'a str,
+    rate_hz: f64,
+    horizon_s: f64,
+    joints: &'a [String],
+    kp: f64,
+    kd: f64,
+    time: Vec<f64>,
+    /// `[sample][joint]`, rad
+    position: Vec<Vec<f64>>,
+    /// `[sample][joint]`, N m
+    torque: Vec<Vec<f64>>,
+}
+
+/// The references: times, positions `f_j(t)` from the kernel policy, and the torques the
+/// simulated actuators delivered (linearly interpolated between control steps).
+pub struct References {
+    pub time: Vec<f64>,
+    pub position: Vec<Vec<f64>>,
+    pub torque: Vec<Vec<f64>>,
+}
+
+/// Samples the best policy of `dir` at `rate` Hz over its horizon.
+pub fn references(dir: &Path, rate: f64) -> Result<(References, crate::run::BestFile), RunError> {
+    let task = load_run_task(dir)?;
+    let best = load_best(dir)?;
+    let problem = Problem::new(&task)?;
+    let replay = replay_params(&problem, &best.params, 0.0);
+    // Policy samples: the prelude's samples come first in the trajectory.
+    let offset = problem.prelude.samples.len();
+    let policy_samples = &replay.trajectory.samples[offset..];
+    let dt = problem.cfg.dt as f64;
+    let horizon = problem.policy.horizon;
+    let n = (horizon * rate).floor() as usize + 1;
+    let mut out = References {
+        time: Vec::with_capacity(n),
+        position: Vec::with_capacity(n),
+        torque: Vec::with_capacity(n),
+    };
+    let nq = best.joint_names.len();
+    for k in 0..n {
+        let t = k as f64 / rate;
+        out.time.push(t);
+        out.position.push(
+            best.joint_weights
+                .iter()
+                .map(|w| problem.policy.eval(w, t))
+                .collect(),
+        );
+        // Sample i of the policy holds the torque applied during step i (time i dt .. (i+1) dt).
+        let x = (t / dt).min((policy_samples.len() - 1) as f64);
+        let i = x.floor() as usize;
+        let f = x - i as f64;
+        let j = (i + 1).min(policy_samples.len() - 1);
+        out.torque.push(
+            (0..nq)
+                .map(|q| policy_samples[i].tau[q] * (1.0 - f) + policy_samples[j].tau[q] * f)
+                .collect(),
+        );
+    }
+    Ok((out, best))
+}
+
+/// Writes the references to `out` (default `DIR/references.csv` or `.json`); returns the path.
+pub fn export(
+    dir: &Path,
+    rate: f64,
+    format: Format,
+    out: Option<PathBuf>,
+) -> Result<PathBuf, RunError> {
+    let (r, best) = references(dir, rate)?;
+    let path = out.unwrap_or_else(|| {
+        dir.join(match format {
+            Format::Csv => "references.csv",
+            Format::Json => "references.json",
+        })
+    });
+    let text = match format {
+        Format::Csv => {
+            let mut s = String::from("time");
+            for n in &best.joint_names {
+                s += &format!(",q_ref_{n}");
+            }
+            for n in &best.joint_names {
+                s += &format!(",tau_ref_{n}");
+            }
+            s.push('\n');
+            for k in 0..r.time.len() {
+                s += &format!("{:.6}", r.time[k]);
+                for v in &r.position[k] {
+                    s += &format!(",{v:.6}");
+                }
+                for v in &r.torque[k] {
+                    s += &format!(",{v:.4}");
+                }
+                s.push('\n');
+            }
+            s
+        }
+        Format::Json => serde_json::to_string_pretty(&JsonExport {
+            task: &best.task,
+            rate_hz: rate,
+            horizon_s: best.policy.horizon,
+            joints: &best.joint_names,
+            kp: best.kp,
+            kd: best.kd,
+            time: r.time,
+            position: r.position,
+            torque: r.torque,
+        })
+        .unwrap(),
+    };
+    write_atomic(&path, text.as_bytes())?;
+    Ok(path)
+}

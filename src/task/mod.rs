@@ -1,0 +1,372 @@
+//! Tasks as data: a TOML file names the model, the scenario (initial pose, phases before the
+//! policy, terrain), the policy layout and map, the cost weights and goal, the success thresholds
+//! and the search settings. Built-in tasks live in `src/task/builtin/*.toml`.
+
+pub mod problem;
+pub mod rollout;
+pub mod success;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::policy::MapKind;
+
+/// Errors from reading a task.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    #[error(
+        "unknown task '{0}'; `hyq-gpu tasks` lists the built-in tasks, or pass a task file's path"
+    )]
+    Unknown(String),
+    #[error("cannot read task file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("task file {path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("task '{task}': {message}")]
+    Invalid { task: String, message: String },
+}
+
+/// Base height at the start: `"stand"` puts the lowest collision sphere on the ground.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Height {
+    Metres(f64),
+    Keyword(String),
+}
+
+/// Initial joint angles: `"nominal"` or a table of joint name to angle (rad); joints left out of
+/// the table take the nominal pose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Pose {
+    Keyword(String),
+    Joints(BTreeMap<String, f64>),
+}
+
+/// A static box in the terrain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Centre in the world, m.
+    pub center: [f64; 3],
+    /// Full side lengths, m.
+    pub size: [f64; 3],
+}
+
+/// A phase before the policy: PD towards the initial pose. Simulated once per run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase {
+    pub name: String,
+    /// s
+    pub duration: f64,
+    /// N m/rad
+    pub kp: f64,
+    /// N m s/rad
+    pub kd: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    pub pose: Pose,
+    pub height: Height,
+    /// Initial roll, pitch, yaw of the trunk in degrees.
+    #[serde(default)]
+    pub rpy_deg: [f64; 3],
+    #[serde(default)]
+    pub boxes: Vec<BoxSpec>,
+    #[serde(default)]
+    pub phases: Vec<Phase>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicySpec {
+    pub kernels: usize,
+    /// Kernel width, s.
+    pub sigma: f64,
+    /// Horizon T, s.
+    pub horizon: f64,
+    pub map: MapKind,
+    pub kp: f64,
+    pub kd: f64,
+}
+
+/// Desired final trunk state. Angles in degrees, height in m.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    #[serde(default)]
+    pub roll_deg: f64,
+    #[serde(default)]
+    pub pitch_deg: f64,
+    #[serde(default)]
+    pub yaw_deg: f64,
+    pub height: f64,
+}
+
+/// Cost weights (paper eq. 3 and our shaping terms); every term defaults to 0.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CostSpec {
+    /// x mean over the policy of sum_j |tau_j| (N m).
+    pub effort: f64,
+    /// x mean over the policy of sum_j max(0, |demanded tau_j| / limit_j - 1).
+    pub torque_excess: f64,
+    /// x seconds spent beyond a joint limit, summed over joints.
+    pub limit_violation: f64,
+    /// x (roll_T - roll*)^2 (rad^2).
+    pub roll: f64,
+    /// x (pitch_T - pitch*)^2.
+    pub pitch: f64,
+    /// x (yaw_T - yaw*)^2.
+    pub yaw: f64,
+    /// x max(0, z* - z_T)^2 (m^2).
+    pub height_below: f64,
+    /// x (z_T - z*)^2.
+    pub height: f64,
+    /// x |v_T|^2 (trunk linear velocity, m^2/s^2).
+    pub linear_velocity: f64,
+    /// x |omega_T|^2 (trunk angular velocity).
+    pub angular_velocity: f64,
+    /// x sum over feet of (foot height above the terrain at T)^2.
+    pub feet_height: f64,
+    /// x number of the success spec's `feet_on_ground` that do not touch at T.
+    pub feet_off_ground: f64,
+    /// x number of other collision spheres touching at T (a knee, a shin, the trunk).
+    pub other_contacts: f64,
+    /// x seconds with a trunk sphere touching during the policy.
+    pub trunk_contact: f64,
+}
+
+/// What counts as success (all optional).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessSpec {
+    pub roll_tolerance_deg: Option<f64>,
+    pub pitch_tolerance_deg: Option<f64>,
+    pub height_min: Option<f64>,
+    pub height_tolerance: Option<f64>,
+    pub max_linear_velocity: Option<f64>,
+    pub max_angular_velocity: Option<f64>,
+    /// Links whose foot spheres must touch at T.
+    pub feet_on_ground: Vec<String>,
+    /// Whether nothing but `feet_on_ground` may touch at T.
+    pub only_feet_touch: bool,
+    /// Whether the trunk must not touch during the policy.
+    pub no_trunk_contact: bool,
+    /// After T, seconds under the balancing controller, and the tilt it must stay within.
+    pub balance_seconds: Option<f64>,
+    pub balance_tilt_deg: Option<f64>,
+}
+
+/// The balancing controller that takes over after the policy: PD holding the final measured
+/// joint angles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BalanceSpec {
+    pub kp: f64,
+    pub kd: f64,
+}
+
+impl Default for BalanceSpec {
+    fn default() -> Self {
+        Self {
+            kp: 600.0,
+            kd: 20.0,
+        }
+    }
+}
+
+/// CMA-ES settings of the task (each overridable on the command line).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    pub sigma0: f64,
+    pub population: usize,
+    pub max_evals: usize,
+    #[serde(default)]
+    pub target_cost: Option<f64>,
+}
+
+/// A task file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    pub name: String,
+    pub description: String,
+    /// `"hyq2max"` (embedded) or a URDF path (relative to the task file).
+    pub model: String,
+    pub scenario: ScenarioSpec,
+    pub policy: PolicySpec,
+    pub goal: GoalSpec,
+    pub cost: CostSpec,
+    #[serde(default)]
+    pub success: SuccessSpec,
+    #[serde(default)]
+    pub balance: BalanceSpec,
+    pub search: SearchSpec,
+    /// Directory the task file was read from (for relative model paths).
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+/// The built-in tasks: (name, TOML text).
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("rear", include_str!("builtin/rear.toml")),
+    ("recover", include_str!("builtin/recover.toml")),
+    ("recover-side", include_str!("builtin/recover-side.toml")),
+];
+
+impl Task {
+    /// Parses a task from TOML; errors name the field and line.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, TaskError> {
+        let task: Task = toml::from_str(text).map_err(|e| TaskError::Parse {
+            path: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        task.validate()?;
+        Ok(task)
+    }
+
+    /// A built-in task by name, or a task file by path.
+    pub fn load(name_or_path: &str) -> Result<Self, TaskError> {
+        if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return Self::from_toml(text, &format!("built-in task '{name_or_path}'"));
+        }
+        let path = Path::new(name_or_path);
+        if !path.exists() {
+            return Err(TaskError::Unknown(name_or_path.to_string()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut task = Self::from_toml(&text, &path.display().to_string())?;
+        task.base_dir = path.parent().map(|p| p.to_path_buf());
+        Ok(task)
+    }
+
+    /// The task as TOML (what a run directory stores).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a task serialises")
+    }
+
+    fn invalid(&self, message: impl Into<String>) -> TaskError {
+        TaskError::Invalid {
+            task: self.name.clone(),
+            message: message.into(),
+        }
+    }
+
+    /// Checks values that TOML's types cannot: finite, positive where needed.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        let finite = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a finite number, got {v}")))
+            }
+        };
+        let positive = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a positive number, got {v}")))
+            }
+        };
+        let non_negative = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a number >= 0, got {v}")))
+            }
+        };
+        if self.policy.kernels < 1 {
+            return Err(self.invalid("policy.kernels must be at least 1"));
+        }
+        positive("policy.sigma", self.policy.sigma)?;
+        positive("policy.horizon", self.policy.horizon)?;
+        non_negative("policy.kp", self.policy.kp)?;
+        non_negative("policy.kd", self.policy.kd)?;
+        non_negative("balance.kp", self.balance.kp)?;
+        non_negative("balance.kd", self.balance.kd)?;
+        positive("search.sigma0", self.search.sigma0)?;
+        if self.search.population < 2 {
+            return Err(self.invalid("search.population must be at least 2"));
+        }
+        if self.search.max_evals < 1 {
+            return Err(self.invalid("search.max_evals must be at least 1"));
+        }
+        for (i, p) in self.scenario.phases.iter().enumerate() {
+            non_negative(&format!("scenario.phases[{i}].duration"), p.duration)?;
+            non_negative(&format!("scenario.phases[{i}].kp"), p.kp)?;
+            non_negative(&format!("scenario.phases[{i}].kd"), p.kd)?;
+        }
+        for (i, b) in self.scenario.boxes.iter().enumerate() {
+            for k in 0..3 {
+                finite(&format!("scenario.boxes[{i}].center"), b.center[k])?;
+                positive(&format!("scenario.boxes[{i}].size"), b.size[k])?;
+            }
+        }
+        for v in self.scenario.rpy_deg {
+            finite("scenario.rpy_deg", v)?;
+        }
+        match &self.scenario.height {
+            Height::Metres(h) => finite("scenario.height", *h)?,
+            Height::Keyword(k) if k == "stand" => {}
+            Height::Keyword(k) => {
+                return Err(self.invalid(format!(
+                    "scenario.height must be \"stand\" or a number of metres, got \"{k}\""
+                )));
+            }
+        }
+        match &self.scenario.pose {
+            Pose::Keyword(k) if k == "nominal" => {}
+            Pose::Keyword(k) => {
+                return Err(self.invalid(format!(
+                    "scenario.pose must be \"nominal\" or a table of joint angles, got \"{k}\""
+                )));
+            }
+            Pose::Joints(j) => {
+                for (name, v) in j {
+                    finite(&format!("scenario.pose.{name}"), *v)?;
+                }
+            }
+        }
+        for (what, v) in [
+            ("goal.roll_deg", self.goal.roll_deg),
+            ("goal.pitch_deg", self.goal.pitch_deg),
+            ("goal.yaw_deg", self.goal.yaw_deg),
+            ("goal.height", self.goal.height),
+        ] {
+            finite(what, v)?;
+        }
+        let c = &self.cost;
+        for (what, v) in [
+            ("cost.effort", c.effort),
+            ("cost.torque_excess", c.torque_excess),
+            ("cost.limit_violation", c.limit_violation),
+            ("cost.roll", c.roll),
+            ("cost.pitch", c.pitch),
+            ("cost.yaw", c.yaw),
+            ("cost.height_below", c.height_below),
+            ("cost.height", c.height),
+            ("cost.linear_velocity", c.linear_velocity),
+            ("cost.angular_velocity", c.angular_velocity),
+            ("cost.feet_height", c.feet_height),
+            ("cost.feet_off_ground", c.feet_off_ground),
+            ("cost.other_contacts", c.other_contacts),
+            ("cost.trunk_contact", c.trunk_contact),
+        ] {
+            non_negative(what, v)?;
+        }
+        Ok(())
+    }
+}

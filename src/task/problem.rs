@@ -1,0 +1,190 @@
+//! A task compiled for evaluation: the model in f32, the terrain, the state where the policy starts
+//! (the phases before it simulated once per run), the policy's basis table and parameter map.
+
+use crate::dynamics::kinematics::fwd_position;
+use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step};
+use crate::model::Model;
+use crate::model::urdf::load_from_file;
+use crate::policy::{KernelPolicy, ParamMap};
+use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
+use crate::spatial::{Quat, Vec3};
+use crate::task::{Height, Pose, Task, TaskError};
+
+/// Everything a backend needs to evaluate candidates of one task.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    pub task: Task,
+    pub model: Model<f32>,
+    pub cfg: SimConfig<f32>,
+    /// The pose the scenario holds before the policy (and that the initial weights hold).
+    pub initial_pose: Vec<f64>,
+    /// State at the start of the policy.
+    pub start: State<f32>,
+    /// What happened before the policy (the settle or fall phases), one sample per step.
+    pub prelude: Trajectory,
+    pub policy: KernelPolicy,
+    pub map: ParamMap,
+    /// Normalised kernel basis at every control step of the policy, `[steps][M]`.
+    pub basis: Vec<f32>,
+    /// Control steps in the policy.
+    pub steps: usize,
+    /// Indices of the foot spheres named by the success spec's `feet_on_ground`.
+    pub goal_feet: Vec<usize>,
+    /// Indices of the trunk's (floating base's) spheres.
+    pub trunk_spheres: Vec<usize>,
+}
+
+fn invalid(task: &Task, message: String) -> TaskError {
+    TaskError::Invalid {
+        task: task.name.clone(),
+        message,
+    }
+}
+
+impl Problem {
+    /// Loads the task's model and simulates its phases.
+    pub fn new(task: &Task) -> Result<Self, TaskError> {
+        let model64 = if task.model == "hyq2max" {
+            Model::hyq2max()
+        } else {
+            let path = match &task.base_dir {
+                Some(dir) => dir.join(&task.model),
+                None => task.model.clone().into(),
+            };
+            load_from_file(&path).map_err(|e| invalid(task, format!("model: {e}")))?
+        };
+        let model: Model<f32> = model64.cast();
+        let cfg = SimConfig::<f32> {
+            terrain: Terrain {
+                ground: true,
+                boxes: task
+                    .scenario
+                    .boxes
+                    .iter()
+                    .map(|b| TerrainBox {
+                        center: Vec3::from_f64(b.center),
+                        half_extents: Vec3::from_f64([
+                            b.size[0] / 2.0,
+                            b.size[1] / 2.0,
+                            b.size[2] / 2.0,
+                        ]),
+                    })
+                    .collect(),
+            },
+            ..SimConfig::default()
+        };
+        // Initial pose: nominal, with the task's joint angles on top.
+        let mut pose = nominal_pose(&model);
+        if let Pose::Joints(joints) = &task.scenario.pose {
+            for (name, v) in joints {
+                let j = model.joint_index(name).ok_or_else(|| {
+                    invalid(task, format!("scenario.pose names unknown joint '{name}'"))
+                })?;
+                pose[j] = *v;
+            }
+        }
+        let mut state = State::new(&model, cfg.terrain.ngeom());
+        for (q, p) in state.q.iter_mut().zip(&pose) {
+            *q = *p as f32;
+        }
+        let [r, p, y] = task.scenario.rpy_deg.map(|d| (d as f32).to_radians());
+        state.base_quat = Quat::from_rpy(r, p, y);
+        let q32: Vec<f32> = pose.iter().map(|&v| v as f32).collect();
+        state.base_pos.z = match &task.scenario.height {
+            Height::Metres(h) => *h as f32,
+            _ => {
+                let low = lowest_sphere_point(&model, &q32, state.base_quat);
+                if low.is_finite() { -low } else { 1.0 }
+            }
+        };
+        // The phases before the policy, once.
+        let mut data = Data::new(&model, cfg.terrain.ngeom());
+        let mut prelude = Trajectory {
+            joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+            foot_names: vec![],
+            samples: vec![Sample::record(&state, &data)],
+            finite: true,
+        };
+        for phase in &task.scenario.phases {
+            let control = Control::pd(q32.clone(), phase.kp as f32, phase.kd as f32);
+            let n = (phase.duration / cfg.dt as f64).round() as usize;
+            for _ in 0..n {
+                if !step(&model, &cfg, &mut state, &control, &mut data) {
+                    return Err(invalid(
+                        task,
+                        format!("the simulation of phase '{}' became non-finite", phase.name),
+                    ));
+                }
+                prelude.samples.push(Sample::record(&state, &data));
+            }
+        }
+        let policy = KernelPolicy {
+            kernels: task.policy.kernels,
+            sigma: task.policy.sigma,
+            horizon: task.policy.horizon,
+        };
+        let steps = (policy.horizon / cfg.dt as f64).round() as usize;
+        let basis = policy.basis_table(cfg.dt as f64, steps);
+        let map = ParamMap::new(task.policy.map, &prelude.joint_names, policy.kernels);
+        let mut goal_feet = vec![];
+        for name in &task.success.feet_on_ground {
+            let s = model
+                .spheres
+                .iter()
+                .position(|s| &s.link == name)
+                .ok_or_else(|| {
+                    invalid(
+                        task,
+                        format!(
+                            "success.feet_on_ground names '{name}', which has no collision sphere"
+                        ),
+                    )
+                })?;
+            goal_feet.push(s);
+        }
+        let trunk_spheres = (0..model.spheres.len())
+            .filter(|&s| model.spheres[s].body == 0)
+            .collect();
+        Ok(Self {
+            task: task.clone(),
+            model,
+            cfg,
+            initial_pose: pose,
+            start: state,
+            prelude,
+            policy,
+            map,
+            basis,
+            steps,
+            goal_feet,
+            trunk_spheres,
+        })
+    }
+
+    /// Number of CMA-ES parameters.
+    pub fn nparams(&self) -> usize {
+        self.map.nparams()
+    }
+
+    /// The parameters that hold the initial pose (where CMA-ES starts).
+    pub fn initial_params(&self) -> Vec<f64> {
+        self.map.holding(&self.initial_pose)
+    }
+
+    /// Height of each sphere's lowest point above the terrain under it (ground or box top).
+    pub fn sphere_clearance(&self, state: &State<f32>, data: &mut Data<f32>) -> Vec<f32> {
+        fwd_position(&self.model, state, data);
+        self.model
+            .spheres
+            .iter()
+            .map(|s| {
+                let c = data.x_world_from_body[s.body].point(s.center);
+                let mut d = c.z;
+                for b in &self.cfg.terrain.boxes {
+                    d = d.min(crate::dynamics::contact::box_hit(b, c).distance);
+                }
+                d - s.radius
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,212 @@
+//! One candidate's rollout: the kernel policy drives PD targets for the horizon, the running and
+//! terminal costs are accumulated (f32, as the GPU computes them), and a summary comes back.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Control, Data, State, step};
+use crate::sim::{Sample, Trajectory};
+use crate::task::problem::Problem;
+
+/// Each cost term's contribution (already weighted).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CostTerms {
+    pub effort: f64,
+    pub torque_excess: f64,
+    pub limit_violation: f64,
+    pub roll: f64,
+    pub pitch: f64,
+    pub yaw: f64,
+    pub height_below: f64,
+    pub height: f64,
+    pub linear_velocity: f64,
+    pub angular_velocity: f64,
+    pub feet_height: f64,
+    pub feet_off_ground: f64,
+    pub other_contacts: f64,
+    pub trunk_contact: f64,
+}
+
+impl CostTerms {
+    pub fn total(&self) -> f64 {
+        self.effort
+            + self.torque_excess
+            + self.limit_violation
+            + self.roll
+            + self.pitch
+            + self.yaw
+            + self.height_below
+            + self.height
+            + self.linear_velocity
+            + self.angular_velocity
+            + self.feet_height
+            + self.feet_off_ground
+            + self.other_contacts
+            + self.trunk_contact
+    }
+}
+
+/// What a rollout reports besides its cost.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RolloutSummary {
+    /// Total cost (infinite if the rollout went non-finite).
+    pub cost: f64,
+    pub terms: CostTerms,
+    /// Trunk position at T, m.
+    pub final_position: [f64; 3],
+    /// Trunk roll, pitch, yaw at T, rad.
+    pub final_rpy: [f64; 3],
+    /// Trunk linear and angular velocity at T, world frame.
+    pub final_linear_velocity: [f64; 3],
+    pub final_angular_velocity: [f64; 3],
+    /// Largest |demanded torque| / limit over the rollout.
+    pub peak_torque_ratio: f64,
+    /// Seconds beyond a joint limit, summed over joints.
+    pub limit_violation_seconds: f64,
+    /// Seconds with the trunk touching.
+    pub trunk_contact_seconds: f64,
+    /// Whether each collision sphere touches at T.
+    pub touching: Vec<bool>,
+    /// Whether the rollout went non-finite.
+    pub non_finite: bool,
+}
+
+/// Wraps an angle difference into [-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let two_pi = 2.0 * std::f64::consts::PI;
+    a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
+}
+
+/// Simulates candidate `params` from the problem's start state. With `record`, every control step
+/// is appended to it (targets and foot forces included); the final state is returned too.
+pub fn rollout(
+    problem: &Problem,
+    params: &[f64],
+    mut record: Option<&mut Trajectory>,
+) -> (RolloutSummary, State<f32>) {
+    let model = &problem.model;
+    let cfg = &problem.cfg;
+    let nq = model.nq();
+    let m = problem.policy.kernels;
+    let ngeom = cfg.terrain.ngeom();
+    // Kernel weights per joint, f32, [nq][M].
+    let weights: Vec<f32> = problem
+        .map
+        .joint_weights(params)
+        .into_iter()
+        .flat_map(|w| w.into_iter().map(|v| v as f32))
+        .collect();
+    let limits: Vec<(f32, f32, f32)> = model
+        .joints
+        .iter()
+        .map(|j| (j.lower as f32, j.upper as f32, j.effort as f32))
+        .collect();
+    let t = &problem.task;
+    let mut state = problem.start.clone();
+    let mut data = Data::new(model, ngeom);
+    let mut control = Control::pd(vec![0.0f32; nq], t.policy.kp as f32, t.policy.kd as f32);
+    let feet = model.foot_spheres();
+    let (mut effort, mut excess, mut beyond, mut trunk_steps) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    let mut peak_ratio = 0.0f32;
+    let mut non_finite = false;
+    for k in 0..problem.steps {
+        // Policy: f_j(t_k) = sum_i w_ij basis_i(t_k).
+        let b = &problem.basis[k * m..(k + 1) * m];
+        for j in 0..nq {
+            let w = &weights[j * m..(j + 1) * m];
+            control.q_target[j] = w.iter().zip(b).map(|(w, b)| w * b).sum();
+        }
+        if !step(model, cfg, &mut state, &control, &mut data) {
+            non_finite = true;
+            break;
+        }
+        // Running cost.
+        for j in 0..nq {
+            let (lower, upper, limit) = limits[j];
+            effort += data.tau_actuator[j].abs();
+            let ratio = data.tau_demand[j].abs() / limit;
+            excess += (ratio - 1.0).max(0.0);
+            peak_ratio = peak_ratio.max(ratio);
+            if state.q[j] < lower || state.q[j] > upper {
+                beyond += 1.0;
+            }
+        }
+        if problem
+            .trunk_spheres
+            .iter()
+            .any(|&s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
+        {
+            trunk_steps += 1.0;
+        }
+        if let Some(traj) = record.as_deref_mut() {
+            traj.samples.push(Sample::record_with(
+                &state,
+                &data,
+                &control.q_target,
+                &feet,
+                ngeom,
+            ));
+        }
+    }
+    let dt = cfg.dt as f64;
+    let steps = problem.steps.max(1) as f64;
+    let rpy = state.base_rpy().to_f64();
+    let pos = state.base_pos.to_f64();
+    let v = state.base_linear_velocity_world().to_f64();
+    let w = state.base_angular_velocity_world().to_f64();
+    let touching: Vec<bool> = (0..model.spheres.len())
+        .map(|s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
+        .collect();
+    let c = &t.cost;
+    let g = &t.goal;
+    let sq = |a: [f64; 3]| a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+    let mut terms = CostTerms {
+        effort: c.effort * effort as f64 / steps,
+        torque_excess: c.torque_excess * excess as f64 / steps,
+        limit_violation: c.limit_violation * beyond as f64 * dt,
+        roll: c.roll * wrap(rpy[0] - g.roll_deg.to_radians()).powi(2),
+        pitch: c.pitch * wrap(rpy[1] - g.pitch_deg.to_radians()).powi(2),
+        yaw: c.yaw * wrap(rpy[2] - g.yaw_deg.to_radians()).powi(2),
+        height_below: c.height_below * (g.height - pos[2]).max(0.0).powi(2),
+        height: c.height * (pos[2] - g.height).powi(2),
+        linear_velocity: c.linear_velocity * sq(v),
+        angular_velocity: c.angular_velocity * sq(w),
+        feet_height: 0.0,
+        feet_off_ground: 0.0,
+        other_contacts: 0.0,
+        trunk_contact: c.trunk_contact * trunk_steps as f64 * dt,
+    };
+    if c.feet_height > 0.0 {
+        let clearance = problem.sphere_clearance(&state, &mut data);
+        terms.feet_height = c.feet_height
+            * problem
+                .goal_feet
+                .iter()
+                .map(|&s| (clearance[s].max(0.0) as f64).powi(2))
+                .sum::<f64>();
+    }
+    let off = problem.goal_feet.iter().filter(|&&s| !touching[s]).count();
+    terms.feet_off_ground = c.feet_off_ground * off as f64;
+    let others = (0..touching.len())
+        .filter(|s| touching[*s] && !problem.goal_feet.contains(s))
+        .count();
+    terms.other_contacts = c.other_contacts * others as f64;
+    let cost = if non_finite {
+        f64::INFINITY
+    } else {
+        terms.total()
+    };
+    let summary = RolloutSummary {
+        cost,
+        terms,
+        final_position: pos,
+        final_rpy: rpy,
+        final_linear_velocity: v,
+        final_angular_velocity: w,
+        peak_torque_ratio: peak_ratio as f64,
+        limit_violation_seconds: beyond as f64 * dt,
+        trunk_contact_seconds: trunk_steps as f64 * dt,
+        touching,
+        non_finite,
+    };
+    (summary, state)
+}

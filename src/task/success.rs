@@ -1,0 +1,265 @@
+//! Success metrics: the task's thresholds checked on a rollout's final state, and the balancing
+//! controller that takes over after the policy.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Control, Data, State, step};
+use crate::sim::{Sample, Trajectory};
+use crate::task::problem::Problem;
+use crate::task::rollout::RolloutSummary;
+
+/// One success check.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    pub name: String,
+    pub value: String,
+    pub requirement: String,
+    pub pass: bool,
+}
+
+/// All checks of a task on one rollout.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SuccessReport {
+    pub checks: Vec<Check>,
+    pub success: bool,
+}
+
+impl std::fmt::Display for SuccessReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for c in &self.checks {
+            writeln!(
+                f,
+                "  [{}] {:<28} {:>18}   (required: {})",
+                if c.pass { "ok" } else { "--" },
+                c.name,
+                c.value,
+                c.requirement
+            )?;
+        }
+        write!(
+            f,
+            "  => {}",
+            if self.success {
+                "SUCCESS"
+            } else {
+                "not reached"
+            }
+        )
+    }
+}
+
+/// How the robot fared under the balancing controller after the policy.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BalanceOutcome {
+    pub seconds: f64,
+    /// Largest |roll| and |pitch| during the hold, degrees.
+    pub max_roll_deg: f64,
+    pub max_pitch_deg: f64,
+    pub finite: bool,
+}
+
+/// Holds the final measured joint angles under the task's balancing PD for `seconds`.
+pub fn balance(
+    problem: &Problem,
+    from: &State<f32>,
+    seconds: f64,
+    mut record: Option<&mut Trajectory>,
+) -> BalanceOutcome {
+    let model = &problem.model;
+    let cfg = &problem.cfg;
+    let ngeom = cfg.terrain.ngeom();
+    let b = &problem.task.balance;
+    let control = Control::pd(from.q.clone(), b.kp as f32, b.kd as f32);
+    let mut state = from.clone();
+    let mut data = Data::new(model, ngeom);
+    let feet = model.foot_spheres();
+    let mut out = BalanceOutcome {
+        seconds,
+        finite: true,
+        ..Default::default()
+    };
+    let steps = (seconds / cfg.dt as f64).round() as usize;
+    for _ in 0..steps {
+        if !step(model, cfg, &mut state, &control, &mut data) {
+            out.finite = false;
+            break;
+        }
+        let rpy = state.base_rpy().to_f64();
+        out.max_roll_deg = out.max_roll_deg.max(rpy[0].to_degrees().abs());
+        out.max_pitch_deg = out.max_pitch_deg.max(rpy[1].to_degrees().abs());
+        if let Some(t) = record.as_deref_mut() {
+            t.samples.push(Sample::record_with(
+                &state,
+                &data,
+                &control.q_target,
+                &feet,
+                ngeom,
+            ));
+        }
+    }
+    out
+}
+
+/// Checks the task's thresholds at T (and after the balance hold, when given).
+pub fn judge(
+    problem: &Problem,
+    s: &RolloutSummary,
+    balance: Option<&BalanceOutcome>,
+) -> SuccessReport {
+    let spec = &problem.task.success;
+    let goal = &problem.task.goal;
+    let mut checks = vec![];
+    let mut add = |name: &str, value: String, requirement: String, pass: bool| {
+        checks.push(Check {
+            name: name.to_string(),
+            value,
+            requirement,
+            pass,
+        })
+    };
+    add(
+        "finite",
+        (!s.non_finite).to_string(),
+        "true".into(),
+        !s.non_finite,
+    );
+    let deg = |r: f64| r.to_degrees();
+    if let Some(tol) = spec.roll_tolerance_deg {
+        let e = deg(s.final_rpy[0]) - goal.roll_deg;
+        add(
+            "roll at T",
+            format!("{:.2} deg", deg(s.final_rpy[0])),
+            format!("{} +- {tol} deg", goal.roll_deg),
+            e.abs() <= tol,
+        );
+    }
+    if let Some(tol) = spec.pitch_tolerance_deg {
+        let e = deg(s.final_rpy[1]) - goal.pitch_deg;
+        add(
+            "pitch at T",
+            format!("{:.2} deg", deg(s.final_rpy[1])),
+            format!("{} +- {tol} deg", goal.pitch_deg),
+            e.abs() <= tol,
+        );
+    }
+    let z = s.final_position[2];
+    if let Some(min) = spec.height_min {
+        add(
+            "trunk height at T",
+            format!("{z:.3} m"),
+            format!(">= {min} m"),
+            z >= min,
+        );
+    }
+    if let Some(tol) = spec.height_tolerance {
+        add(
+            "trunk height at T",
+            format!("{z:.3} m"),
+            format!("{} +- {tol} m", goal.height),
+            (z - goal.height).abs() <= tol,
+        );
+    }
+    let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if let Some(max) = spec.max_linear_velocity {
+        let v = norm(s.final_linear_velocity);
+        add(
+            "|v| at T",
+            format!("{v:.3} m/s"),
+            format!("< {max} m/s"),
+            v < max,
+        );
+    }
+    if let Some(max) = spec.max_angular_velocity {
+        let w = norm(s.final_angular_velocity);
+        add(
+            "|omega| at T",
+            format!("{w:.3} rad/s"),
+            format!("< {max} rad/s"),
+            w < max,
+        );
+    }
+    if !problem.goal_feet.is_empty() {
+        let down = problem
+            .goal_feet
+            .iter()
+            .filter(|&&f| s.touching.get(f).copied().unwrap_or(false))
+            .count();
+        add(
+            "feet on the ground at T",
+            format!("{down} of {}", problem.goal_feet.len()),
+            spec.feet_on_ground.join(", "),
+            down == problem.goal_feet.len(),
+        );
+    }
+    if spec.only_feet_touch {
+        let others: Vec<String> = s
+            .touching
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| **t && !problem.goal_feet.contains(i))
+            .map(|(i, _)| problem.model.spheres[i].link.clone())
+            .collect();
+        add(
+            "nothing else touches at T",
+            if others.is_empty() {
+                "none".into()
+            } else {
+                others.join(", ")
+            },
+            "none".into(),
+            others.is_empty(),
+        );
+    }
+    if spec.no_trunk_contact {
+        add(
+            "trunk contact in the policy",
+            format!("{:.3} s", s.trunk_contact_seconds),
+            "0 s".into(),
+            s.trunk_contact_seconds == 0.0,
+        );
+    }
+    if let (Some(secs), Some(tilt)) = (spec.balance_seconds, spec.balance_tilt_deg) {
+        match balance {
+            Some(b) => {
+                let worst = b.max_roll_deg.max(b.max_pitch_deg);
+                add(
+                    &format!("upright for {secs} s after T"),
+                    format!("max tilt {worst:.2} deg"),
+                    format!("|roll|, |pitch| < {tilt} deg"),
+                    b.finite && worst < tilt,
+                );
+            }
+            None => add(
+                &format!("upright for {secs} s after T"),
+                "not run".into(),
+                format!("|roll|, |pitch| < {tilt} deg"),
+                false,
+            ),
+        }
+    }
+    let success = checks.iter().all(|c| c.pass);
+    SuccessReport { checks, success }
+}
+
+/// Judges a candidate completely: the checks at T and, if they pass and the task asks for it,
+/// the balance hold.
+pub fn judge_with_balance(
+    problem: &Problem,
+    summary: &RolloutSummary,
+    final_state: &State<f32>,
+) -> SuccessReport {
+    let first = judge(problem, summary, None);
+    let Some(secs) = problem.task.success.balance_seconds else {
+        return first;
+    };
+    let at_t_ok = first
+        .checks
+        .iter()
+        .filter(|c| !c.name.starts_with("upright"))
+        .all(|c| c.pass);
+    if !at_t_ok {
+        return first;
+    }
+    let b = balance(problem, final_state, secs, None);
+    judge(problem, summary, Some(&b))
+}
