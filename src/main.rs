@@ -347,7 +347,8 @@ impl Progress {
         }
     }
 
-    fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) {
+    /// Shows a generation; always asks the run to go on.
+    fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) -> bool {
         let rate = (row.rollouts - self.start_rollouts) as f64
             / self.start.elapsed().as_secs_f64().max(1e-9);
         let msg = format!(
@@ -374,6 +375,7 @@ impl Progress {
                 }
             }
         }
+        true
     }
 
     fn finish(&self) {

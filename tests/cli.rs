@@ -133,3 +133,142 @@ fn impossible_options_are_rejected_with_exit_code_2() {
         );
     }
 }
+
+#[test]
+fn tasks_lists_the_builtin_tasks() {
+    let out = stdout_of(hyq().arg("tasks"));
+    for t in ["rear", "recover", "recover-side"] {
+        assert!(out.contains(t), "{out}");
+    }
+}
+
+#[test]
+fn every_task_optimises_replays_and_exports_end_to_end() {
+    let d = tmpdir("pipeline");
+    for task in ["rear", "recover", "recover-side"] {
+        let run = d.join(task);
+        let out = stdout_of(
+            hyq()
+                .args(["optimize", "--task", task, "--pop", "6", "--max-evals", "18", "--no-progress-bar", "--out"])
+                .arg(&run),
+        );
+        assert!(out.contains("stopped: maxevals"), "{task}: {out}");
+        for f in ["task.toml", "run.json", "generations.csv", "checkpoint.json", "best.json", "best_trajectory.csv"] {
+            assert!(run.join(f).exists(), "{task}: {f} missing");
+        }
+        let gens = std::fs::read_to_string(run.join("generations.csv")).unwrap();
+        assert_eq!(gens.lines().count(), 4, "{task}: {gens}");
+        assert!(gens.starts_with("generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds"));
+        let traj = std::fs::read_to_string(run.join("best_trajectory.csv")).unwrap();
+        let header = traj.lines().next().unwrap();
+        for col in ["base_z", "pitch", "target_lf_kfe_joint", "q_lf_kfe_joint", "tau_rh_hfe_joint", "force_lf_foot_z"] {
+            assert!(header.split(',').any(|c| c == col), "{task}: no column {col}");
+        }
+        let out = stdout_of(hyq().arg("replay").arg(&run).args(["--balance", "0.5"]));
+        assert!(out.contains("at T = 3.00 s") && out.contains("=>"), "{task}: {out}");
+        assert!(run.join("replay.csv").exists());
+        for (fmt, file) in [("csv", "references.csv"), ("json", "references.json")] {
+            stdout_of(hyq().arg("export").arg(&run).args(["--rate", "500", "--format", fmt]));
+            let text = std::fs::read_to_string(run.join(file)).unwrap();
+            if fmt == "csv" {
+                // 3 s at 500 Hz: 1501 samples and a header.
+                assert_eq!(text.lines().count(), 1502, "{task}");
+                assert!(text.starts_with("time,q_ref_lf_haa_joint"));
+            } else {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                assert_eq!(v["position"].as_array().unwrap().len(), 1501);
+                assert_eq!(v["torque"][0].as_array().unwrap().len(), 12);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
+    let d = tmpdir("kill9");
+    let args = |dir: &std::path::Path| {
+        let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"));
+        c.args(["optimize", "--task", "rear", "--pop", "8", "--max-evals", "480", "--seed", "3", "--keep-going", "--no-progress-bar", "--out"])
+            .arg(dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        c
+    };
+    let straight = d.join("straight");
+    assert!(args(&straight).status().unwrap().success());
+    let killed = d.join("killed");
+    let mut child = args(&killed).spawn().unwrap();
+    // Wait for a few checkpoints, then kill -9.
+    let start = std::time::Instant::now();
+    loop {
+        let gens = std::fs::read_to_string(killed.join("generations.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if gens > 8 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let ck = std::fs::read_to_string(killed.join("checkpoint.json")).unwrap();
+    assert!(!ck.contains("\"stop_reason\":\"maxevals"), "the run finished before the kill");
+    stdout_of(hyq().arg("optimize").arg("--resume").arg(&killed).arg("--no-progress-bar"));
+    let best = |dir: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("best.json")).unwrap()).unwrap()
+    };
+    assert_eq!(best(&straight)["params"], best(&killed)["params"]);
+    assert_eq!(best(&straight)["cost"], best(&killed)["cost"]);
+}
+
+#[test]
+fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
+    let d = tmpdir("badopt");
+    // Unknown task.
+    let (code, err) = failure_of(hyq().args(["optimize", "--task", "moonwalk"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown task 'moonwalk'") && err.contains("hyq-gpu tasks"), "{err}");
+    // A task file with a misspelt field: the message names the field and the line.
+    let rear = hyq_gpu::task::BUILTIN.iter().find(|(n, _)| *n == "rear").unwrap().1;
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, rear.replace("kernels = 16", "kernals = 16")).unwrap();
+    let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
+    assert_eq!(code, 2);
+    assert!(err.contains("kernals") && err.contains("line"), "{err}");
+    // A missing field.
+    std::fs::write(&bad, rear.replace("horizon = 3.0\n", "")).unwrap();
+    let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
+    assert_eq!(code, 2);
+    assert!(err.contains("missing field `horizon`"), "{err}");
+    // A wrong type.
+    std::fs::write(&bad, rear.replace("kp = 600.0\nkd = 10.0\n\n[goal]", "kp = \"stiff\"\nkd = 10.0\n\n[goal]")).unwrap();
+    let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
+    assert_eq!(code, 2);
+    assert!(err.contains("line") && err.contains("kp"), "{err}");
+    // A non-finite value in the task file, and on the command line.
+    std::fs::write(&bad, rear.replace("sigma = 0.1", "sigma = nan")).unwrap();
+    let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
+    assert_eq!(code, 2);
+    assert!(err.contains("policy.sigma"), "{err}");
+    let (code, err) = failure_of(hyq().args(["optimize", "--sigma0", "inf"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("--sigma0"), "{err}");
+    // --pop below 2.
+    let (code, err) = failure_of(hyq().args(["optimize", "--pop", "1"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("--pop must be at least 2"), "{err}");
+    // An existing run directory is not overwritten without --force.
+    let run = d.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("best.json"), "precious").unwrap();
+    let (code, err) = failure_of(hyq().args(["optimize", "--max-evals", "8", "--out"]).arg(&run));
+    assert_eq!(code, 2);
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read_to_string(run.join("best.json")).unwrap(), "precious");
+    // replay, export and resume of something that is not a run directory.
+    for sub in [vec!["replay"], vec!["export"], vec!["optimize", "--resume"]] {
+        let (code, err) = failure_of(hyq().args(&sub).arg(d.join("nowhere")));
+        assert_eq!(code, 2, "{sub:?}: {err}");
+        assert!(err.contains("not a run directory"), "{sub:?}: {err}");
+    }
+}

@@ -8,5 +8,6 @@ mod conservation;
 mod contact;
 mod cross_check;
 mod model_file;
+mod optimize;
 mod pinocchio;
 mod urdf_errors;

@@ -220,8 +220,9 @@ pub struct RunOutcome {
     pub report: Option<SuccessReport>,
 }
 
-/// Called after every generation with its row and the CMA-ES state.
-pub type OnGeneration<'a> = dyn FnMut(&GenerationRow, &Checkpoint) + 'a;
+/// Called after every generation (after its checkpoint is saved) with its row and the run's
+/// state; returning false interrupts the run, which `resume` can continue.
+pub type OnGeneration<'a> = dyn FnMut(&GenerationRow, &Checkpoint) -> bool + 'a;
 
 /// Starts a new run in `opts.out`.
 pub fn optimize(
@@ -423,9 +424,18 @@ fn run_loop(
             ck.stop_reason = Some(format!("goal reached after {} rollouts", cma.evaluations));
         }
         save_checkpoint(dir, &ck)?;
-        on_generation(&row, &ck);
+        let go_on = on_generation(&row, &ck);
         if ck.stop_reason.is_some() {
             break;
+        }
+        if !go_on {
+            // Interrupted: the checkpoint stands, best.json shows the best so far.
+            let report = write_best(dir, problem, &ck)?;
+            return Ok(RunOutcome {
+                dir: dir.to_path_buf(),
+                checkpoint: ck,
+                report,
+            });
         }
     }
     save_checkpoint(dir, &ck)?;

@@ -1,0 +1,102 @@
+//! The optimisation pipeline on the CPU backend: determinism, resume, non-finite rollouts.
+
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::run::{self, OptimizeOptions};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+
+fn small_task(name: &str, pop: usize, evals: usize) -> Task {
+    let mut t = Task::load(name).unwrap();
+    t.search.population = pop;
+    t.search.max_evals = evals;
+    t
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hyq-gpu-opt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn cpu_backend_costs_are_bit_identical_with_one_and_two_threads() {
+    let task = small_task("rear", 8, 8);
+    let problem = Problem::new(&task).unwrap();
+    let x0 = problem.initial_params();
+    let cma = hyq_gpu::cmaes::Cma::new(&x0, 0.1, 12, true, 5);
+    let candidates = cma.ask();
+    let one = CpuBackend::new(1).unwrap().evaluate(&problem, &candidates).unwrap();
+    let two = CpuBackend::new(2).unwrap().evaluate(&problem, &candidates).unwrap();
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.cost.to_bits(), b.cost.to_bits());
+        assert_eq!(a, b);
+    }
+    assert!(one.iter().all(|r| r.cost.is_finite()));
+}
+
+#[test]
+fn a_non_finite_rollout_gets_an_infinite_cost_and_is_counted() {
+    let task = small_task("rear", 8, 8);
+    let problem = Problem::new(&task).unwrap();
+    // A violent candidate on a step far too long for the contact stiffness blows up.
+    let mut unstable = problem.clone();
+    unstable.cfg.dt = 0.02;
+    let mut violent = problem.initial_params();
+    for (i, p) in violent.iter_mut().enumerate() {
+        *p += if i % 2 == 0 { 1.5 } else { -1.5 };
+    }
+    let r = CpuBackend::new(2).unwrap().evaluate(&unstable, &[violent]).unwrap();
+    assert!(r[0].non_finite && r[0].cost == f64::INFINITY, "{:?}", r[0].cost);
+    let good = CpuBackend::new(2).unwrap().evaluate(&problem, &[problem.initial_params()]).unwrap();
+    assert!(!good[0].non_finite && good[0].cost.is_finite());
+}
+
+#[test]
+fn holding_the_pose_costs_what_the_terms_say() {
+    // The initial parameters hold the settled pose: no motion, so the cost is the pitch and
+    // height shortfall plus effort; an independent recomputation of the main terms.
+    let task = small_task("rear", 8, 8);
+    let problem = Problem::new(&task).unwrap();
+    let (s, _) = hyq_gpu::task::rollout::rollout(&problem, &problem.initial_params(), None);
+    let pitch_err = s.final_rpy[1] - (-60f64).to_radians();
+    assert!((s.terms.pitch - 2500.0 * pitch_err * pitch_err).abs() < 1e-9);
+    let dz = 0.9 - s.final_position[2];
+    assert!((s.terms.height_below - 3000.0 * dz * dz).abs() < 1e-9);
+    assert!(s.final_position[2] > 0.55 && s.final_position[2] < 0.6, "standing height");
+    // All four feet touch, two of them are not goal feet: other_contacts = 2 x 50.
+    assert_eq!(s.terms.other_contacts, 100.0);
+    assert!(s.cost > 2000.0);
+}
+
+#[test]
+fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
+    let task = small_task("rear", 8, 160);
+    let opts = |out| OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: 9,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(&opts(tmp("straight")), &mut be, &mut |_, _| true).unwrap();
+    // Interrupt after 7 generations, then resume (twice, to cross a second checkpoint).
+    let dir = tmp("resumed");
+    let first = run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| row.generation < 7).unwrap();
+    assert!(first.checkpoint.stop_reason.is_none());
+    let mut be1 = CpuBackend::new(1).unwrap();
+    let second = run::resume(&dir, &mut be1, &mut |row, _| row.generation < 13).unwrap();
+    assert!(second.checkpoint.stop_reason.is_none());
+    let done = run::resume(&dir, &mut be, &mut |_, _| true).unwrap();
+    assert_eq!(done.checkpoint.cma, straight.checkpoint.cma);
+    let a = run::load_best(&straight.dir).unwrap();
+    let b = run::load_best(&dir).unwrap();
+    assert_eq!(a.params, b.params);
+    assert_eq!(a.cost.to_bits(), b.cost.to_bits());
+    // The generation log has every generation once.
+    let rows = std::fs::read_to_string(dir.join("generations.csv")).unwrap().lines().count();
+    assert_eq!(rows, 1 + 20);
+    // A finished run is not resumed.
+    assert!(run::resume(&dir, &mut be, &mut |_, _| true).is_err());
+}
