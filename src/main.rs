@@ -418,8 +418,8 @@ fn print_outcome(outcome: &run::RunOutcome) {
 }
 
 fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
-    let mut backend = make_backend(args.backend, args.threads)?;
     if let Some(dir) = &args.resume {
+        let mut backend = make_backend(args.backend, args.threads)?;
         let ck: Checkpoint = serde_json::from_str(
             &std::fs::read_to_string(dir.join("checkpoint.json")).map_err(|_| {
                 classify_run_error(RunError::NotARun {
@@ -474,6 +474,7 @@ fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
     let problem_check = Problem::new(&task).map_err(bad_input)?;
+    let mut backend = make_backend(args.backend, args.threads)?;
     eprintln!(
         "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
         task.name,

@@ -149,26 +149,63 @@ fn every_task_optimises_replays_and_exports_end_to_end() {
         let run = d.join(task);
         let out = stdout_of(
             hyq()
-                .args(["optimize", "--task", task, "--pop", "6", "--max-evals", "18", "--no-progress-bar", "--out"])
+                .args([
+                    "optimize",
+                    "--task",
+                    task,
+                    "--pop",
+                    "6",
+                    "--max-evals",
+                    "18",
+                    "--no-progress-bar",
+                    "--out",
+                ])
                 .arg(&run),
         );
         assert!(out.contains("stopped: maxevals"), "{task}: {out}");
-        for f in ["task.toml", "run.json", "generations.csv", "checkpoint.json", "best.json", "best_trajectory.csv"] {
+        for f in [
+            "task.toml",
+            "run.json",
+            "generations.csv",
+            "checkpoint.json",
+            "best.json",
+            "best_trajectory.csv",
+        ] {
             assert!(run.join(f).exists(), "{task}: {f} missing");
         }
         let gens = std::fs::read_to_string(run.join("generations.csv")).unwrap();
         assert_eq!(gens.lines().count(), 4, "{task}: {gens}");
-        assert!(gens.starts_with("generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds"));
+        assert!(gens.starts_with(
+            "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds"
+        ));
         let traj = std::fs::read_to_string(run.join("best_trajectory.csv")).unwrap();
         let header = traj.lines().next().unwrap();
-        for col in ["base_z", "pitch", "target_lf_kfe_joint", "q_lf_kfe_joint", "tau_rh_hfe_joint", "force_lf_foot_z"] {
-            assert!(header.split(',').any(|c| c == col), "{task}: no column {col}");
+        for col in [
+            "base_z",
+            "pitch",
+            "target_lf_kfe_joint",
+            "q_lf_kfe_joint",
+            "tau_rh_hfe_joint",
+            "force_lf_foot_z",
+        ] {
+            assert!(
+                header.split(',').any(|c| c == col),
+                "{task}: no column {col}"
+            );
         }
         let out = stdout_of(hyq().arg("replay").arg(&run).args(["--balance", "0.5"]));
-        assert!(out.contains("at T = 3.00 s") && out.contains("=>"), "{task}: {out}");
+        assert!(
+            out.contains("at T = 3.00 s") && out.contains("=>"),
+            "{task}: {out}"
+        );
         assert!(run.join("replay.csv").exists());
         for (fmt, file) in [("csv", "references.csv"), ("json", "references.json")] {
-            stdout_of(hyq().arg("export").arg(&run).args(["--rate", "500", "--format", fmt]));
+            stdout_of(
+                hyq()
+                    .arg("export")
+                    .arg(&run)
+                    .args(["--rate", "500", "--format", fmt]),
+            );
             let text = std::fs::read_to_string(run.join(file)).unwrap();
             if fmt == "csv" {
                 // 3 s at 500 Hz: 1501 samples and a header.
@@ -188,10 +225,23 @@ fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
     let d = tmpdir("kill9");
     let args = |dir: &std::path::Path| {
         let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"));
-        c.args(["optimize", "--task", "rear", "--pop", "8", "--max-evals", "480", "--seed", "3", "--keep-going", "--no-progress-bar", "--out"])
-            .arg(dir)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null());
+        c.args([
+            "optimize",
+            "--task",
+            "rear",
+            "--pop",
+            "8",
+            "--max-evals",
+            "480",
+            "--seed",
+            "3",
+            "--keep-going",
+            "--no-progress-bar",
+            "--out",
+        ])
+        .arg(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null());
         c
     };
     let straight = d.join("straight");
@@ -212,8 +262,17 @@ fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
     child.kill().unwrap();
     child.wait().unwrap();
     let ck = std::fs::read_to_string(killed.join("checkpoint.json")).unwrap();
-    assert!(!ck.contains("\"stop_reason\":\"maxevals"), "the run finished before the kill");
-    stdout_of(hyq().arg("optimize").arg("--resume").arg(&killed).arg("--no-progress-bar"));
+    assert!(
+        !ck.contains("\"stop_reason\":\"maxevals"),
+        "the run finished before the kill"
+    );
+    stdout_of(
+        hyq()
+            .arg("optimize")
+            .arg("--resume")
+            .arg(&killed)
+            .arg("--no-progress-bar"),
+    );
     let best = |dir: &std::path::Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(dir.join("best.json")).unwrap()).unwrap()
     };
@@ -227,9 +286,16 @@ fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
     // Unknown task.
     let (code, err) = failure_of(hyq().args(["optimize", "--task", "moonwalk"]));
     assert_eq!(code, 2);
-    assert!(err.contains("unknown task 'moonwalk'") && err.contains("hyq-gpu tasks"), "{err}");
+    assert!(
+        err.contains("unknown task 'moonwalk'") && err.contains("hyq-gpu tasks"),
+        "{err}"
+    );
     // A task file with a misspelt field: the message names the field and the line.
-    let rear = hyq_gpu::task::BUILTIN.iter().find(|(n, _)| *n == "rear").unwrap().1;
+    let rear = hyq_gpu::task::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "rear")
+        .unwrap()
+        .1;
     let bad = d.join("bad.toml");
     std::fs::write(&bad, rear.replace("kernels = 16", "kernals = 16")).unwrap();
     let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
@@ -241,7 +307,14 @@ fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
     assert_eq!(code, 2);
     assert!(err.contains("missing field `horizon`"), "{err}");
     // A wrong type.
-    std::fs::write(&bad, rear.replace("kp = 600.0\nkd = 10.0\n\n[goal]", "kp = \"stiff\"\nkd = 10.0\n\n[goal]")).unwrap();
+    std::fs::write(
+        &bad,
+        rear.replace(
+            "kp = 600.0\nkd = 10.0\n\n[goal]",
+            "kp = \"stiff\"\nkd = 10.0\n\n[goal]",
+        ),
+    )
+    .unwrap();
     let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&bad));
     assert_eq!(code, 2);
     assert!(err.contains("line") && err.contains("kp"), "{err}");
@@ -261,10 +334,17 @@ fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
     let run = d.join("run");
     std::fs::create_dir_all(&run).unwrap();
     std::fs::write(run.join("best.json"), "precious").unwrap();
-    let (code, err) = failure_of(hyq().args(["optimize", "--max-evals", "8", "--out"]).arg(&run));
+    let (code, err) = failure_of(
+        hyq()
+            .args(["optimize", "--max-evals", "8", "--out"])
+            .arg(&run),
+    );
     assert_eq!(code, 2);
     assert!(err.contains("--force"), "{err}");
-    assert_eq!(std::fs::read_to_string(run.join("best.json")).unwrap(), "precious");
+    assert_eq!(
+        std::fs::read_to_string(run.join("best.json")).unwrap(),
+        "precious"
+    );
     // replay, export and resume of something that is not a run directory.
     for sub in [vec!["replay"], vec!["export"], vec!["optimize", "--resume"]] {
         let (code, err) = failure_of(hyq().args(&sub).arg(d.join("nowhere")));

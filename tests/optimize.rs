@@ -25,8 +25,14 @@ fn cpu_backend_costs_are_bit_identical_with_one_and_two_threads() {
     let x0 = problem.initial_params();
     let cma = hyq_gpu::cmaes::Cma::new(&x0, 0.1, 12, true, 5);
     let candidates = cma.ask();
-    let one = CpuBackend::new(1).unwrap().evaluate(&problem, &candidates).unwrap();
-    let two = CpuBackend::new(2).unwrap().evaluate(&problem, &candidates).unwrap();
+    let one = CpuBackend::new(1)
+        .unwrap()
+        .evaluate(&problem, &candidates)
+        .unwrap();
+    let two = CpuBackend::new(2)
+        .unwrap()
+        .evaluate(&problem, &candidates)
+        .unwrap();
     for (a, b) in one.iter().zip(&two) {
         assert_eq!(a.cost.to_bits(), b.cost.to_bits());
         assert_eq!(a, b);
@@ -45,9 +51,19 @@ fn a_non_finite_rollout_gets_an_infinite_cost_and_is_counted() {
     for (i, p) in violent.iter_mut().enumerate() {
         *p += if i % 2 == 0 { 1.5 } else { -1.5 };
     }
-    let r = CpuBackend::new(2).unwrap().evaluate(&unstable, &[violent]).unwrap();
-    assert!(r[0].non_finite && r[0].cost == f64::INFINITY, "{:?}", r[0].cost);
-    let good = CpuBackend::new(2).unwrap().evaluate(&problem, &[problem.initial_params()]).unwrap();
+    let r = CpuBackend::new(2)
+        .unwrap()
+        .evaluate(&unstable, &[violent])
+        .unwrap();
+    assert!(
+        r[0].non_finite && r[0].cost == f64::INFINITY,
+        "{:?}",
+        r[0].cost
+    );
+    let good = CpuBackend::new(2)
+        .unwrap()
+        .evaluate(&problem, &[problem.initial_params()])
+        .unwrap();
     assert!(!good[0].non_finite && good[0].cost.is_finite());
 }
 
@@ -62,7 +78,10 @@ fn holding_the_pose_costs_what_the_terms_say() {
     assert!((s.terms.pitch - 2500.0 * pitch_err * pitch_err).abs() < 1e-9);
     let dz = 0.9 - s.final_position[2];
     assert!((s.terms.height_below - 3000.0 * dz * dz).abs() < 1e-9);
-    assert!(s.final_position[2] > 0.55 && s.final_position[2] < 0.6, "standing height");
+    assert!(
+        s.final_position[2] > 0.55 && s.final_position[2] < 0.6,
+        "standing height"
+    );
     // All four feet touch, two of them are not goal feet: other_contacts = 2 x 50.
     assert_eq!(s.terms.other_contacts, 100.0);
     assert!(s.cost > 2000.0);
@@ -83,7 +102,10 @@ fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
     let straight = run::optimize(&opts(tmp("straight")), &mut be, &mut |_, _| true).unwrap();
     // Interrupt after 7 generations, then resume (twice, to cross a second checkpoint).
     let dir = tmp("resumed");
-    let first = run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| row.generation < 7).unwrap();
+    let first = run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+        row.generation < 7
+    })
+    .unwrap();
     assert!(first.checkpoint.stop_reason.is_none());
     let mut be1 = CpuBackend::new(1).unwrap();
     let second = run::resume(&dir, &mut be1, &mut |row, _| row.generation < 13).unwrap();
@@ -95,8 +117,50 @@ fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
     assert_eq!(a.params, b.params);
     assert_eq!(a.cost.to_bits(), b.cost.to_bits());
     // The generation log has every generation once.
-    let rows = std::fs::read_to_string(dir.join("generations.csv")).unwrap().lines().count();
+    let rows = std::fs::read_to_string(dir.join("generations.csv"))
+        .unwrap()
+        .lines()
+        .count();
     assert_eq!(rows, 1 + 20);
     // A finished run is not resumed.
     assert!(run::resume(&dir, &mut be, &mut |_, _| true).is_err());
+}
+
+#[test]
+fn a_resumed_run_crosses_restarts_identically() {
+    // A step size below tolx stops every CMA-ES run at once: IPOP restarts with populations
+    // 4, 8, 16, ... until the budget is spent.
+    let mut task = small_task("rear", 4, 120);
+    task.search.sigma0 = 1e-13;
+    let opts = |out| OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: 4,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight =
+        run::optimize(&opts(tmp("restarts-straight")), &mut be, &mut |_, _| true).unwrap();
+    assert!(
+        straight.checkpoint.restarts >= 3,
+        "{} restarts",
+        straight.checkpoint.restarts
+    );
+    let dir = tmp("restarts-resumed");
+    run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+        row.generation < 3
+    })
+    .unwrap();
+    let done = run::resume(&dir, &mut be, &mut |_, _| true).unwrap();
+    assert_eq!(done.checkpoint, {
+        let mut c = straight.checkpoint.clone();
+        c.wall_seconds = done.checkpoint.wall_seconds;
+        for (a, b) in c.rows.iter_mut().zip(&done.checkpoint.rows) {
+            a.wall_seconds = b.wall_seconds;
+        }
+        c.first_success_seconds = done.checkpoint.first_success_seconds;
+        c
+    });
 }

@@ -149,6 +149,11 @@ impl Cma {
         self.params.n
     }
 
+    /// Best cost of each generation so far.
+    pub fn best_history(&self) -> &[f64] {
+        &self.best_history
+    }
+
     /// This generation's random generator.
     fn generation_rng(&self) -> StdRng {
         // splitmix64 of (seed, generation): decorrelated streams per generation.

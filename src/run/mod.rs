@@ -126,15 +126,17 @@ pub struct GenerationRow {
     pub wall_seconds: f64,
     pub non_finite: usize,
     pub success: bool,
+    /// Which CMA-ES restart (0 for the first run) produced this generation.
+    pub restart: usize,
+    pub population: usize,
 }
 
-const GENERATIONS_HEADER: &str =
-    "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds,non_finite,success";
+const GENERATIONS_HEADER: &str = "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds,non_finite,success,restart,population";
 
 impl GenerationRow {
     fn csv(&self) -> String {
         format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6e},{:.4},{:.3},{},{}",
+            "{},{},{:.6},{:.6},{:.6},{:.6e},{:.4},{:.3},{},{},{},{}",
             self.generation,
             self.rollouts,
             self.best,
@@ -144,7 +146,9 @@ impl GenerationRow {
             self.axis_ratio,
             self.wall_seconds,
             self.non_finite,
-            self.success as u8
+            self.success as u8,
+            self.restart,
+            self.population
         )
     }
 }
@@ -175,6 +179,11 @@ pub struct Checkpoint {
     pub wall_seconds: f64,
     /// Set when the run has ended.
     pub stop_reason: Option<String>,
+    /// CMA-ES restarts so far, and the rollouts spent before the current one.
+    #[serde(default)]
+    pub restarts: usize,
+    #[serde(default)]
+    pub evals_before: usize,
 }
 
 /// What `best.json` holds.
@@ -287,6 +296,8 @@ pub fn optimize(
         first_success_seconds: None,
         wall_seconds: 0.0,
         stop_reason: None,
+        restarts: 0,
+        evals_before: 0,
     };
     save_checkpoint(dir, &checkpoint)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
@@ -323,6 +334,22 @@ fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError> {
     )
 }
 
+/// Whether the current CMA-ES run's best cost improved by less than 1% over the last
+/// `stall_rollouts` rollouts (at least 30 generations).
+fn stalled(cma: &Cma, stall_rollouts: usize) -> bool {
+    let gens = (stall_rollouts / cma.params.lambda).max(30);
+    let h = cma.best_history();
+    if h.len() <= gens {
+        return false;
+    }
+    let before = h[..h.len() - gens]
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let now = h.iter().cloned().fold(f64::INFINITY, f64::min);
+    !(now < before - 0.01 * before.abs())
+}
+
 fn median(v: &[f64]) -> f64 {
     let mut s: Vec<f64> = v
         .iter()
@@ -345,15 +372,40 @@ fn run_loop(
     backend: &mut dyn Backend,
     on_generation: &mut OnGeneration,
 ) -> Result<RunOutcome, RunError> {
+    let search = problem.task.search.clone();
+    let make_limits = |cma: &mut Cma, ck: &Checkpoint| {
+        cma.stop_criteria.max_evals = ck.max_evals.saturating_sub(ck.evals_before);
+        if let Some(t) = search.target_cost {
+            cma.stop_criteria.target_cost = t;
+        }
+    };
     let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-    cma.stop_criteria.max_evals = ck.max_evals;
-    if let Some(t) = problem.task.search.target_cost {
-        cma.stop_criteria.target_cost = t;
-    }
+    make_limits(&mut cma, &ck);
     let started = Instant::now();
     let wall0 = ck.wall_seconds;
     loop {
-        if let Some(reason) = cma.stop() {
+        let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
+        let reason = cma.stop();
+        let budget_left = ck.evals_before + cma.evaluations < ck.max_evals;
+        let restart = budget_left
+            && search.restarts
+            && (stalled
+                || matches!(reason, Some(ref r) if !matches!(r, crate::cmaes::StopReason::MaxEvals(_) | crate::cmaes::StopReason::TargetCost(_))));
+        if restart {
+            // IPOP: start again from the initial pose with twice the population.
+            ck.evals_before += cma.evaluations;
+            ck.restarts += 1;
+            ck.population *= 2;
+            let seed = meta.seed.wrapping_add(1_000_003 * ck.restarts as u64);
+            cma = Cma::new(
+                &problem.initial_params(),
+                search.sigma0,
+                ck.population,
+                meta.active_cma,
+                seed,
+            );
+            make_limits(&mut cma, &ck);
+        } else if let Some(reason) = reason {
             ck.stop_reason = Some(reason.to_string());
             break;
         }
@@ -381,8 +433,9 @@ fn run_loop(
             }
         }
         let wall = wall0 + started.elapsed().as_secs_f64();
+        let total = ck.evals_before + cma.evaluations;
         if gen_success.is_some() && ck.first_success_rollouts.is_none() {
-            ck.first_success_rollouts = Some(cma.evaluations);
+            ck.first_success_rollouts = Some(total);
             ck.first_success_seconds = Some(wall);
         }
         // Keep the best successful candidate, else the lowest cost.
@@ -399,29 +452,36 @@ fn run_loop(
             ck.chosen = Some(Chosen {
                 params: candidates[pick].clone(),
                 cost: costs[pick],
-                rollouts: cma.evaluations,
-                generation: cma.generation,
+                rollouts: total,
+                generation: ck.rows.len() + 1,
                 success: gen_success.is_some(),
                 summary: results[pick].clone(),
             });
         }
+        let best_so_far = ck
+            .rows
+            .last()
+            .map_or(f64::INFINITY, |r| r.best_so_far)
+            .min(cma.best_cost);
         let row = GenerationRow {
-            generation: cma.generation,
-            rollouts: cma.evaluations,
+            generation: ck.rows.len() + 1,
+            rollouts: total,
             best: costs[order[0]],
             median: median(&costs),
-            best_so_far: cma.best_cost,
+            best_so_far,
             sigma: cma.sigma,
             axis_ratio: cma.axis_ratio(),
             wall_seconds: wall,
             non_finite: results.iter().filter(|r| r.non_finite).count(),
             success: gen_success.is_some(),
+            restart: ck.restarts,
+            population: ck.population,
         };
         ck.rows.push(row.clone());
         ck.cma = cma.state();
         ck.wall_seconds = wall;
         if gen_success.is_some() && meta.stop_on_success {
-            ck.stop_reason = Some(format!("goal reached after {} rollouts", cma.evaluations));
+            ck.stop_reason = Some(format!("goal reached after {total} rollouts"));
         }
         save_checkpoint(dir, &ck)?;
         let go_on = on_generation(&row, &ck);

@@ -193,6 +193,20 @@ pub struct SearchSpec {
     pub max_evals: usize,
     #[serde(default)]
     pub target_cost: Option<f64>,
+    /// Restart CMA-ES with twice the population (IPOP) when it stalls, within the budget.
+    #[serde(default = "default_true")]
+    pub restarts: bool,
+    /// A run stalls when its best cost improved by less than 1% over this many rollouts.
+    #[serde(default = "default_stall")]
+    pub stall_rollouts: usize,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_stall() -> usize {
+    2000
 }
 
 /// A task file.
