@@ -3,7 +3,8 @@
      hydraulic quadruped robots HyQ2Max and HyQ2Centaur", SICFP 2015, and IIT's description of the robot.
      Frames: x forward, y left, z up. Joint frames follow IIT's convention (each joint rotates about its z axis),
      so the published COM offsets and inertias apply as given. KFE limits are the corrected published range.
-     Collision: spheres on the feet, knees, mid-thigh, mid-shin and five on the trunk, as in the authors' ODE model.
+     Collision: spheres on the feet, knees, mid-thigh, mid-shin and five on the trunk, as in the authors' ODE model;
+     the trunk spheres sit at its four ends (x +-0.5, y +-0.045) and centre, so the trunk rests flat on its belly or side.
      Visual: boxes, cylinders and spheres, for the replay. -->
 <robot name="hyq2max">
   <material name="trunk_grey"><color rgba="0.82 0.82 0.80 1"/></material>
@@ -22,11 +23,11 @@
       <material name="trunk_grey"/>
     </visual>
     <collision name="trunk_0">
-      <origin xyz="-0.5 0 0" rpy="0 0 0"/>
+      <origin xyz="0.5 0.045 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.1"/></geometry>
     </collision>
     <collision name="trunk_1">
-      <origin xyz="-0.28 0 0" rpy="0 0 0"/>
+      <origin xyz="0.5 -0.045 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.1"/></geometry>
     </collision>
     <collision name="trunk_2">
@@ -34,11 +35,11 @@
       <geometry><sphere radius="0.1"/></geometry>
     </collision>
     <collision name="trunk_3">
-      <origin xyz="0.28 0 0" rpy="0 0 0"/>
+      <origin xyz="-0.5 0.045 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.1"/></geometry>
     </collision>
     <collision name="trunk_4">
-      <origin xyz="0.5 0 0" rpy="0 0 0"/>
+      <origin xyz="-0.5 -0.045 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.1"/></geometry>
     </collision>
   </link>

@@ -99,14 +99,14 @@ impl ParamMap {
                 continue;
             }
             policy_of_joint[j] = npolicies;
-            if kind == MapKind::MirrorLeftRight {
-                if let Some(partner) = mirror_name(name) {
-                    if let Some(k) = joint_names.iter().position(|n| n.to_lowercase() == partner) {
-                        if policy_of_joint[k] == usize::MAX {
-                            policy_of_joint[k] = npolicies;
-                        }
-                    }
-                }
+            let partner = (kind == MapKind::MirrorLeftRight)
+                .then(|| mirror_name(name))
+                .flatten()
+                .and_then(|p| joint_names.iter().position(|n| n.to_lowercase() == p));
+            if let Some(k) = partner
+                && policy_of_joint[k] == usize::MAX
+            {
+                policy_of_joint[k] = npolicies;
             }
             npolicies += 1;
         }

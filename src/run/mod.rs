@@ -347,7 +347,8 @@ fn stalled(cma: &Cma, stall_rollouts: usize) -> bool {
         .cloned()
         .fold(f64::INFINITY, f64::min);
     let now = h.iter().cloned().fold(f64::INFINITY, f64::min);
-    !(now < before - 0.01 * before.abs())
+    // NaN-safe: a history without any finite cost counts as stalled.
+    now.is_nan() || now >= before - 0.01 * before.abs()
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -569,12 +570,6 @@ pub fn replay_params(problem: &Problem, params: &[f64], balance_seconds: f64) ->
         .iter()
         .map(|&s| problem.model.spheres[s].link.clone())
         .collect();
-    // The prelude has no targets or foot forces recorded; fill them for a rectangular CSV.
-    let nfeet = trajectory.foot_names.len();
-    for s in &mut trajectory.samples {
-        s.q_target = problem.initial_pose.clone();
-        s.foot_forces = vec![[0.0; 3]; nfeet];
-    }
     let (summary, final_state) = rollout(problem, params, Some(&mut trajectory));
     let balance_outcome = (balance_seconds > 0.0 && !summary.non_finite).then(|| {
         balance(

@@ -58,7 +58,18 @@ pub struct BoxSpec {
     pub size: [f64; 3],
 }
 
-/// A phase before the policy: PD towards the initial pose. Simulated once per run.
+/// What a phase's PD holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PhaseTarget {
+    /// The scenario's initial pose.
+    #[default]
+    Pose,
+    /// The joint angles measured when the phase begins.
+    Current,
+}
+
+/// A phase before the policy: PD towards a fixed target. Simulated once per run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Phase {
@@ -69,6 +80,8 @@ pub struct Phase {
     pub kp: f64,
     /// N m s/rad
     pub kd: f64,
+    #[serde(default)]
+    pub target: PhaseTarget,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

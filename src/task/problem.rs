@@ -8,7 +8,7 @@ use crate::model::urdf::load_from_file;
 use crate::policy::{KernelPolicy, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, Vec3};
-use crate::task::{Height, Pose, Task, TaskError};
+use crate::task::{Height, PhaseTarget, Pose, Task, TaskError};
 
 /// Everything a backend needs to evaluate candidates of one task.
 #[derive(Clone, Debug)]
@@ -16,7 +16,8 @@ pub struct Problem {
     pub task: Task,
     pub model: Model<f32>,
     pub cfg: SimConfig<f32>,
-    /// The pose the scenario holds before the policy (and that the initial weights hold).
+    /// The joint targets held when the policy begins (what the initial weights hold): the last
+    /// phase's target, or the scenario's pose when there is no phase.
     pub initial_pose: Vec<f64>,
     /// State at the start of the policy.
     pub start: State<f32>,
@@ -98,15 +99,25 @@ impl Problem {
             }
         };
         // The phases before the policy, once.
-        let mut data = Data::new(&model, cfg.terrain.ngeom());
+        let ngeom = cfg.terrain.ngeom();
+        let mut data = Data::new(&model, ngeom);
+        let feet = model.foot_spheres();
         let mut prelude = Trajectory {
             joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
-            foot_names: vec![],
-            samples: vec![Sample::record(&state, &data)],
+            foot_names: feet
+                .iter()
+                .map(|&s| model.spheres[s].link.clone())
+                .collect(),
+            samples: vec![Sample::record_with(&state, &data, &q32, &feet, ngeom)],
             finite: true,
         };
+        let mut held = q32.clone();
         for phase in &task.scenario.phases {
-            let control = Control::pd(q32.clone(), phase.kp as f32, phase.kd as f32);
+            held = match phase.target {
+                PhaseTarget::Pose => q32.clone(),
+                PhaseTarget::Current => state.q.clone(),
+            };
+            let control = Control::pd(held.clone(), phase.kp as f32, phase.kd as f32);
             let n = (phase.duration / cfg.dt as f64).round() as usize;
             for _ in 0..n {
                 if !step(&model, &cfg, &mut state, &control, &mut data) {
@@ -115,9 +126,12 @@ impl Problem {
                         format!("the simulation of phase '{}' became non-finite", phase.name),
                     ));
                 }
-                prelude.samples.push(Sample::record(&state, &data));
+                prelude
+                    .samples
+                    .push(Sample::record_with(&state, &data, &held, &feet, ngeom));
             }
         }
+        let pose: Vec<f64> = held.iter().map(|&v| v as f64).collect();
         let policy = KernelPolicy {
             kernels: task.policy.kernels,
             sigma: task.policy.sigma,
