@@ -407,7 +407,12 @@ fn run_loop(
             );
             make_limits(&mut cma, &ck);
         } else if let Some(reason) = reason {
-            ck.stop_reason = Some(reason.to_string());
+            ck.stop_reason = Some(match reason {
+                crate::cmaes::StopReason::MaxEvals(_) => {
+                    format!("maxevals: {} rollouts", ck.evals_before + cma.evaluations)
+                }
+                other => other.to_string(),
+            });
             break;
         }
         let candidates = cma.ask();
