@@ -74,16 +74,17 @@ fn holding_the_pose_costs_what_the_terms_say() {
     let task = small_task("rear", 8, 8);
     let problem = Problem::new(&task).unwrap();
     let (s, _) = hyq_gpu::task::rollout::rollout(&problem, &problem.initial_params(), None);
+    let c = &task.cost;
     let pitch_err = s.final_rpy[1] - (-60f64).to_radians();
-    assert!((s.terms.pitch - 2500.0 * pitch_err * pitch_err).abs() < 1e-9);
+    assert!((s.terms.pitch - c.pitch * pitch_err * pitch_err).abs() < 1e-9);
     let dz = 0.9 - s.final_position[2];
-    assert!((s.terms.height_below - 3000.0 * dz * dz).abs() < 1e-9);
+    assert!((s.terms.height_below - c.height_below * dz * dz).abs() < 1e-9);
     assert!(
         s.final_position[2] > 0.55 && s.final_position[2] < 0.6,
         "standing height"
     );
-    // All four feet touch, two of them are not goal feet: other_contacts = 2 x 50.
-    assert_eq!(s.terms.other_contacts, 100.0);
+    // All four feet touch, two of them are not goal feet.
+    assert_eq!(s.terms.other_contacts, 2.0 * c.other_contacts);
     assert!(s.cost > 2000.0);
 }
 
