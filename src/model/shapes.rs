@@ -17,9 +17,16 @@ use crate::spatial::{Scalar, Transform, Vec3};
 /// The most spheres a box or cylinder gets along one axis.
 pub const MAX_PER_AXIS: usize = 6;
 
-/// Number of evenly spaced centres covering `span` at most `spacing` apart, capped.
-fn count(span: f64, spacing: f64) -> usize {
-    ((span / spacing).ceil() as usize + 1).min(MAX_PER_AXIS)
+/// Evenly spaced centres over `[-span/2, span/2]`, at most `spacing` apart and at most
+/// [`MAX_PER_AXIS`] of them (one, at 0, for an empty span).
+fn axis_centres(span: f64, spacing: f64) -> Vec<f64> {
+    if span <= 0.0 {
+        return vec![0.0];
+    }
+    let n = ((span / spacing).ceil() as usize + 1).min(MAX_PER_AXIS);
+    (0..n)
+        .map(|i| -0.5 * span + span * i as f64 / (n - 1) as f64)
+        .collect()
 }
 
 /// A contact sphere rigidly attached to a body.
@@ -74,77 +81,93 @@ pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
         Shape::Sphere { radius } => Some((vec![Vec3::zero()], *radius)),
         Shape::Box { size } => {
             let r = 0.5 * size.iter().cloned().fold(f64::INFINITY, f64::min);
-            let axis_points = |len: f64| -> Vec<f64> {
-                let span = (len - 2.0 * r).max(0.0);
-                let n = count(span, r);
-                if n == 1 || span <= 0.0 {
-                    return vec![0.0];
-                }
-                (0..n)
-                    .map(|i| -0.5 * span + span * i as f64 / (n - 1) as f64)
-                    .collect()
-            };
-            let (xs, ys, zs) = (
-                axis_points(size[0]),
-                axis_points(size[1]),
-                axis_points(size[2]),
-            );
+            let along = |k: usize| axis_centres(size[k] - 2.0 * r, r);
             let mut c = Vec::new();
-            for &x in &xs {
-                for &y in &ys {
-                    for &z in &zs {
+            for &x in &along(0) {
+                for &y in &along(1) {
+                    for &z in &along(2) {
                         c.push(Vec3::new(x, y, z));
                     }
                 }
             }
             Some((c, r))
         }
-        Shape::Cylinder { radius, length } => {
-            if *length >= 2.0 * radius {
-                let span = length - 2.0 * radius;
-                let n = if span > 0.0 { count(span, *radius) } else { 1 };
-                let c = (0..n)
-                    .map(|i| {
-                        let z = if n == 1 {
-                            0.0
-                        } else {
-                            -0.5 * span + span * i as f64 / (n - 1) as f64
-                        };
-                        Vec3::new(0.0, 0.0, z)
-                    })
-                    .collect();
-                Some((c, *radius))
-            } else {
-                let r = 0.5 * length;
-                let ring = radius - r;
-                let n = ((2.0 * std::f64::consts::PI * ring / r).ceil() as usize).clamp(1, 12);
-                let c = (0..n)
-                    .map(|i| {
-                        let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
-                        Vec3::new(ring * a.cos(), ring * a.sin(), 0.0)
-                    })
-                    .collect();
-                Some((c, r))
-            }
+        Shape::Cylinder { radius, length } if *length >= 2.0 * radius => {
+            let c = axis_centres(length - 2.0 * radius, *radius)
+                .into_iter()
+                .map(|z| Vec3::new(0.0, 0.0, z))
+                .collect();
+            Some((c, *radius))
         }
-        Shape::Capsule { radius, length } => {
-            let n = if *length > 0.0 {
-                count(*length, *radius)
-            } else {
-                1
-            };
+        Shape::Cylinder { radius, length } => {
+            // A disc: a ring of spheres of radius length/2.
+            let r = 0.5 * length;
+            let ring = radius - r;
+            let n = ((2.0 * std::f64::consts::PI * ring / r).ceil() as usize).clamp(1, 12);
             let c = (0..n)
                 .map(|i| {
-                    let z = if n == 1 {
-                        0.0
-                    } else {
-                        -0.5 * length + length * i as f64 / (n - 1) as f64
-                    };
-                    Vec3::new(0.0, 0.0, z)
+                    let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+                    Vec3::new(ring * a.cos(), ring * a.sin(), 0.0)
                 })
+                .collect();
+            Some((c, r))
+        }
+        Shape::Capsule { radius, length } => {
+            let c = axis_centres(*length, *radius)
+                .into_iter()
+                .map(|z| Vec3::new(0.0, 0.0, z))
                 .collect();
             Some((c, *radius))
         }
         Shape::Mesh { .. } => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_becomes_a_grid_that_touches_its_faces() {
+        // 0.6 x 0.2 x 0.2: r = 0.1, centres along x over [-0.2, 0.2] at most 0.1 apart.
+        let (c, r) = spheres_for_shape(&Shape::Box {
+            size: [0.6, 0.2, 0.2],
+        })
+        .unwrap();
+        assert_eq!(r, 0.1);
+        assert_eq!(c.len(), 5);
+        let max_x = c.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+        assert!((max_x + r - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cylinders_capsules_and_discs() {
+        let (c, r) = spheres_for_shape(&Shape::Cylinder {
+            radius: 0.05,
+            length: 0.3,
+        })
+        .unwrap();
+        assert_eq!((c.len(), r), (5, 0.05));
+        assert!((c[4].z - 0.1).abs() < 1e-12);
+        let (c, _) = spheres_for_shape(&Shape::Capsule {
+            radius: 0.05,
+            length: 0.1,
+        })
+        .unwrap();
+        assert_eq!(c.len(), 3);
+        let (c, r) = spheres_for_shape(&Shape::Cylinder {
+            radius: 0.1,
+            length: 0.02,
+        })
+        .unwrap();
+        assert_eq!(r, 0.01);
+        assert_eq!(c.len(), 12);
+        assert!(
+            spheres_for_shape(&Shape::Mesh {
+                filename: "x.stl".into(),
+                scale: [1.0; 3]
+            })
+            .is_none()
+        );
     }
 }
