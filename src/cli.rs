@@ -30,6 +30,17 @@ pub enum Command {
     Export(ExportArgs),
     /// List the built-in tasks.
     Tasks,
+    /// Write PNG and SVG figures of a run directory or of a `simulate` trajectory CSV.
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A run directory (from `hyq-gpu optimize`) or a trajectory CSV (from `hyq-gpu simulate`).
+    pub path: PathBuf,
+    /// Folder for the figures (default: PATH/plots, or plots/ beside the CSV).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -8,6 +8,7 @@ pub mod dynamics;
 pub mod error;
 pub mod model;
 pub mod policy;
+pub mod report;
 pub mod run;
 pub mod sim;
 pub mod spatial;

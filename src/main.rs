@@ -8,8 +8,8 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 
 use cli::{
-    BackendArg, Cli, Command, ExportArgs, FormatArg, ModelArgs, OptimizeArgs, PrecisionArg,
-    ReplayArgs, ScenarioArg, SimulateArgs,
+    BackendArg, Cli, Command, ExportArgs, FormatArg, ModelArgs, OptimizeArgs, PlotArgs,
+    PrecisionArg, ReplayArgs, ScenarioArg, SimulateArgs,
 };
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::dynamics::ContactParams;
@@ -71,6 +71,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Replay(args) => cmd_replay(args),
         Command::Export(args) => cmd_export(args),
         Command::Tasks => cmd_tasks(),
+        Command::Plot(args) => cmd_plot(args),
     }
 }
 
@@ -578,5 +579,27 @@ fn cmd_export(args: ExportArgs) -> Result<()> {
     let path =
         run::export::export(&args.dir, args.rate, format, args.out).map_err(classify_run_error)?;
     println!("wrote {}", path.display());
+    Ok(())
+}
+
+fn cmd_plot(args: PlotArgs) -> Result<()> {
+    use hyq_gpu::report::{ReportError, plots};
+    let data = plots::PlotData::load(&args.path).map_err(|e| match e {
+        ReportError::Draw { .. } => anyhow::Error::new(e),
+        other => bad_input(other),
+    })?;
+    let out = args.out.unwrap_or_else(|| {
+        if args.path.is_dir() {
+            args.path.join("plots")
+        } else {
+            args.path
+                .parent()
+                .unwrap_or(std::path::Path::new("."))
+                .join("plots")
+        }
+    });
+    for f in plots::plot(&data, &out)? {
+        println!("wrote {}", f.display());
+    }
     Ok(())
 }

@@ -352,3 +352,76 @@ fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
         assert!(err.contains("not a run directory"), "{sub:?}: {err}");
     }
 }
+
+/// Fraction of pixels that are not (near) white.
+fn ink(png: &std::path::Path) -> (u32, u32, f64) {
+    let img = image::open(png).unwrap().to_rgb8();
+    let (w, h) = img.dimensions();
+    let inked = img
+        .pixels()
+        .filter(|p| p.0.iter().any(|&c| c < 200))
+        .count();
+    (w, h, inked as f64 / (w * h) as f64)
+}
+
+#[test]
+fn plot_writes_figures_of_a_run_and_of_a_simulation() {
+    let d = tmpdir("plot");
+    let run = d.join("run");
+    stdout_of(
+        hyq()
+            .args([
+                "optimize",
+                "--task",
+                "rear",
+                "--pop",
+                "6",
+                "--max-evals",
+                "12",
+                "--no-progress-bar",
+                "--out",
+            ])
+            .arg(&run),
+    );
+    let out = stdout_of(hyq().arg("plot").arg(&run));
+    for (name, w, h) in [
+        ("trunk", 1000, 700),
+        ("policy", 1400, 1000),
+        ("torques", 1400, 1000),
+        ("contacts", 1000, 500),
+        ("convergence", 1000, 700),
+    ] {
+        let png = run.join("plots").join(format!("{name}.png"));
+        assert!(out.contains(&format!("{name}.png")), "{out}");
+        let (pw, ph, frac) = ink(&png);
+        assert_eq!((pw, ph), (w, h), "{name}");
+        assert!(
+            frac > 0.02 && frac < 0.9,
+            "{name}: {:.1}% inked",
+            frac * 100.0
+        );
+        let svg = std::fs::read_to_string(run.join("plots").join(format!("{name}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("<polyline") && svg.len() > 5000,
+            "{name}.svg"
+        );
+    }
+    let csv = d.join("sim").join("stand.csv");
+    std::fs::create_dir_all(csv.parent().unwrap()).unwrap();
+    stdout_of(
+        hyq()
+            .args(["simulate", "--duration", "0.5", "--out"])
+            .arg(&csv),
+    );
+    stdout_of(hyq().arg("plot").arg(&csv));
+    let (_, _, frac) = ink(&d.join("sim/plots/trunk.png"));
+    assert!(frac > 0.02);
+    // A missing path, and a corrupt run directory.
+    let (code, err) = failure_of(hyq().arg("plot").arg(d.join("nothing")));
+    assert_eq!(code, 2);
+    assert!(err.contains("does not exist"), "{err}");
+    std::fs::write(run.join("best.json"), "{ not json").unwrap();
+    let (code, err) = failure_of(hyq().arg("plot").arg(&run));
+    assert_eq!(code, 2);
+    assert!(err.contains("best.json"), "{err}");
+}
