@@ -32,6 +32,17 @@ pub enum Command {
     Tasks,
     /// Write PNG and SVG figures of a run directory or of a `simulate` trajectory CSV.
     Plot(PlotArgs),
+    /// Write a self-contained HTML file that replays the motion in 3D (opens from file://).
+    View(ViewArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// A run directory (from `hyq-gpu optimize`) or a trajectory CSV (from `hyq-gpu simulate`).
+    pub path: PathBuf,
+    /// HTML file to write (default: PATH/view.html, or the CSV's name with .html).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

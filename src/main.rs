@@ -9,7 +9,7 @@ use clap::Parser;
 
 use cli::{
     BackendArg, Cli, Command, ExportArgs, FormatArg, ModelArgs, OptimizeArgs, PlotArgs,
-    PrecisionArg, ReplayArgs, ScenarioArg, SimulateArgs,
+    PrecisionArg, ReplayArgs, ScenarioArg, SimulateArgs, ViewArgs,
 };
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::dynamics::ContactParams;
@@ -72,6 +72,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Export(args) => cmd_export(args),
         Command::Tasks => cmd_tasks(),
         Command::Plot(args) => cmd_plot(args),
+        Command::View(args) => cmd_view(args),
     }
 }
 
@@ -601,5 +602,15 @@ fn cmd_plot(args: PlotArgs) -> Result<()> {
     for f in plots::plot(&data, &out)? {
         println!("wrote {}", f.display());
     }
+    Ok(())
+}
+
+fn cmd_view(args: ViewArgs) -> Result<()> {
+    use hyq_gpu::report::{ReportError, view};
+    let path = view::view(&args.path, args.out).map_err(|e| match e {
+        ReportError::Draw { .. } => anyhow::Error::new(e),
+        other => bad_input(other),
+    })?;
+    println!("wrote {} (open it in a browser)", path.display());
     Ok(())
 }

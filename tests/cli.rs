@@ -425,3 +425,144 @@ fn plot_writes_figures_of_a_run_and_of_a_simulation() {
     assert_eq!(code, 2);
     assert!(err.contains("best.json"), "{err}");
 }
+
+/// Debian's Chromium, if installed; `.ci/run` installs it and sets HYQ_GPU_REQUIRE_BROWSER=1.
+fn chromium() -> Option<std::path::PathBuf> {
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .iter()
+        .map(std::path::PathBuf::from)
+        .find(|p| p.exists());
+    if found.is_none() {
+        if std::env::var("HYQ_GPU_REQUIRE_BROWSER").is_ok_and(|v| v == "1") {
+            panic!("no Chromium found; install Debian's chromium package");
+        }
+        eprintln!("note: Chromium not installed; the browser test is skipped");
+    }
+    found
+}
+
+/// Runs headless Chromium on `url` with extra arguments; returns (stdout, stderr).
+fn headless(browser: &std::path::Path, url: &str, args: &[&str]) -> (String, String) {
+    let profile = tmpdir(&format!("chrome-{}", args.len()));
+    let out = std::process::Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--virtual-time-budget=2000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(args)
+        .arg(url)
+        .output()
+        .unwrap();
+    (
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+#[test]
+fn the_replay_runs_in_a_real_browser_without_console_errors() {
+    let Some(browser) = chromium() else { return };
+    let d = tmpdir("view");
+    let run = d.join("run");
+    stdout_of(
+        hyq()
+            .args([
+                "optimize",
+                "--task",
+                "rear",
+                "--pop",
+                "6",
+                "--max-evals",
+                "12",
+                "--no-progress-bar",
+                "--out",
+            ])
+            .arg(&run),
+    );
+    let out = stdout_of(hyq().arg("view").arg(&run));
+    assert!(out.contains("view.html"), "{out}");
+    let html = std::fs::read_to_string(run.join("view.html")).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://") && !html.contains("<script src"),
+        "the page must be self-contained"
+    );
+    let url = format!("file://{}", run.join("view.html").display());
+    let (dom, log) = headless(&browser, &format!("{url}#t=1"), &["--dump-dom"]);
+    assert!(
+        dom.contains("data-status=\"ok\""),
+        "page did not finish: {}",
+        &dom[..dom.len().min(300)]
+    );
+    let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
+    assert!(console.is_empty(), "console messages: {console:?}");
+    // Screenshots at two times: not blank, and different.
+    let mut shots = vec![];
+    for t in ["0.5", "3.5"] {
+        let png = d.join(format!("shot-{t}.png"));
+        headless(
+            &browser,
+            &format!("{url}#t={t}"),
+            &[
+                "--window-size=1000,600",
+                &format!("--screenshot={}", png.display()),
+            ],
+        );
+        let img = image::open(&png).unwrap().to_rgb8();
+        let first = *img.get_pixel(0, 0);
+        let varied = img.pixels().filter(|p| **p != first).count() as f64
+            / (img.width() * img.height()) as f64;
+        assert!(
+            varied > 0.2,
+            "screenshot at {t} s is nearly blank ({:.1}% varied)",
+            varied * 100.0
+        );
+        shots.push(img);
+    }
+    let differ = shots[0]
+        .pixels()
+        .zip(shots[1].pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differ > 2000,
+        "screenshots at two times are the same ({differ} pixels differ)"
+    );
+    // The replay works for `simulate` output too.
+    let csv = d.join("drop.csv");
+    stdout_of(
+        hyq()
+            .args(["simulate", "--scenario", "drop", "--duration", "1", "--out"])
+            .arg(&csv),
+    );
+    stdout_of(hyq().arg("view").arg(&csv));
+    let (dom, _) = headless(
+        &browser,
+        &format!("file://{}#t=0.5", d.join("drop.html").display()),
+        &["--dump-dom"],
+    );
+    assert!(dom.contains("data-status=\"ok\""));
+}
+
+#[test]
+fn view_of_a_missing_or_corrupt_run_is_a_clear_error() {
+    let d = tmpdir("view-bad");
+    let (code, err) = failure_of(hyq().arg("view").arg(d.join("nothing")));
+    assert_eq!(code, 2);
+    assert!(err.contains("does not exist"), "{err}");
+    let csv = d.join("x.csv");
+    std::fs::write(&csv, "time,foo\n0,1\n").unwrap();
+    let (code, err) = failure_of(hyq().arg("view").arg(&csv));
+    assert_eq!(code, 2);
+    assert!(err.contains("no base_x column"), "{err}");
+}

@@ -1,6 +1,7 @@
 //! Figures of a run (plotters): what `hyq-gpu plot` writes.
 
 pub mod plots;
+pub mod view;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

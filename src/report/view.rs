@@ -1,0 +1,279 @@
+//! `hyq-gpu view`: one self-contained HTML file that replays a motion in 3D (our own small
+//! canvas renderer, no network, no third-party script).
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::dynamics::kinematics::fwd_position;
+use crate::dynamics::{Data, State};
+use crate::model::{Model, Shape};
+use crate::report::{ReportError, Table};
+use crate::run::{load_run_task, write_atomic};
+use crate::spatial::{Mat3, Quat, Transform, Vec3};
+use crate::task::problem::Problem;
+
+const TEMPLATE: &str = include_str!("view.html");
+/// Frames per second of the replay.
+const FPS: f64 = 50.0;
+
+#[derive(Serialize)]
+struct ShapeJson {
+    kind: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    size: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    radius: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    length: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct VisualJson {
+    body: usize,
+    /// x_body_from_shape: rotation row-major, then translation.
+    x: [f64; 12],
+    rgb: [u8; 3],
+    shape: ShapeJson,
+}
+
+#[derive(Serialize)]
+struct ContactJson {
+    p: [f64; 3],
+    f: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct FrameJson {
+    t: f64,
+    bodies: Vec<[f64; 12]>,
+    contacts: Vec<ContactJson>,
+}
+
+#[derive(Serialize)]
+struct BoxJson {
+    center: [f64; 3],
+    size: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct PlotJson {
+    t: Vec<f64>,
+    z: Vec<f64>,
+    pitch: Vec<f64>,
+    goal_z: Option<f64>,
+    goal_pitch: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct ViewJson {
+    title: String,
+    visuals: Vec<VisualJson>,
+    boxes: Vec<BoxJson>,
+    frames: Vec<FrameJson>,
+    goal: Option<[f64; 12]>,
+    trunk_size: [f64; 3],
+    plot: PlotJson,
+}
+
+fn flat(x: &Transform<f64>) -> [f64; 12] {
+    let r = x.rot.m;
+    [
+        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2], x.pos.x,
+        x.pos.y, x.pos.z,
+    ]
+}
+
+/// Writes the replay of a run directory (its best motion) or of a `simulate` CSV; returns the path.
+pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
+    if !path.exists() {
+        return Err(ReportError::Missing(path.to_path_buf()));
+    }
+    let (model, boxes, table, goal, title) = if path.is_dir() {
+        let task = load_run_task(path)?;
+        let problem = Problem::new(&task)?;
+        let table = Table::read(&path.join("best_trajectory.csv"))?;
+        let boxes = task
+            .scenario
+            .boxes
+            .iter()
+            .map(|b| BoxJson {
+                center: b.center,
+                size: b.size,
+            })
+            .collect();
+        let model: Model<f64> = problem.model.cast();
+        (
+            model,
+            boxes,
+            table,
+            Some(task.goal.clone()),
+            format!("{}: best motion", task.name),
+        )
+    } else {
+        let table = Table::read(path)?;
+        let title = path
+            .file_name()
+            .map_or("simulation".into(), |f| f.to_string_lossy().to_string());
+        (Model::hyq2max(), vec![], table, None, title)
+    };
+    for need in ["time", "base_x", "base_y", "base_z", "roll", "pitch", "yaw"] {
+        if !table.has(need) {
+            return Err(ReportError::BadCsv {
+                path: path.to_path_buf(),
+                message: format!("no {need} column"),
+            });
+        }
+    }
+    let qcols: Vec<Option<usize>> = model
+        .joints
+        .iter()
+        .map(|j| table.index.get(&format!("q_{}", j.name)).copied())
+        .collect();
+    let feet: Vec<(usize, Option<[usize; 3]>)> = model
+        .foot_spheres()
+        .into_iter()
+        .map(|s| {
+            let link = &model.spheres[s].link;
+            let c = |a: &str| table.index.get(&format!("force_{link}_{a}")).copied();
+            (
+                s,
+                match (c("x"), c("y"), c("z")) {
+                    (Some(x), Some(y), Some(z)) => Some([x, y, z]),
+                    _ => None,
+                },
+            )
+        })
+        .collect();
+    let i = |n: &str| table.index[n];
+    let (it, ix, iy, iz, ir, ip, iw) = (
+        i("time"),
+        i("base_x"),
+        i("base_y"),
+        i("base_z"),
+        i("roll"),
+        i("pitch"),
+        i("yaw"),
+    );
+    let mut state = State::new(&model, 1);
+    let mut data = Data::new(&model, 1);
+    let mut frames = vec![];
+    let mut plot = PlotJson {
+        t: vec![],
+        z: vec![],
+        pitch: vec![],
+        goal_z: goal.as_ref().map(|g| g.height),
+        goal_pitch: goal.as_ref().map(|g| g.pitch_deg),
+    };
+    let mut next = f64::NEG_INFINITY;
+    for row in &table.rows {
+        let t = row[it];
+        if t + 1e-9 < next {
+            continue;
+        }
+        next = t + 1.0 / FPS;
+        state.base_pos = Vec3::new(row[ix], row[iy], row[iz]);
+        state.base_quat = Quat::from_rpy(row[ir], row[ip], row[iw]);
+        for (j, c) in qcols.iter().enumerate() {
+            state.q[j] = c.map_or(0.0, |c| row[c]);
+        }
+        fwd_position(&model, &state, &mut data);
+        let contacts = feet
+            .iter()
+            .filter_map(|(s, cols)| {
+                let cols = (*cols)?;
+                let sp = &model.spheres[*s];
+                let c = data.x_world_from_body[sp.body].point(sp.center);
+                Some(ContactJson {
+                    p: [c.x, c.y, c.z - sp.radius],
+                    f: [row[cols[0]], row[cols[1]], row[cols[2]]],
+                })
+            })
+            .collect();
+        frames.push(FrameJson {
+            t,
+            bodies: data.x_world_from_body.iter().map(flat).collect(),
+            contacts,
+        });
+        plot.t.push(t);
+        plot.z.push(row[iz]);
+        plot.pitch.push(row[ip].to_degrees());
+    }
+    let visuals = model
+        .visuals
+        .iter()
+        .filter_map(|v| {
+            let shape = match &v.shape {
+                Shape::Box { size } => ShapeJson {
+                    kind: "box",
+                    size: Some(*size),
+                    radius: None,
+                    length: None,
+                },
+                Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => {
+                    ShapeJson {
+                        kind: "cylinder",
+                        size: None,
+                        radius: Some(*radius),
+                        length: Some(*length),
+                    }
+                }
+                Shape::Sphere { radius } => ShapeJson {
+                    kind: "sphere",
+                    size: None,
+                    radius: Some(*radius),
+                    length: None,
+                },
+                Shape::Mesh { .. } => return None,
+            };
+            Some(VisualJson {
+                body: v.body,
+                x: flat(&v.x_body_from_shape),
+                rgb: v.rgba.map(|c| (c.clamp(0.0, 1.0) * 255.0) as u8)[..3]
+                    .try_into()
+                    .unwrap(),
+                shape,
+            })
+        })
+        .collect();
+    let trunk_size = model
+        .visuals
+        .iter()
+        .find_map(|v| match v.shape {
+            Shape::Box { size } if v.body == 0 => Some(size),
+            _ => None,
+        })
+        .unwrap_or([1.22, 0.29, 0.30]);
+    let last = table.rows.last().expect("a table has rows");
+    let goal_pose = goal.as_ref().map(|g| {
+        let rot = Mat3::from_rpy(
+            g.roll_deg.to_radians(),
+            g.pitch_deg.to_radians(),
+            g.yaw_deg.to_radians(),
+        );
+        flat(&Transform::new(
+            rot,
+            Vec3::new(last[ix], last[iy], g.height),
+        ))
+    });
+    let json = serde_json::to_string(&ViewJson {
+        title,
+        visuals,
+        boxes,
+        frames,
+        goal: goal_pose,
+        trunk_size,
+        plot,
+    })
+    .expect("view data serialises");
+    let html = TEMPLATE.replace("/*DATA*/null", &json);
+    let out = out.unwrap_or_else(|| {
+        if path.is_dir() {
+            path.join("view.html")
+        } else {
+            path.with_extension("html")
+        }
+    });
+    write_atomic(&out, html.as_bytes())?;
+    Ok(out)
+}
