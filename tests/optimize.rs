@@ -165,3 +165,23 @@ fn a_resumed_run_crosses_restarts_identically() {
         c
     });
 }
+
+#[test]
+fn the_settle_term_over_one_step_equals_the_final_velocity_terms() {
+    let mut task = small_task("rear", 8, 8);
+    task.cost.settle = 1.0;
+    task.cost.settle_window = 0.0;
+    task.cost.linear_velocity = 1.0;
+    task.cost.angular_velocity = 1.0;
+    let problem = Problem::new(&task).unwrap();
+    let mut params = problem.initial_params();
+    params[20] += 0.3; // some motion
+    let (s, _) = hyq_gpu::task::rollout::rollout(&problem, &params, None);
+    let want = s.terms.linear_velocity + s.terms.angular_velocity;
+    assert!(want > 1e-6);
+    assert!(
+        (s.terms.settle - want).abs() < 1e-5 * want.max(1.0),
+        "{} vs {want}",
+        s.terms.settle
+    );
+}

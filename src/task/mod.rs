@@ -156,6 +156,11 @@ pub struct CostSpec {
     pub other_contacts: f64,
     /// x seconds with a trunk sphere touching during the policy.
     pub trunk_contact: f64,
+    /// x mean of |v|^2 + |omega|^2 of the trunk over the last `settle_window` seconds (rewards
+    /// arriving at rest, not passing through the goal).
+    pub settle: f64,
+    /// Length of that window, s (0: the last step only).
+    pub settle_window: f64,
 }
 
 /// What counts as success (all optional).
@@ -391,6 +396,8 @@ impl Task {
             ("cost.feet_off_ground", c.feet_off_ground),
             ("cost.other_contacts", c.other_contacts),
             ("cost.trunk_contact", c.trunk_contact),
+            ("cost.settle", c.settle),
+            ("cost.settle_window", c.settle_window),
         ] {
             non_negative(what, v)?;
         }

@@ -24,6 +24,7 @@ pub struct CostTerms {
     pub feet_off_ground: f64,
     pub other_contacts: f64,
     pub trunk_contact: f64,
+    pub settle: f64,
 }
 
 impl CostTerms {
@@ -42,6 +43,7 @@ impl CostTerms {
             + self.feet_off_ground
             + self.other_contacts
             + self.trunk_contact
+            + self.settle
     }
 }
 
@@ -108,6 +110,10 @@ pub fn rollout(
     let (mut effort, mut excess, mut beyond, mut trunk_steps) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
     let mut peak_ratio = 0.0f32;
     let mut non_finite = false;
+    // Steps in the settle window at the end of the policy, and the motion accumulated there.
+    let settle_steps =
+        ((t.cost.settle_window / cfg.dt as f64).round() as usize).clamp(1, problem.steps.max(1));
+    let mut settle_acc = 0.0f32;
     for k in 0..problem.steps {
         // Policy: f_j(t_k) = sum_i w_ij basis_i(t_k).
         let b = &problem.basis[k * m..(k + 1) * m];
@@ -129,6 +135,11 @@ pub fn rollout(
             if state.q[j] < lower || state.q[j] > upper {
                 beyond += 1.0;
             }
+        }
+        if k + settle_steps >= problem.steps {
+            let v = state.base_linear_velocity_world();
+            let w = state.base_angular_velocity_world();
+            settle_acc += v.norm_squared() + w.norm_squared();
         }
         if problem
             .trunk_spheres
@@ -174,6 +185,7 @@ pub fn rollout(
         feet_off_ground: 0.0,
         other_contacts: 0.0,
         trunk_contact: c.trunk_contact * trunk_steps as f64 * dt,
+        settle: c.settle * settle_acc as f64 / settle_steps as f64,
     };
     if c.feet_height > 0.0 {
         let clearance = problem.sphere_clearance(&state, &mut data);
