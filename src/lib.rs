@@ -6,6 +6,7 @@ pub mod backend;
 pub mod cmaes;
 pub mod dynamics;
 pub mod error;
+pub mod gpu;
 pub mod model;
 pub mod policy;
 pub mod report;

@@ -7,6 +7,7 @@ mod cmaes;
 mod conservation;
 mod contact;
 mod cross_check;
+mod gpu;
 mod model_file;
 mod optimize;
 mod pinocchio;

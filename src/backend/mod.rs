@@ -12,6 +12,8 @@ use crate::task::rollout::RolloutSummary;
 pub enum BackendError {
     #[error("cannot start {threads} worker threads: {message}")]
     Threads { threads: usize, message: String },
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
 }
 
 /// Evaluates batches of parameter vectors for one problem.

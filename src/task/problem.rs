@@ -175,6 +175,12 @@ impl Problem {
         })
     }
 
+    /// Control steps at the end of the horizon over which the settle cost accumulates (at least 1).
+    pub fn settle_steps(&self) -> usize {
+        ((self.task.cost.settle_window / self.cfg.dt as f64).round() as usize)
+            .clamp(1, self.steps.max(1))
+    }
+
     /// Number of CMA-ES parameters.
     pub fn nparams(&self) -> usize {
         self.map.nparams()

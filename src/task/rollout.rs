@@ -78,6 +78,60 @@ fn wrap(a: f64) -> f64 {
     a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
 }
 
+/// The running cost of one rollout as it accumulates (f32, as the GPU computes it; the WGSL
+/// `Accum` is its twin).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunningCost {
+    /// Sum of |tau| over joints and steps.
+    pub effort: f32,
+    /// Sum of max(|tau demand| / limit - 1, 0).
+    pub excess: f32,
+    /// Joint-steps beyond a position limit.
+    pub beyond: f32,
+    /// Steps with a trunk sphere touching.
+    pub trunk_steps: f32,
+    pub peak_ratio: f32,
+    /// Sum of |v|^2 + |omega|^2 of the trunk over the settle window.
+    pub settle: f32,
+    pub non_finite: bool,
+}
+
+impl RunningCost {
+    /// Adds control step `k` (its state and the data of its last substep).
+    pub fn accumulate(
+        &mut self,
+        problem: &Problem,
+        k: usize,
+        state: &State<f32>,
+        data: &Data<f32>,
+    ) {
+        for (j, joint) in problem.model.joints.iter().enumerate() {
+            let (lower, upper, limit) =
+                (joint.lower as f32, joint.upper as f32, joint.effort as f32);
+            self.effort += data.tau_actuator[j].abs();
+            let ratio = data.tau_demand[j].abs() / limit;
+            self.excess += (ratio - 1.0).max(0.0);
+            self.peak_ratio = self.peak_ratio.max(ratio);
+            if state.q[j] < lower || state.q[j] > upper {
+                self.beyond += 1.0;
+            }
+        }
+        if k + problem.settle_steps() >= problem.steps {
+            let v = state.base_linear_velocity_world();
+            let w = state.base_angular_velocity_world();
+            self.settle += v.norm_squared() + w.norm_squared();
+        }
+        let ngeom = problem.cfg.terrain.ngeom();
+        if problem
+            .trunk_spheres
+            .iter()
+            .any(|&s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
+        {
+            self.trunk_steps += 1.0;
+        }
+    }
+}
+
 /// Simulates candidate `params` from the problem's start state. With `record`, every control step
 /// is appended to it (targets and foot forces included); the final state is returned too.
 pub fn rollout(
@@ -97,23 +151,12 @@ pub fn rollout(
         .into_iter()
         .flat_map(|w| w.into_iter().map(|v| v as f32))
         .collect();
-    let limits: Vec<(f32, f32, f32)> = model
-        .joints
-        .iter()
-        .map(|j| (j.lower as f32, j.upper as f32, j.effort as f32))
-        .collect();
     let t = &problem.task;
     let mut state = problem.start.clone();
     let mut data = Data::new(model, ngeom);
     let mut control = Control::pd(vec![0.0f32; nq], t.policy.kp as f32, t.policy.kd as f32);
     let feet = model.foot_spheres();
-    let (mut effort, mut excess, mut beyond, mut trunk_steps) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-    let mut peak_ratio = 0.0f32;
-    let mut non_finite = false;
-    // Steps in the settle window at the end of the policy, and the motion accumulated there.
-    let settle_steps =
-        ((t.cost.settle_window / cfg.dt as f64).round() as usize).clamp(1, problem.steps.max(1));
-    let mut settle_acc = 0.0f32;
+    let mut running = RunningCost::default();
     for k in 0..problem.steps {
         // Policy: f_j(t_k) = sum_i w_ij basis_i(t_k).
         let b = &problem.basis[k * m..(k + 1) * m];
@@ -122,32 +165,10 @@ pub fn rollout(
             control.q_target[j] = w.iter().zip(b).map(|(w, b)| w * b).sum();
         }
         if !step(model, cfg, &mut state, &control, &mut data) {
-            non_finite = true;
+            running.non_finite = true;
             break;
         }
-        // Running cost.
-        for j in 0..nq {
-            let (lower, upper, limit) = limits[j];
-            effort += data.tau_actuator[j].abs();
-            let ratio = data.tau_demand[j].abs() / limit;
-            excess += (ratio - 1.0).max(0.0);
-            peak_ratio = peak_ratio.max(ratio);
-            if state.q[j] < lower || state.q[j] > upper {
-                beyond += 1.0;
-            }
-        }
-        if k + settle_steps >= problem.steps {
-            let v = state.base_linear_velocity_world();
-            let w = state.base_angular_velocity_world();
-            settle_acc += v.norm_squared() + w.norm_squared();
-        }
-        if problem
-            .trunk_spheres
-            .iter()
-            .any(|&s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
-        {
-            trunk_steps += 1.0;
-        }
+        running.accumulate(problem, k, &state, &data);
         if let Some(traj) = record.as_deref_mut() {
             traj.samples.push(Sample::record_with(
                 &state,
@@ -158,22 +179,33 @@ pub fn rollout(
             ));
         }
     }
+    (summarize(problem, &running, &state), state)
+}
+
+/// The rollout's summary and total cost (running plus terminal, in f64) from its running cost and
+/// final state. Both backends score with this function.
+pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -> RolloutSummary {
+    let model = &problem.model;
+    let cfg = &problem.cfg;
+    let ngeom = cfg.terrain.ngeom();
+    let t = &problem.task;
     let dt = cfg.dt as f64;
     let steps = problem.steps.max(1) as f64;
     let rpy = state.base_rpy().to_f64();
     let pos = state.base_pos.to_f64();
     let v = state.base_linear_velocity_world().to_f64();
     let w = state.base_angular_velocity_world().to_f64();
+    // A pair touches exactly when its stiction anchor is active after the last contact stage.
     let touching: Vec<bool> = (0..model.spheres.len())
-        .map(|s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
+        .map(|s| (0..ngeom).any(|g| state.anchors[s * ngeom + g].active))
         .collect();
     let c = &t.cost;
     let g = &t.goal;
     let sq = |a: [f64; 3]| a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
     let mut terms = CostTerms {
-        effort: c.effort * effort as f64 / steps,
-        torque_excess: c.torque_excess * excess as f64 / steps,
-        limit_violation: c.limit_violation * beyond as f64 * dt,
+        effort: c.effort * running.effort as f64 / steps,
+        torque_excess: c.torque_excess * running.excess as f64 / steps,
+        limit_violation: c.limit_violation * running.beyond as f64 * dt,
         roll: c.roll * wrap(rpy[0] - g.roll_deg.to_radians()).powi(2),
         pitch: c.pitch * wrap(rpy[1] - g.pitch_deg.to_radians()).powi(2),
         yaw: c.yaw * wrap(rpy[2] - g.yaw_deg.to_radians()).powi(2),
@@ -184,11 +216,12 @@ pub fn rollout(
         feet_height: 0.0,
         feet_off_ground: 0.0,
         other_contacts: 0.0,
-        trunk_contact: c.trunk_contact * trunk_steps as f64 * dt,
-        settle: c.settle * settle_acc as f64 / settle_steps as f64,
+        trunk_contact: c.trunk_contact * running.trunk_steps as f64 * dt,
+        settle: c.settle * running.settle as f64 / problem.settle_steps() as f64,
     };
     if c.feet_height > 0.0 {
-        let clearance = problem.sphere_clearance(&state, &mut data);
+        let mut data = Data::new(model, ngeom);
+        let clearance = problem.sphere_clearance(state, &mut data);
         terms.feet_height = c.feet_height
             * problem
                 .goal_feet
@@ -202,23 +235,22 @@ pub fn rollout(
         .filter(|s| touching[*s] && !problem.goal_feet.contains(s))
         .count();
     terms.other_contacts = c.other_contacts * others as f64;
-    let cost = if non_finite {
+    let cost = if running.non_finite {
         f64::INFINITY
     } else {
         terms.total()
     };
-    let summary = RolloutSummary {
+    RolloutSummary {
         cost,
         terms,
         final_position: pos,
         final_rpy: rpy,
         final_linear_velocity: v,
         final_angular_velocity: w,
-        peak_torque_ratio: peak_ratio as f64,
-        limit_violation_seconds: beyond as f64 * dt,
-        trunk_contact_seconds: trunk_steps as f64 * dt,
+        peak_torque_ratio: running.peak_ratio as f64,
+        limit_violation_seconds: running.beyond as f64 * dt,
+        trunk_contact_seconds: running.trunk_steps as f64 * dt,
         touching,
-        non_finite,
-    };
-    (summary, state)
+        non_finite: running.non_finite,
+    }
 }

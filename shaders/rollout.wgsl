@@ -1,0 +1,173 @@
+// Entry points: `rollout` advances every candidate of the population by up to `chunk_steps`
+// control steps of its kernel policy, accumulating the running cost (src/task/rollout.rs);
+// `probe_stages` runs the stages once on given states, for the parity tests.
+// One invocation per candidate; buffers are population-major.
+
+@group(0) @binding(0) var<uniform> params: SimParams;
+@group(0) @binding(1) var<storage, read> model: ModelBuffer;
+// Normalised kernel basis at every control step, [steps][NKERNEL].
+@group(0) @binding(2) var<storage, read> basis: array<f32>;
+// Kernel weights (CMA-ES parameters), [population][NPARAM].
+@group(0) @binding(3) var<storage, read> weights: array<f32>;
+@group(0) @binding(4) var<storage, read_write> bases: array<BaseState>;
+// q then qd, [population][2 NQ].
+@group(0) @binding(5) var<storage, read_write> joint_states: array<f32>;
+// [population][NPAIR].
+@group(0) @binding(6) var<storage, read_write> anchors: array<Anchor>;
+@group(0) @binding(7) var<storage, read_write> accums: array<Accum>;
+// Stage outputs of `probe_stages`, [population][PROBE_FLOATS].
+@group(0) @binding(8) var<storage, read_write> probe: array<f32>;
+
+// Per candidate: world pose of every body (rotation row-major, then translation), contact force
+// and depth of every pair, base acceleration [angular; linear], qdd, tau.
+const PROBE_FLOATS: u32 = NBODY * 12u + NPAIR * 4u + 6u + 2u * NQ;
+
+fn load_state(r: u32) {
+    let b = bases[r];
+    base_pos = b.pos;
+    base_quat = b.quat;
+    base_vel = Motion(b.ang, b.lin);
+    for (var j = 0u; j < NQ; j++) {
+        q[j] = joint_states[r * 2u * NQ + j];
+        qd[j] = joint_states[r * 2u * NQ + NQ + j];
+    }
+    for (var p = 0u; p < NPAIR; p++) {
+        let a = anchors[r * NPAIR + p];
+        anchor_point[p] = a.point;
+        anchor_active[p] = a.is_active != 0u;
+    }
+}
+
+fn store_state(r: u32) {
+    bases[r] = BaseState(base_pos, 0.0, base_quat, base_vel.ang, 0.0, base_vel.lin, 0.0);
+    for (var j = 0u; j < NQ; j++) {
+        joint_states[r * 2u * NQ + j] = q[j];
+        joint_states[r * 2u * NQ + NQ + j] = qd[j];
+    }
+    for (var p = 0u; p < NPAIR; p++) {
+        anchors[r * NPAIR + p] = Anchor(anchor_point[p], select(0u, 1u, anchor_active[p]));
+    }
+}
+
+// Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average).
+fn eval_policy(r: u32, k: u32) {
+    for (var j = 0u; j < NQ; j++) {
+        let w0 = r * NPARAM + model.joints[j].policy * NKERNEL;
+        var f = 0.0;
+        for (var i = 0u; i < NKERNEL; i++) {
+            f += weights[w0 + i] * basis[k * NKERNEL + i];
+        }
+        q_target[j] = f;
+    }
+}
+
+// Stage running_cost: effort, torque beyond the limits, joint-limit violations, trunk contact,
+// and the trunk's motion over the settle window.
+fn running_cost(a: ptr<function, Accum>, k: u32) {
+    for (var j = 0u; j < NQ; j++) {
+        let joint = model.joints[j];
+        (*a).effort += abs(tau_actuator[j]);
+        let ratio = abs(tau_demand[j]) / joint.effort;
+        (*a).excess += max(ratio - 1.0, 0.0);
+        (*a).peak_ratio = max((*a).peak_ratio, ratio);
+        if q[j] < joint.lower || q[j] > joint.upper {
+            (*a).beyond += 1.0;
+        }
+    }
+    if k + params.settle_steps >= params.steps {
+        let rot = quat_to_mat3(base_quat);
+        let v = rot * base_vel.lin;
+        let w = rot * base_vel.ang;
+        (*a).settle += dot(v, v) + dot(w, w);
+    }
+    var trunk = false;
+    for (var s = 0u; s < NSPHERE; s++) {
+        if model.spheres[s].body == 0u {
+            for (var g = 0u; g < NGEOM; g++) {
+                trunk = trunk || contact_depth[s * NGEOM + g] > 0.0;
+            }
+        }
+    }
+    if trunk {
+        (*a).trunk_steps += 1.0;
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let r = gid.x;
+    if r >= params.population {
+        return;
+    }
+    var a = accums[r];
+    if a.non_finite != 0u {
+        return;
+    }
+    load_state(r);
+    for (var c = 0u; c < params.chunk_steps; c++) {
+        let k = params.first_step + c;
+        if k >= params.steps {
+            break;
+        }
+        eval_policy(r, k);
+        if !step() {
+            a.non_finite = 1u;
+            break;
+        }
+        running_cost(&a, k);
+        a.steps_done = k + 1u;
+    }
+    store_state(r);
+    accums[r] = a;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let r = gid.x;
+    if r >= params.population {
+        return;
+    }
+    load_state(r);
+    eval_policy(r, params.first_step);
+    fwd_position();
+    fwd_velocity();
+    fwd_actuation();
+    fwd_contact();
+    let ok = fwd_acceleration();
+    store_state(r);
+    var o = r * PROBE_FLOATS;
+    for (var i = 0u; i < NBODY; i++) {
+        let x = x_world_from_body[i];
+        for (var row = 0u; row < 3u; row++) {
+            for (var col = 0u; col < 3u; col++) {
+                probe[o] = x.rot[col][row];
+                o++;
+            }
+        }
+        for (var c = 0u; c < 3u; c++) {
+            probe[o] = x.pos[c];
+            o++;
+        }
+    }
+    for (var p = 0u; p < NPAIR; p++) {
+        for (var c = 0u; c < 3u; c++) {
+            probe[o] = contact_force[p][c];
+            o++;
+        }
+        probe[o] = contact_depth[p];
+        o++;
+    }
+    var acc6 = array<f32, 6>(base_acc.ang.x, base_acc.ang.y, base_acc.ang.z, base_acc.lin.x, base_acc.lin.y, base_acc.lin.z);
+    for (var c = 0u; c < 6u; c++) {
+        probe[o] = select(0.0, acc6[c], ok);
+        o++;
+    }
+    for (var j = 0u; j < NQ; j++) {
+        probe[o] = qdd[j];
+        o++;
+    }
+    for (var j = 0u; j < NQ; j++) {
+        probe[o] = tau[j];
+        o++;
+    }
+}

@@ -1,0 +1,124 @@
+// Buffer structs shared by the entry points. Every one has a `#[repr(C)]` twin in src/gpu/layout.rs,
+// and a test compares their sizes with naga's layout of this file.
+//
+// The loader (src/gpu/shaders.rs) prepends the model's sizes as constants:
+// NBODY, NQ, NSPHERE, NGEOM (ground + boxes), NBOX_SLOTS (max(boxes, 1)), NKERNEL, NPARAM, NPAIR.
+
+// One body of the tree (body 0: the floating base).
+struct Body {
+    // Rotation of x_parent_from_joint (q = 0).
+    rot: mat3x3<f32>,
+    // Translation of x_parent_from_joint.
+    pos: vec3<f32>,
+    parent: u32,
+    // Unit joint axis in the body frame.
+    axis: vec3<f32>,
+    mass: f32,
+    com: vec3<f32>,
+    _pad0: f32,
+    // Rotational inertia about the body origin.
+    inertia_origin: mat3x3<f32>,
+}
+
+// One actuated joint (joint j moves body j + 1).
+struct Joint {
+    lower: f32,
+    upper: f32,
+    effort: f32,
+    damping: f32,
+    // Which kernel policy drives it (the parameter map).
+    policy: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+struct Sphere {
+    center: vec3<f32>,
+    body: u32,
+    radius: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+struct TerrainBox {
+    center: vec3<f32>,
+    _pad0: f32,
+    half_extents: vec3<f32>,
+    _pad1: f32,
+}
+
+// The immutable model, uploaded once.
+struct ModelBuffer {
+    bodies: array<Body, NBODY>,
+    joints: array<Joint, NQ>,
+    spheres: array<Sphere, NSPHERE>,
+    boxes: array<TerrainBox, NBOX_SLOTS>,
+}
+
+// Settings of a dispatch (uniform).
+struct SimParams {
+    gravity: vec3<f32>,
+    // Physics step h = dt / substeps.
+    physics_dt: f32,
+    substeps: u32,
+    // Control steps in the policy's horizon.
+    steps: u32,
+    // First control step of this dispatch, and how many it runs.
+    first_step: u32,
+    chunk_steps: u32,
+    population: u32,
+    ground: u32,
+    nbox: u32,
+    // Control steps at the end of the horizon that the settle cost accumulates over.
+    settle_steps: u32,
+    contact_stiffness: f32,
+    contact_damping: f32,
+    friction: f32,
+    tangential_stiffness: f32,
+    tangential_damping: f32,
+    stop_stiffness: f32,
+    stop_damping: f32,
+    kp: f32,
+    kd: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+// The floating base of one rollout.
+struct BaseState {
+    pos: vec3<f32>,
+    _pad0: f32,
+    // Unit quaternion (x, y, z, w), base -> world.
+    quat: vec4<f32>,
+    // Base twist in the base frame.
+    ang: vec3<f32>,
+    _pad1: f32,
+    lin: vec3<f32>,
+    _pad2: f32,
+}
+
+// Stiction anchor of one (sphere, geometry) pair.
+struct Anchor {
+    point: vec3<f32>,
+    is_active: u32,
+}
+
+// Running-cost accumulators of one rollout.
+struct Accum {
+    // Sum of |tau| over joints and steps.
+    effort: f32,
+    // Sum of max(|tau demand| / limit - 1, 0).
+    excess: f32,
+    // Joint-steps beyond a position limit.
+    beyond: f32,
+    // Steps with a trunk sphere touching.
+    trunk_steps: f32,
+    peak_ratio: f32,
+    // Sum of |v|^2 + |omega|^2 over the settle window.
+    settle: f32,
+    non_finite: u32,
+    steps_done: u32,
+}

@@ -1,0 +1,332 @@
+//! `#[repr(C)]` twins of the WGSL structs in `shaders/types.wgsl`, and the packing of a problem
+//! and of states into them. Sizes are asserted here and compared with naga's layout in a test.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::dynamics::{Anchor, SimConfig, State};
+use crate::spatial::{Mat3, Quat, Vec3};
+use crate::task::problem::Problem;
+
+/// WGSL `mat3x3<f32>`: three columns, each padded to 16 bytes.
+pub type GpuMat3 = [[f32; 4]; 3];
+
+/// A CPU `Mat3` (row-major `m[row][col]`) as WGSL columns.
+pub fn gpu_mat3(m: &Mat3<f32>) -> GpuMat3 {
+    let c = |j: usize| [m.m[0][j], m.m[1][j], m.m[2][j], 0.0];
+    [c(0), c(1), c(2)]
+}
+
+fn v3(v: Vec3<f32>) -> [f32; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// WGSL `Body`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuBody {
+    pub rot: GpuMat3,
+    pub pos: [f32; 3],
+    pub parent: u32,
+    pub axis: [f32; 3],
+    pub mass: f32,
+    pub com: [f32; 3],
+    pub _pad0: f32,
+    pub inertia_origin: GpuMat3,
+}
+
+/// WGSL `Joint`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuJoint {
+    pub lower: f32,
+    pub upper: f32,
+    pub effort: f32,
+    pub damping: f32,
+    pub policy: u32,
+    pub _pad: [u32; 3],
+}
+
+/// WGSL `Sphere`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuSphere {
+    pub center: [f32; 3],
+    pub body: u32,
+    pub radius: f32,
+    pub _pad: [u32; 3],
+}
+
+/// WGSL `TerrainBox`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuTerrainBox {
+    pub center: [f32; 3],
+    pub _pad0: f32,
+    pub half_extents: [f32; 3],
+    pub _pad1: f32,
+}
+
+/// WGSL `SimParams` (the uniform of a dispatch).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuSimParams {
+    pub gravity: [f32; 3],
+    pub physics_dt: f32,
+    pub substeps: u32,
+    pub steps: u32,
+    pub first_step: u32,
+    pub chunk_steps: u32,
+    pub population: u32,
+    pub ground: u32,
+    pub nbox: u32,
+    pub settle_steps: u32,
+    pub contact_stiffness: f32,
+    pub contact_damping: f32,
+    pub friction: f32,
+    pub tangential_stiffness: f32,
+    pub tangential_damping: f32,
+    pub stop_stiffness: f32,
+    pub stop_damping: f32,
+    pub kp: f32,
+    pub kd: f32,
+    pub _pad: [f32; 3],
+}
+
+/// WGSL `BaseState`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuBaseState {
+    pub pos: [f32; 3],
+    pub _pad0: f32,
+    pub quat: [f32; 4],
+    pub ang: [f32; 3],
+    pub _pad1: f32,
+    pub lin: [f32; 3],
+    pub _pad2: f32,
+}
+
+/// WGSL `Anchor`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuAnchor {
+    pub point: [f32; 3],
+    pub active: u32,
+}
+
+/// WGSL `Accum`: the running cost of one rollout.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuAccum {
+    pub effort: f32,
+    pub excess: f32,
+    pub beyond: f32,
+    pub trunk_steps: f32,
+    pub peak_ratio: f32,
+    pub settle: f32,
+    pub non_finite: u32,
+    pub steps_done: u32,
+}
+
+const _: () = assert!(size_of::<GpuBody>() == 144);
+const _: () = assert!(size_of::<GpuJoint>() == 32);
+const _: () = assert!(size_of::<GpuSphere>() == 32);
+const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
+const _: () = assert!(size_of::<GpuSimParams>() == 96);
+const _: () = assert!(size_of::<GpuBaseState>() == 64);
+const _: () = assert!(size_of::<GpuAnchor>() == 16);
+const _: () = assert!(size_of::<GpuAccum>() == 32);
+
+/// Large finite stand-in for an infinite limit (WGSL has no portable infinity).
+const BIG: f64 = 1e30;
+
+/// The sizes the shaders are specialised for (prepended to the WGSL as constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ShaderSizes {
+    pub nbody: usize,
+    pub nq: usize,
+    pub nsphere: usize,
+    /// Ground plane plus terrain boxes.
+    pub ngeom: usize,
+    pub nkernel: usize,
+    pub nparam: usize,
+}
+
+impl ShaderSizes {
+    pub fn of(problem: &Problem) -> Self {
+        Self {
+            nbody: problem.model.nbody(),
+            nq: problem.model.nq(),
+            nsphere: problem.model.spheres.len(),
+            ngeom: problem.cfg.terrain.ngeom(),
+            nkernel: problem.policy.kernels,
+            nparam: problem.nparams(),
+        }
+    }
+    /// (sphere, geometry) contact pairs per rollout.
+    pub fn npair(&self) -> usize {
+        self.nsphere * self.ngeom
+    }
+    /// Floats per candidate written by `probe_stages`.
+    pub fn probe_floats(&self) -> usize {
+        self.nbody * 12 + self.npair() * 4 + 6 + 2 * self.nq
+    }
+}
+
+/// The WGSL `ModelBuffer` of a problem: bodies, joints (with their policy index), spheres, boxes.
+pub fn model_buffer(problem: &Problem) -> Vec<u8> {
+    let m = &problem.model;
+    let bodies: Vec<GpuBody> = (0..m.nbody())
+        .map(|i| {
+            let x = m.body_x_parent_from_joint[i];
+            let b = m.body_inertia[i];
+            GpuBody {
+                rot: gpu_mat3(&x.rot),
+                pos: v3(x.pos),
+                parent: m.body_parent[i] as u32,
+                axis: v3(m.body_axis[i]),
+                mass: b.mass,
+                com: v3(b.com),
+                _pad0: 0.0,
+                inertia_origin: gpu_mat3(&m.body_inertia_origin[i]),
+            }
+        })
+        .collect();
+    let clamp = |v: f64| v.clamp(-BIG, BIG) as f32;
+    let joints: Vec<GpuJoint> = m
+        .joints
+        .iter()
+        .zip(&problem.map.policy_of_joint)
+        .map(|(j, &policy)| GpuJoint {
+            lower: clamp(j.lower),
+            upper: clamp(j.upper),
+            effort: clamp(j.effort),
+            damping: j.damping as f32,
+            policy: policy as u32,
+            _pad: [0; 3],
+        })
+        .collect();
+    let spheres: Vec<GpuSphere> = m
+        .spheres
+        .iter()
+        .map(|s| GpuSphere {
+            center: v3(s.center),
+            body: s.body as u32,
+            radius: s.radius,
+            _pad: [0; 3],
+        })
+        .collect();
+    let mut boxes: Vec<GpuTerrainBox> = problem
+        .cfg
+        .terrain
+        .boxes
+        .iter()
+        .map(|b| GpuTerrainBox {
+            center: v3(b.center),
+            _pad0: 0.0,
+            half_extents: v3(b.half_extents),
+            _pad1: 0.0,
+        })
+        .collect();
+    if boxes.is_empty() {
+        boxes.push(GpuTerrainBox::zeroed());
+    }
+    let mut out = Vec::new();
+    out.extend_from_slice(bytemuck::cast_slice(&bodies));
+    out.extend_from_slice(bytemuck::cast_slice(&joints));
+    out.extend_from_slice(bytemuck::cast_slice(&spheres));
+    out.extend_from_slice(bytemuck::cast_slice(&boxes));
+    out
+}
+
+/// The uniform of a dispatch that runs `chunk_steps` control steps from `first_step`.
+pub fn sim_params(
+    problem: &Problem,
+    population: usize,
+    first_step: usize,
+    chunk_steps: usize,
+) -> GpuSimParams {
+    let cfg: &SimConfig<f32> = &problem.cfg;
+    let t = &problem.task;
+    GpuSimParams {
+        gravity: v3(cfg.gravity),
+        physics_dt: cfg.physics_dt(),
+        substeps: cfg.substeps.max(1) as u32,
+        steps: problem.steps as u32,
+        first_step: first_step as u32,
+        chunk_steps: chunk_steps as u32,
+        population: population as u32,
+        ground: cfg.terrain.ground as u32,
+        nbox: cfg.terrain.boxes.len() as u32,
+        settle_steps: problem.settle_steps() as u32,
+        contact_stiffness: cfg.contact.stiffness,
+        contact_damping: cfg.contact.damping,
+        friction: cfg.contact.friction,
+        tangential_stiffness: cfg.contact.tangential_stiffness,
+        tangential_damping: cfg.contact.tangential_damping,
+        stop_stiffness: cfg.joint_stop.stiffness,
+        stop_damping: cfg.joint_stop.damping,
+        kp: t.policy.kp as f32,
+        kd: t.policy.kd as f32,
+        _pad: [0.0; 3],
+    }
+}
+
+/// A state's floating base.
+pub fn base_state(s: &State<f32>) -> GpuBaseState {
+    GpuBaseState {
+        pos: v3(s.base_pos),
+        _pad0: 0.0,
+        quat: [s.base_quat.x, s.base_quat.y, s.base_quat.z, s.base_quat.w],
+        ang: v3(s.base_vel.ang),
+        _pad1: 0.0,
+        lin: v3(s.base_vel.lin),
+        _pad2: 0.0,
+    }
+}
+
+/// A state's joints: q then qd.
+pub fn joint_state(s: &State<f32>) -> Vec<f32> {
+    s.q.iter().chain(&s.qd).copied().collect()
+}
+
+pub fn anchors(s: &State<f32>) -> Vec<GpuAnchor> {
+    s.anchors
+        .iter()
+        .map(|a| GpuAnchor {
+            point: v3(a.point),
+            active: a.active as u32,
+        })
+        .collect()
+}
+
+/// Rebuilds a CPU state from what the GPU holds of one rollout (time: `steps` control steps after
+/// `start`).
+pub fn unpack_state(
+    start: &State<f32>,
+    base: &GpuBaseState,
+    joints: &[f32],
+    anchors: &[GpuAnchor],
+    elapsed: f64,
+) -> State<f32> {
+    let nq = start.q.len();
+    let mut s = start.clone();
+    s.time = start.time + elapsed;
+    s.base_pos = Vec3::new(base.pos[0], base.pos[1], base.pos[2]);
+    s.base_quat = Quat {
+        x: base.quat[0],
+        y: base.quat[1],
+        z: base.quat[2],
+        w: base.quat[3],
+    };
+    s.base_vel.ang = Vec3::new(base.ang[0], base.ang[1], base.ang[2]);
+    s.base_vel.lin = Vec3::new(base.lin[0], base.lin[1], base.lin[2]);
+    s.q.copy_from_slice(&joints[..nq]);
+    s.qd.copy_from_slice(&joints[nq..2 * nq]);
+    for (a, g) in s.anchors.iter_mut().zip(anchors) {
+        *a = Anchor {
+            point: Vec3::new(g.point[0], g.point[1], g.point[2]),
+            active: g.active != 0,
+        };
+    }
+    s
+}

@@ -1,0 +1,332 @@
+//! The WGSL backend: the assembled shaders validate (naga, no GPU needed), the struct twins match
+//! the WGSL layout, and on an adapter (lavapipe in CI) the stages and whole rollouts agree with the
+//! CPU backend.
+//!
+//! Without an adapter the GPU tests skip, saying so; with `HYQ_GPU_REQUIRE_ADAPTER=1` (set by
+//! `.ci/run`) a missing adapter fails them.
+
+use std::sync::Mutex;
+
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
+use hyq_gpu::dynamics::{Control, Data};
+use hyq_gpu::gpu::layout::{
+    GpuAccum, GpuAnchor, GpuBaseState, GpuBody, GpuJoint, GpuSimParams, GpuSphere, GpuTerrainBox,
+    ShaderSizes,
+};
+use hyq_gpu::gpu::{AdapterChoice, GpuBackend, shaders};
+use hyq_gpu::spatial::{Quat, Vec3};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::{State, step};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// One device for the whole test binary (tests run in parallel threads).
+static GPU: Mutex<Option<Option<GpuBackend>>> = Mutex::new(None);
+
+fn with_gpu(test: &str, f: impl FnOnce(&mut GpuBackend)) {
+    let mut guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let slot = guard.get_or_insert_with(|| match GpuBackend::new(AdapterChoice::Any) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            if std::env::var("HYQ_GPU_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
+                panic!("HYQ_GPU_REQUIRE_ADAPTER=1 but no GPU adapter: {e}");
+            }
+            None
+        }
+    });
+    match slot {
+        Some(gpu) => f(gpu),
+        None => eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers)"),
+    }
+}
+
+fn problem(task: &str) -> Problem {
+    Problem::new(&Task::load(task).unwrap()).unwrap()
+}
+
+/// Candidates as CMA-ES's first generation draws them: the holding weights plus N(0, sigma^2).
+fn candidates(problem: &Problem, n: usize, sigma: f64, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let x0 = problem.initial_params();
+    (0..n)
+        .map(|_| {
+            x0.iter()
+                .map(|&x| {
+                    // Box-Muller.
+                    let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+                    x + sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn rel(a: &[f32], b: &[f32]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| ((x - y) as f64).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| (*y as f64).powi(2)).sum();
+    (num / den.max(1e-30)).sqrt()
+}
+
+fn naga_module(source: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("WGSL does not parse:\n{}", e.emit_to_string(source)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("WGSL does not validate:\n{}", e.emit_to_string(source)));
+    module
+}
+
+#[test]
+fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
+    for task in ["rear", "recover"] {
+        let p = problem(task);
+        let source = shaders::assemble(&ShaderSizes::of(&p));
+        let module = naga_module(&source);
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let size_of_wgsl = |name: &str| {
+            let (handle, _) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no WGSL struct {name}"));
+            layouter[handle].size as usize
+        };
+        assert_eq!(size_of_wgsl("Body"), size_of::<GpuBody>());
+        assert_eq!(size_of_wgsl("Joint"), size_of::<GpuJoint>());
+        assert_eq!(size_of_wgsl("Sphere"), size_of::<GpuSphere>());
+        assert_eq!(size_of_wgsl("TerrainBox"), size_of::<GpuTerrainBox>());
+        assert_eq!(size_of_wgsl("SimParams"), size_of::<GpuSimParams>());
+        assert_eq!(size_of_wgsl("BaseState"), size_of::<GpuBaseState>());
+        assert_eq!(size_of_wgsl("Anchor"), size_of::<GpuAnchor>());
+        assert_eq!(size_of_wgsl("Accum"), size_of::<GpuAccum>());
+        // The model buffer the Rust side packs has exactly the WGSL ModelBuffer's size.
+        assert_eq!(
+            size_of_wgsl("ModelBuffer"),
+            hyq_gpu::gpu::layout::model_buffer(&p).len(),
+            "{task}"
+        );
+        // Both entry points exist.
+        for entry in [shaders::ROLLOUT_ENTRY, shaders::PROBE_ENTRY] {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == entry),
+                "{entry}"
+            );
+        }
+    }
+}
+
+/// Random states near and in contact: joints within their limits, the trunk tilted and moving,
+/// some anchors already active (displaced from the contact point).
+fn random_states(problem: &Problem, n: usize, seed: u64) -> Vec<State<f32>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let model = &problem.model;
+    let mut u = |lo: f32, hi: f32| lo + (hi - lo) * rng.random::<f32>();
+    (0..n)
+        .map(|_| {
+            let mut s = problem.start.clone();
+            for (j, joint) in model.joints.iter().enumerate() {
+                s.q[j] = u(joint.lower as f32, joint.upper as f32);
+                s.qd[j] = u(-3.0, 3.0);
+            }
+            s.base_quat = Quat::from_rpy(u(-0.5, 0.5), u(-0.5, 0.5), u(-3.0, 3.0));
+            s.base_pos = Vec3::new(u(-0.3, 0.3), u(-0.3, 0.3), u(0.3, 0.7));
+            s.base_vel.ang = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            s.base_vel.lin = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            for a in s.anchors.iter_mut() {
+                a.active = u(0.0, 1.0) < 0.5;
+                a.point = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), 0.0);
+            }
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
+    with_gpu("stages_on_the_gpu_equal_the_cpu_f32_stages", |gpu| {
+        for task in ["rear", "recover"] {
+            let p = problem(task);
+            let n = 128;
+            let states = random_states(&p, n, 7);
+            let cands = candidates(&p, n, 0.3, 11);
+            let k = p.steps / 3;
+            let probes = gpu.probe_stages(&p, &states, &cands, k).unwrap();
+            let mut worst = [0.0f64; 4];
+            let mut touching = 0;
+            for r in 0..n {
+                // The CPU f32 stages on the same state and targets.
+                let mut state = states[r].clone();
+                let mut data = Data::new(&p.model, p.cfg.terrain.ngeom());
+                let m = p.policy.kernels;
+                let weights = p.map.joint_weights(&cands[r]);
+                let b = &p.basis[k * m..(k + 1) * m];
+                let targets: Vec<f32> = weights
+                    .iter()
+                    .map(|w| w.iter().map(|&v| v as f32).zip(b).map(|(w, b)| w * b).sum())
+                    .collect();
+                let control =
+                    Control::pd(targets, p.task.policy.kp as f32, p.task.policy.kd as f32);
+                fwd_position(&p.model, &state, &mut data);
+                fwd_velocity(&p.model, &state, &mut data);
+                hyq_gpu::dynamics::actuation::fwd_actuation(
+                    &p.model, &p.cfg, &state, &control, &mut data,
+                );
+                hyq_gpu::dynamics::contact::fwd_contact(&p.model, &p.cfg, &mut state, &mut data);
+                hyq_gpu::dynamics::aba::fwd_acceleration(&p.model, &p.cfg, &state, &mut data);
+                let g = &probes[r];
+                let pose = |x: &[hyq_gpu::spatial::Transform<f32>]| -> Vec<f32> {
+                    x.iter()
+                        .flat_map(|t| {
+                            t.rot
+                                .m
+                                .iter()
+                                .flatten()
+                                .copied()
+                                .chain([t.pos.x, t.pos.y, t.pos.z])
+                                .collect::<Vec<_>>()
+                        })
+                        .collect()
+                };
+                let forces = |f: &[Vec3<f32>]| -> Vec<f32> {
+                    f.iter().flat_map(|v| [v.x, v.y, v.z]).collect()
+                };
+                let acc = |a: &hyq_gpu::spatial::Motion<f32>, qdd: &[f32]| -> Vec<f32> {
+                    [a.ang.x, a.ang.y, a.ang.z, a.lin.x, a.lin.y, a.lin.z]
+                        .into_iter()
+                        .chain(qdd.iter().copied())
+                        .collect()
+                };
+                let errs = [
+                    rel(&pose(&g.x_world_from_body), &pose(&data.x_world_from_body)),
+                    rel(&forces(&g.contact_force), &forces(&data.contact_force)),
+                    rel(&acc(&g.base_acc, &g.qdd), &acc(&data.base_acc, &data.qdd)),
+                    rel(&g.tau, &data.tau),
+                ];
+                for (w, e) in worst.iter_mut().zip(errs) {
+                    *w = w.max(e);
+                }
+                if data.contact_force.iter().any(|f| f.norm() > 0.0) {
+                    touching += 1;
+                }
+                assert_eq!(
+                    g.anchors.iter().map(|a| a.active).collect::<Vec<_>>(),
+                    state.anchors.iter().map(|a| a.active).collect::<Vec<_>>(),
+                    "{task} state {r}: contact sets differ"
+                );
+            }
+            eprintln!(
+                "{task}: worst relative error over {n} states ({touching} touching): kinematics {:.1e}, contact forces {:.1e}, accelerations {:.1e}, torques {:.1e}",
+                worst[0], worst[1], worst[2], worst[3]
+            );
+            assert!(touching > n / 4, "too few states touch: {touching}");
+            for (what, e) in ["kinematics", "contact forces", "accelerations", "torques"]
+                .iter()
+                .zip(worst)
+            {
+                assert!(e <= 1e-5, "{task}: {what} differ by {e:.2e} relative");
+            }
+        }
+    });
+}
+
+/// The CPU backend's state after `k` control steps of a candidate's policy.
+fn cpu_state_after(p: &Problem, params: &[f64], k: usize) -> State<f32> {
+    let m = p.policy.kernels;
+    let weights = p.map.joint_weights(params);
+    let mut state = p.start.clone();
+    let mut data = Data::new(&p.model, p.cfg.terrain.ngeom());
+    let mut control = Control::pd(
+        vec![0.0; p.model.nq()],
+        p.task.policy.kp as f32,
+        p.task.policy.kd as f32,
+    );
+    for step_index in 0..k {
+        let b = &p.basis[step_index * m..(step_index + 1) * m];
+        for (j, w) in weights.iter().enumerate() {
+            control.q_target[j] = w.iter().map(|&v| v as f32).zip(b).map(|(w, b)| w * b).sum();
+        }
+        if !step(&p.model, &p.cfg, &mut state, &control, &mut data) {
+            break;
+        }
+    }
+    state
+}
+
+fn state_vector(s: &State<f32>) -> Vec<f32> {
+    let mut v = vec![
+        s.base_pos.x,
+        s.base_pos.y,
+        s.base_pos.z,
+        s.base_quat.x,
+        s.base_quat.y,
+        s.base_quat.z,
+        s.base_quat.w,
+    ];
+    v.extend([
+        s.base_vel.ang.x,
+        s.base_vel.ang.y,
+        s.base_vel.ang.z,
+        s.base_vel.lin.x,
+        s.base_vel.lin.y,
+        s.base_vel.lin.z,
+    ]);
+    v.extend(&s.q);
+    v.extend(&s.qd);
+    v
+}
+
+#[test]
+fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
+    with_gpu("rollouts_on_the_gpu_agree_with_the_cpu_backend", |gpu| {
+        let mut cpu = CpuBackend::new(0).unwrap();
+        for task in ["rear", "recover", "recover-side"] {
+            let p = problem(task);
+            let n = 256;
+            let cands = candidates(&p, n, 0.1, 5);
+            // States over the first 100 steps.
+            let mut worst_state = 0.0f64;
+            for k in [1, 10, 50, 100] {
+                let g = gpu
+                    .run(&p, std::slice::from_ref(&p.start), &cands, k)
+                    .unwrap();
+                for (r, c) in cands.iter().enumerate().step_by(8) {
+                    let cpu_state = cpu_state_after(&p, c, k);
+                    worst_state =
+                        worst_state.max(rel(&state_vector(&g[r].state), &state_vector(&cpu_state)));
+                }
+            }
+            // Full-horizon costs.
+            let g = gpu.evaluate(&p, &cands).unwrap();
+            let c = cpu.evaluate(&p, &cands).unwrap();
+            let mut errs: Vec<f64> = g
+                .iter()
+                .zip(&c)
+                .map(|(g, c)| ((g.cost - c.cost) / c.cost.abs().max(1e-12)).abs())
+                .collect();
+            errs.sort_by(f64::total_cmp);
+            let within = errs.iter().filter(|e| **e <= 1e-3).count();
+            let q = |f: f64| errs[((n - 1) as f64 * f) as usize];
+            eprintln!(
+                "{task}: states over 100 steps worst rel {worst_state:.1e}; full-horizon cost rel err median {:.1e}, p90 {:.1e}, p95 {:.1e}, max {:.1e}; {within}/{n} within 1e-3",
+                q(0.5),
+                q(0.9),
+                q(0.95),
+                q(1.0)
+            );
+            assert!(
+                worst_state <= 1e-4,
+                "{task}: states differ by {worst_state:.2e} within 100 steps"
+            );
+            assert!(
+                within * 100 >= 95 * n,
+                "{task}: only {within}/{n} costs within 1e-3"
+            );
+        }
+    });
+}
