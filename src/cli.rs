@@ -34,6 +34,35 @@ pub enum Command {
     Plot(PlotArgs),
     /// Write a self-contained HTML file that replays the motion in 3D (opens from file://).
     View(ViewArgs),
+    /// List the GPU adapters wgpu can see, with their backend, type and limits.
+    Info,
+    /// Physics throughput of each backend on HyQ2Max rollouts, for batches of candidates.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Task whose rollouts are measured.
+    #[arg(long, default_value = "rear")]
+    pub task: String,
+    /// Batch sizes (rollouts simulated together).
+    #[arg(long, value_delimiter = ',', default_values_t = [64, 256, 1024, 4096, 16384, 65536])]
+    pub batches: Vec<usize>,
+    /// Control steps (1 ms each) simulated per rollout.
+    #[arg(long, default_value_t = 100)]
+    pub steps: usize,
+    /// Backends to measure: cpu1 (one thread), cpu (every core), gpu.
+    #[arg(long, value_delimiter = ',', default_values_t = ["cpu1".to_string(), "cpu".to_string(), "gpu".to_string()])]
+    pub backends: Vec<String>,
+    /// Timed repetitions per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Also time a whole `optimize --task rear --pop 256` run per backend (minutes on a CPU).
+    #[arg(long)]
+    pub optimize: bool,
+    /// Write the results as JSON to this file too.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -56,8 +85,11 @@ pub struct PlotArgs {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BackendArg {
-    /// The best available (the CPU backend in this release).
+    /// A hardware GPU if there is one (and the population fits it), else the CPU backend.
     Auto,
+    /// The WGSL backend on a GPU (a software one such as lavapipe if no hardware GPU); fails if
+    /// there is none.
+    Gpu,
     /// Rust on every core.
     Cpu,
 }

@@ -1,5 +1,6 @@
 //! The `hyq-gpu` binary: parses the command line, runs it, prints the error chain on failure.
 
+mod bench;
 mod cli;
 
 use std::process::ExitCode;
@@ -13,6 +14,7 @@ use cli::{
 };
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::dynamics::ContactParams;
+use hyq_gpu::gpu::{AdapterChoice, GpuBackend, list_adapters};
 use hyq_gpu::model::urdf::load_from_file;
 use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions, RunError};
 use hyq_gpu::sim::{Scenario, initial_state, simulate_pd};
@@ -73,6 +75,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Tasks => cmd_tasks(),
         Command::Plot(args) => cmd_plot(args),
         Command::View(args) => cmd_view(args),
+        Command::Info => cmd_info(),
+        Command::Bench(args) => bench::cmd_bench(args),
     }
 }
 
@@ -308,15 +312,77 @@ fn cmd_tasks() -> Result<()> {
     Ok(())
 }
 
-fn make_backend(arg: BackendArg, threads: usize) -> Result<Box<dyn Backend>> {
-    let be = CpuBackend::new(threads)?;
-    if arg == BackendArg::Auto {
-        eprintln!(
-            "backend: auto -> {} (this release has the CPU backend only)",
-            be.name()
+/// The backend for `arg`. Auto takes a hardware GPU when there is one and the population fits
+/// it, else the CPU backend, and says which; an explicit `gpu` that cannot run is bad input.
+fn make_backend(
+    arg: BackendArg,
+    threads: usize,
+    problem: &Problem,
+    population: usize,
+) -> Result<Box<dyn Backend>> {
+    let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::new(threads)?)) };
+    match arg {
+        BackendArg::Cpu => cpu(),
+        BackendArg::Gpu => {
+            let gpu = GpuBackend::new(AdapterChoice::Any)
+                .and_then(|g| g.check_population(problem, population).map(|()| g))
+                .map_err(|e| bad_input(anyhow::Error::new(e).context("--backend gpu")))?;
+            if gpu.is_software() {
+                eprintln!(
+                    "backend: gpu on a software adapter ({}); expect CPU-like speed",
+                    gpu.device_description()
+                );
+            }
+            Ok(Box::new(gpu))
+        }
+        BackendArg::Auto => {
+            match GpuBackend::new(AdapterChoice::Hardware)
+                .and_then(|g| g.check_population(problem, population).map(|()| g))
+            {
+                Ok(gpu) => {
+                    eprintln!("backend: auto -> {}", gpu.name());
+                    Ok(Box::new(gpu))
+                }
+                Err(e) => {
+                    let be = cpu()?;
+                    eprintln!("backend: auto -> {} ({e})", be.name());
+                    Ok(be)
+                }
+            }
+        }
+    }
+}
+
+fn cmd_info() -> Result<()> {
+    let adapters = list_adapters();
+    if adapters.is_empty() {
+        println!(
+            "no GPU adapters: the GPU backend is unavailable (on Debian, `apt install mesa-vulkan-drivers` gives the lavapipe software driver); the CPU backend has {} threads",
+            rayon::current_num_threads()
+        );
+        return Ok(());
+    }
+    println!("{} adapter(s):", adapters.len());
+    for (i, a) in adapters.iter().enumerate() {
+        println!("[{i}] {}", a.name);
+        println!(
+            "    backend {}, type {}, driver {}",
+            a.backend, a.device_type, a.driver
+        );
+        println!(
+            "    max storage buffer binding {} MiB, max buffer {} MiB, {} storage buffers per stage, {} invocations per workgroup, {} workgroups per dimension",
+            a.max_storage_buffer_binding_size >> 20,
+            a.max_buffer_size >> 20,
+            a.max_storage_buffers_per_shader_stage,
+            a.max_compute_invocations_per_workgroup,
+            a.max_compute_workgroups_per_dimension
         );
     }
-    Ok(Box::new(be))
+    match GpuBackend::new(AdapterChoice::Hardware) {
+        Ok(g) => println!("--backend auto takes: {}", g.name()),
+        Err(e) => println!("--backend auto takes the CPU backend ({e})"),
+    }
+    Ok(())
 }
 
 /// Progress: a bar on a terminal, otherwise a plain line at most every second.
@@ -421,7 +487,11 @@ fn print_outcome(outcome: &run::RunOutcome) {
 
 fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
     if let Some(dir) = &args.resume {
-        let mut backend = make_backend(args.backend, args.threads)?;
+        let task = run::load_run_task(dir).map_err(classify_run_error)?;
+        let problem = Problem::new(&task).map_err(bad_input)?;
+        let mut backend =
+            make_backend(args.backend, args.threads, &problem, task.search.population)?;
+        drop(problem);
         let ck: Checkpoint = serde_json::from_str(
             &std::fs::read_to_string(dir.join("checkpoint.json")).map_err(|_| {
                 classify_run_error(RunError::NotARun {
@@ -476,7 +546,12 @@ fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
     let problem_check = Problem::new(&task).map_err(bad_input)?;
-    let mut backend = make_backend(args.backend, args.threads)?;
+    let mut backend = make_backend(
+        args.backend,
+        args.threads,
+        &problem_check,
+        task.search.population,
+    )?;
     eprintln!(
         "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
         task.name,

@@ -351,3 +351,187 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
         }
     });
 }
+
+// ---- The binary with the GPU backend ----
+
+fn hyq() -> assert_cmd::Command {
+    assert_cmd::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+}
+
+fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hyq-gpu-gpu-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Whether wgpu sees an adapter (failing when `HYQ_GPU_REQUIRE_ADAPTER=1` demands one).
+fn adapter_present(test: &str) -> bool {
+    let present = !hyq_gpu::gpu::list_adapters().is_empty();
+    if !present {
+        if std::env::var("HYQ_GPU_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
+            panic!("{test}: HYQ_GPU_REQUIRE_ADAPTER=1 but wgpu finds no adapter");
+        }
+        eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers)");
+    }
+    present
+}
+
+#[test]
+fn optimize_on_the_gpu_backend_improves_its_best_cost() {
+    if !adapter_present("optimize_on_the_gpu_backend_improves_its_best_cost") {
+        return;
+    }
+    let run = tmpdir("optimize").join("rear");
+    let out = hyq()
+        .args([
+            "optimize",
+            "--task",
+            "rear",
+            "--backend",
+            "gpu",
+            "--pop",
+            "8",
+        ])
+        .args(["--max-evals", "64", "--no-progress-bar", "--out"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("gpu ("), "{stderr}");
+    let meta = std::fs::read_to_string(run.join("run.json")).unwrap();
+    assert!(meta.contains("\"backend\": \"gpu ("), "{meta}");
+    let gens = std::fs::read_to_string(run.join("generations.csv")).unwrap();
+    let best_so_far: Vec<f64> = gens
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(best_so_far.len(), 8, "{gens}");
+    assert!(
+        best_so_far[7] < best_so_far[0],
+        "best cost did not improve: {best_so_far:?}"
+    );
+}
+
+#[test]
+fn a_population_too_big_for_the_device_is_a_clear_error_with_exit_code_2() {
+    if !adapter_present("a_population_too_big_for_the_device") {
+        return;
+    }
+    let out = hyq()
+        .args(["optimize", "--backend", "gpu", "--pop", "5000000", "--out"])
+        .arg(tmpdir("too-big").join("run"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("a population of 5000000 needs") && stderr.contains("use a smaller --pop"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn without_an_adapter_gpu_fails_with_exit_code_2_and_auto_falls_back_to_the_cpu() {
+    // WGPU_BACKEND=metal: no adapter on Linux (nor on a machine without Metal).
+    if cfg!(target_os = "macos") {
+        return;
+    }
+    let d = tmpdir("no-adapter");
+    let out = hyq()
+        .env("WGPU_BACKEND", "metal")
+        .args([
+            "optimize",
+            "--backend",
+            "gpu",
+            "--pop",
+            "4",
+            "--max-evals",
+            "4",
+            "--out",
+        ])
+        .arg(d.join("gpu"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no GPU adapter found"), "{stderr}");
+    let out = hyq()
+        .env("WGPU_BACKEND", "metal")
+        .args([
+            "optimize",
+            "--pop",
+            "4",
+            "--max-evals",
+            "4",
+            "--no-progress-bar",
+            "--out",
+        ])
+        .arg(d.join("auto"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("backend: auto -> cpu ("), "{stderr}");
+    let info = hyq()
+        .env("WGPU_BACKEND", "metal")
+        .arg("info")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&info.stdout).contains("no GPU adapters"));
+}
+
+#[test]
+fn info_lists_the_adapters_with_backend_type_and_limits() {
+    if !adapter_present("info_lists_the_adapters") {
+        return;
+    }
+    let out = hyq().arg("info").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(
+        stdout.contains("adapter(s):") && stdout.contains("backend "),
+        "{stdout}"
+    );
+    assert!(stdout.contains("max storage buffer binding"), "{stdout}");
+    assert!(stdout.contains("--backend auto takes"), "{stdout}");
+}
+
+#[test]
+fn bench_prints_a_table_and_writes_json() {
+    let d = tmpdir("bench");
+    let json = d.join("bench.json");
+    let out = hyq()
+        .args([
+            "bench",
+            "--batches",
+            "8,16",
+            "--steps",
+            "5",
+            "--repeat",
+            "1",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("steps/s") && stdout.contains("cpu1"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["throughput"].as_array().unwrap();
+    assert!(rows.len() >= 4, "{rows:?}");
+    for r in rows {
+        assert!(r["steps_per_second"].as_f64().unwrap() > 0.0);
+    }
+}

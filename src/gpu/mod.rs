@@ -141,6 +141,29 @@ pub struct GpuRollout {
     pub steps_done: usize,
 }
 
+/// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights).
+fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6] {
+    let sizes = [
+        ("weights", (n * s.nparam * 4) as u64),
+        ("base state", (n * size_of::<GpuBaseState>()) as u64),
+        ("joint state", (n * 2 * s.nq * 4) as u64),
+        (
+            "contact anchor",
+            (n * s.npair() * size_of::<GpuAnchor>()) as u64,
+        ),
+        ("running cost", (n * size_of::<GpuAccum>()) as u64),
+    ];
+    let readback = sizes[1..].iter().map(|(_, b)| b).sum();
+    [
+        sizes[0],
+        sizes[1],
+        sizes[2],
+        sizes[3],
+        sizes[4],
+        ("read-back", readback),
+    ]
+}
+
 struct Prepared {
     sizes: ShaderSizes,
     model_bytes: Vec<u8>,
@@ -332,6 +355,14 @@ impl GpuBackend {
                 bytes,
                 limit,
             });
+        }
+        Ok(())
+    }
+
+    /// Whether a population of `n` candidates of this problem fits the device's buffers.
+    pub fn check_population(&self, problem: &Problem, n: usize) -> Result<(), GpuError> {
+        for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(problem), n.max(1)) {
+            self.check_size(n, what, bytes)?;
         }
         Ok(())
     }

@@ -137,8 +137,20 @@ impl RunningCost {
 pub fn rollout(
     problem: &Problem,
     params: &[f64],
-    mut record: Option<&mut Trajectory>,
+    record: Option<&mut Trajectory>,
 ) -> (RolloutSummary, State<f32>) {
+    let (running, state) = rollout_steps(problem, params, problem.steps, record);
+    (summarize(problem, &running, &state), state)
+}
+
+/// The first `steps` control steps of a rollout (all of them if `steps >= problem.steps`): the
+/// running cost so far and the state reached.
+pub fn rollout_steps(
+    problem: &Problem,
+    params: &[f64],
+    steps: usize,
+    mut record: Option<&mut Trajectory>,
+) -> (RunningCost, State<f32>) {
     let model = &problem.model;
     let cfg = &problem.cfg;
     let nq = model.nq();
@@ -157,7 +169,7 @@ pub fn rollout(
     let mut control = Control::pd(vec![0.0f32; nq], t.policy.kp as f32, t.policy.kd as f32);
     let feet = model.foot_spheres();
     let mut running = RunningCost::default();
-    for k in 0..problem.steps {
+    for k in 0..steps.min(problem.steps) {
         // Policy: f_j(t_k) = sum_i w_ij basis_i(t_k).
         let b = &problem.basis[k * m..(k + 1) * m];
         for j in 0..nq {
@@ -179,7 +191,7 @@ pub fn rollout(
             ));
         }
     }
-    (summarize(problem, &running, &state), state)
+    (running, state)
 }
 
 /// The rollout's summary and total cost (running plus terminal, in f64) from its running cost and

@@ -1,0 +1,261 @@
+//! `hyq-gpu bench`: physics throughput of each backend on a task's rollouts, for batches of
+//! candidates, as a table and as JSON; optionally the wall time of a whole optimisation.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cli::BenchArgs;
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
+use hyq_gpu::run::{self, OptimizeOptions};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::rollout::rollout_steps;
+
+#[derive(Debug, Serialize)]
+struct Row {
+    backend: String,
+    device: String,
+    batch: usize,
+    steps_per_rollout: usize,
+    median_seconds: f64,
+    /// Physics steps (rollouts x control steps x substeps) per second.
+    steps_per_second: f64,
+    simulated_seconds_per_second: f64,
+    /// Whole-horizon rollouts per second at this rate.
+    rollouts_per_second: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct OptimizeRow {
+    backend: String,
+    device: String,
+    rollouts: usize,
+    generations: usize,
+    wall_seconds: f64,
+    goal_reached: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    task: String,
+    machine: String,
+    throughput: Vec<Row>,
+    optimize: Vec<OptimizeRow>,
+}
+
+/// Candidates spread around the holding pose (as a first CMA-ES generation is).
+fn candidates(problem: &Problem, n: usize) -> Vec<Vec<f64>> {
+    let x0 = problem.initial_params();
+    (0..n)
+        .map(|r| {
+            x0.iter()
+                .enumerate()
+                .map(|(i, &x)| x + 0.05 * (((r * 7919 + i * 104729) % 1000) as f64 / 500.0 - 1.0))
+                .collect()
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    format!(
+        "{cpu}, {} threads",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    )
+}
+
+pub fn cmd_bench(args: BenchArgs) -> Result<()> {
+    let task = Task::load(&args.task)?;
+    let mut problem = Problem::new(&task)?;
+    let steps = args.steps.clamp(1, problem.steps);
+    // Only the measured steps are simulated (the GPU runs the rollout prefix, like the CPU).
+    problem.steps = steps;
+    problem.basis.truncate(steps * problem.policy.kernels);
+    if args.batches.is_empty() || args.batches.contains(&0) {
+        bail!("--batches must list positive batch sizes");
+    }
+    let repeat = args.repeat.max(1);
+    let substeps = problem.cfg.substeps.max(1);
+    let dt = problem.cfg.dt as f64;
+    let mut rows = vec![];
+    let mut gpu: Option<GpuBackend> = None;
+    println!(
+        "{:<6} {:<44} {:>7} {:>14} {:>12} {:>12}",
+        "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
+    );
+    for name in &args.backends {
+        let (device, mut measure): (String, Box<dyn FnMut(&[Vec<f64>]) -> Result<()>>) =
+            match name.as_str() {
+                "cpu1" | "cpu" => {
+                    let threads = if name == "cpu1" { 1 } else { 0 };
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()?;
+                    let device = format!("{} ({} threads)", machine(), pool.current_num_threads());
+                    let p = &problem;
+                    (
+                        device,
+                        Box::new(move |c: &[Vec<f64>]| {
+                            pool.install(|| {
+                                c.par_iter().for_each(|params| {
+                                    std::hint::black_box(rollout_steps(p, params, steps, None));
+                                })
+                            });
+                            Ok(())
+                        }),
+                    )
+                }
+                "gpu" => {
+                    let g = match GpuBackend::new(AdapterChoice::Any) {
+                        Ok(g) => g,
+                        Err(e) => {
+                            println!("{:<6} skipped: {e}", "gpu");
+                            continue;
+                        }
+                    };
+                    let device = g.device_description();
+                    let g = gpu.insert(g);
+                    let p = &problem;
+                    (
+                        device,
+                        Box::new(move |c: &[Vec<f64>]| {
+                            g.run(p, std::slice::from_ref(&p.start), c, steps)?;
+                            Ok(())
+                        }),
+                    )
+                }
+                other => bail!("unknown backend '{other}' in --backends (cpu1, cpu, gpu)"),
+            };
+        for &batch in &args.batches {
+            let c = candidates(&problem, batch);
+            // Warm-up (shader compilation, buffer allocation, thread start).
+            measure(&c[..c.len().min(64)]).with_context(|| format!("{name}, batch {batch}"))?;
+            measure(&c).with_context(|| format!("{name}, batch {batch}"))?;
+            let mut times = vec![];
+            for _ in 0..repeat {
+                let t = Instant::now();
+                measure(&c)?;
+                times.push(t.elapsed().as_secs_f64());
+            }
+            let secs = median(times);
+            let physics_steps = (batch * steps * substeps) as f64;
+            let row = Row {
+                backend: name.clone(),
+                device: device.clone(),
+                batch,
+                steps_per_rollout: steps,
+                median_seconds: secs,
+                steps_per_second: physics_steps / secs,
+                simulated_seconds_per_second: (batch * steps) as f64 * dt / secs,
+                rollouts_per_second: batch as f64 * steps as f64
+                    / (secs * problem_steps(&task, dt) as f64),
+            };
+            println!(
+                "{:<6} {:<44} {:>7} {:>14.3e} {:>12.0} {:>12.1}",
+                row.backend,
+                truncate(&row.device, 44),
+                row.batch,
+                row.steps_per_second,
+                row.simulated_seconds_per_second,
+                row.rollouts_per_second
+            );
+            rows.push(row);
+        }
+    }
+    drop(gpu);
+    let mut optimize_rows = vec![];
+    if args.optimize {
+        for name in &args.backends {
+            if name == "cpu1" {
+                continue;
+            }
+            let mut backend: Box<dyn Backend> = if name == "gpu" {
+                match GpuBackend::new(AdapterChoice::Any) {
+                    Ok(g) => Box::new(g),
+                    Err(e) => {
+                        println!("optimize on gpu skipped: {e}");
+                        continue;
+                    }
+                }
+            } else {
+                Box::new(CpuBackend::new(0)?)
+            };
+            let mut t = Task::load("rear")?;
+            t.search.population = 256;
+            t.search.max_evals = t.search.max_evals.max(60_000);
+            let dir =
+                std::env::temp_dir().join(format!("hyq-gpu-bench-{}-{name}", std::process::id()));
+            let opts = OptimizeOptions {
+                task: t,
+                out: dir.clone(),
+                seed: 1,
+                force: true,
+                stop_on_success: true,
+                active_cma: true,
+            };
+            let start = Instant::now();
+            let outcome = run::optimize(&opts, backend.as_mut(), &mut |_, _| true)?;
+            let wall = start.elapsed().as_secs_f64();
+            let ck = &outcome.checkpoint;
+            let row = OptimizeRow {
+                backend: name.clone(),
+                device: backend.name(),
+                rollouts: ck.rows.last().map_or(0, |r| r.rollouts),
+                generations: ck.rows.len(),
+                wall_seconds: wall,
+                goal_reached: outcome.report.as_ref().is_some_and(|r| r.success),
+            };
+            println!(
+                "optimize --task rear --pop 256 on {}: {} rollouts, {} generations, {:.1} s, goal {}",
+                row.device,
+                row.rollouts,
+                row.generations,
+                row.wall_seconds,
+                if row.goal_reached {
+                    "reached"
+                } else {
+                    "not reached"
+                }
+            );
+            let _ = std::fs::remove_dir_all(&dir);
+            optimize_rows.push(row);
+        }
+    }
+    if let Some(path) = &args.json {
+        let report = Report {
+            task: task.name.clone(),
+            machine: machine(),
+            throughput: rows,
+            optimize: optimize_rows,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn problem_steps(task: &Task, dt: f64) -> usize {
+    ((task.policy.horizon / dt).round() as usize).max(1)
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    s.chars().take(n).collect()
+}
