@@ -15,6 +15,9 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_steps;
 
+/// Simulates a batch of candidates once.
+type Measure<'a> = Box<dyn FnMut(&[Vec<f64>]) -> Result<()> + 'a>;
+
 #[derive(Debug, Serialize)]
 struct Row {
     backend: String,
@@ -101,48 +104,51 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
         "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
     );
     for name in &args.backends {
-        let (device, mut measure): (String, Box<dyn FnMut(&[Vec<f64>]) -> Result<()>>) =
-            match name.as_str() {
-                "cpu1" | "cpu" => {
-                    let threads = if name == "cpu1" { 1 } else { 0 };
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads)
-                        .build()?;
-                    let device = format!("{} ({} threads)", machine(), pool.current_num_threads());
-                    let p = &problem;
-                    (
-                        device,
-                        Box::new(move |c: &[Vec<f64>]| {
-                            pool.install(|| {
-                                c.par_iter().for_each(|params| {
-                                    std::hint::black_box(rollout_steps(p, params, steps, None));
-                                })
-                            });
-                            Ok(())
-                        }),
-                    )
-                }
-                "gpu" => {
-                    let g = match GpuBackend::new(AdapterChoice::Any) {
-                        Ok(g) => g,
-                        Err(e) => {
-                            println!("{:<6} skipped: {e}", "gpu");
-                            continue;
-                        }
-                    };
-                    let device = g.device_description();
-                    let g = gpu.insert(g);
-                    let p = &problem;
-                    (
-                        device,
-                        Box::new(move |c: &[Vec<f64>]| {
-                            g.run(p, std::slice::from_ref(&p.start), c, steps)?;
-                            Ok(())
-                        }),
-                    )
-                }
-                other => bail!("unknown backend '{other}' in --backends (cpu1, cpu, gpu)"),
-            };
+        let (device, mut measure): (String, Measure) = match name.as_str() {
+            "cpu1" | "cpu" => {
+                let threads = if name == "cpu1" { 1 } else { 0 };
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()?;
+                let device = format!(
+                    "{} thread(s) of {}",
+                    pool.current_num_threads(),
+                    machine().replace("(R)", "")
+                );
+                let p = &problem;
+                (
+                    device,
+                    Box::new(move |c: &[Vec<f64>]| {
+                        pool.install(|| {
+                            c.par_iter().for_each(|params| {
+                                std::hint::black_box(rollout_steps(p, params, steps, None));
+                            })
+                        });
+                        Ok(())
+                    }),
+                )
+            }
+            "gpu" => {
+                let g = match GpuBackend::new(AdapterChoice::Any) {
+                    Ok(g) => g,
+                    Err(e) => {
+                        println!("{:<6} skipped: {e}", "gpu");
+                        continue;
+                    }
+                };
+                let device = g.device_description();
+                let g = gpu.insert(g);
+                let p = &problem;
+                (
+                    device,
+                    Box::new(move |c: &[Vec<f64>]| {
+                        g.run(p, std::slice::from_ref(&p.start), c, steps)?;
+                        Ok(())
+                    }),
+                )
+            }
+            other => bail!("unknown backend '{other}' in --backends (cpu1, cpu, gpu)"),
+        };
         for &batch in &args.batches {
             let c = candidates(&problem, batch);
             // Warm-up (shader compilation, buffer allocation, thread start).

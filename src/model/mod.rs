@@ -1,10 +1,10 @@
-//! The immutable robot model: loaded once, shared by every rollout, flattened once for the GPU.
+//! The immutable robot model: loaded once, shared by every rollout, packed once for the GPU
+//! (`crate::gpu::layout::model_buffer`).
 //!
 //! Bodies are stored parent-before-child (`body_parent[i] < i`); body 0 is the floating base.
 //! Every other body hangs on exactly one revolute (or continuous) joint, so joint `j` moves body
 //! `j + 1` and `nq == nbody - 1`. Fixed joints are merged into their parent when the model is built.
 
-pub mod flat;
 pub mod shapes;
 pub mod urdf;
 

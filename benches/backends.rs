@@ -1,0 +1,73 @@
+//! Backend throughput on the rear task's policy rollouts: 256 candidates x 100 control steps,
+//! the CPU backend on every core against the WGSL backend (if wgpu finds an adapter).
+//!
+//! `cargo bench --bench backends`. For the full table over batch sizes: `hyq-gpu bench`.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::rollout::rollout_steps;
+use rayon::prelude::*;
+
+const BATCH: usize = 256;
+const STEPS: usize = 100;
+
+fn candidates(problem: &Problem) -> Vec<Vec<f64>> {
+    let x0 = problem.initial_params();
+    (0..BATCH)
+        .map(|r| {
+            x0.iter()
+                .enumerate()
+                .map(|(i, &x)| x + 0.05 * (((r * 31 + i * 17) % 100) as f64 / 50.0 - 1.0))
+                .collect()
+        })
+        .collect()
+}
+
+fn bench_backends(c: &mut Criterion) {
+    let problem = Problem::new(&Task::load("rear").unwrap()).unwrap();
+    let cands = candidates(&problem);
+    let mut group = c.benchmark_group("rear_rollouts");
+    group.throughput(Throughput::Elements((BATCH * STEPS) as u64));
+    group.sample_size(10);
+    group.bench_function("cpu_all_threads_256x100", |b| {
+        b.iter(|| {
+            cands.par_iter().for_each(|p| {
+                black_box(rollout_steps(&problem, p, STEPS, None));
+            })
+        })
+    });
+    match GpuBackend::new(AdapterChoice::Any) {
+        Ok(mut gpu) => {
+            let name = format!("gpu_256x100 ({})", gpu.device_description());
+            gpu.run(
+                &problem,
+                std::slice::from_ref(&problem.start),
+                &cands,
+                STEPS,
+            )
+            .unwrap();
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    black_box(
+                        gpu.run(
+                            &problem,
+                            std::slice::from_ref(&problem.start),
+                            &cands,
+                            STEPS,
+                        )
+                        .unwrap(),
+                    )
+                })
+            });
+        }
+        Err(e) => eprintln!("gpu benchmark skipped: {e}"),
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_backends);
+criterion_main!(benches);
