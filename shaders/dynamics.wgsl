@@ -27,6 +27,7 @@ var<private> qdd: array<f32, NQ>;
 var<private> base_acc: Motion;
 var<private> contact_force: array<vec3<f32>, NPAIR>;
 var<private> contact_depth: array<f32, NPAIR>;
+var<private> total_normal_force: f32;
 var<private> ia: array<SpatialMat, NBODY>;
 var<private> pa: array<Force, NBODY>;
 var<private> u_force: array<Force, NBODY>;
@@ -116,6 +117,7 @@ fn fwd_contact() {
     for (var i = 0u; i < NBODY; i++) {
         body_ext_force[i] = force_zero();
     }
+    total_normal_force = 0.0;
     for (var s = 0u; s < NSPHERE; s++) {
         let sphere = model.spheres[s];
         let x = x_world_from_body[sphere.body];
@@ -170,6 +172,7 @@ fn fwd_contact() {
             }
             let f = n * fn_mag + ft;
             contact_force[slot] = f;
+            total_normal_force += fn_mag;
             let rt = transpose(x.rot);
             body_ext_force[sphere.body] = force_add(
                 body_ext_force[sphere.body],

@@ -17,6 +17,14 @@
 @group(0) @binding(7) var<storage, read_write> accums: array<Accum>;
 // Stage outputs of `probe_stages`, [population][PROBE_FLOATS].
 @group(0) @binding(8) var<storage, read_write> probe: array<f32>;
+// Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
+// placeholder when nothing is traced).
+@group(0) @binding(9) var<storage, read_write> trace: array<f32>;
+
+const NO_TRACE: u32 = 0xffffffffu;
+// Per step: base position, quaternion (x, y, z, w), q, qd, actuator torque, PD target, contact force
+// and depth of every pair, total normal force.
+const TRACE_FLOATS: u32 = 7u + 4u * NQ + 4u * NPAIR + 1u;
 
 // Per candidate: world pose of every body (rotation row-major, then translation), contact force
 // and depth of every pair, base acceleration [angular; linear], qdd, tau.
@@ -93,6 +101,31 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     }
 }
 
+fn write_trace(k: u32) {
+    var o = k * TRACE_FLOATS;
+    for (var c = 0u; c < 3u; c++) {
+        trace[o + c] = base_pos[c];
+    }
+    for (var c = 0u; c < 4u; c++) {
+        trace[o + 3u + c] = base_quat[c];
+    }
+    o += 7u;
+    for (var j = 0u; j < NQ; j++) {
+        trace[o + j] = q[j];
+        trace[o + NQ + j] = qd[j];
+        trace[o + 2u * NQ + j] = tau_actuator[j];
+        trace[o + 3u * NQ + j] = q_target[j];
+    }
+    o += 4u * NQ;
+    for (var p = 0u; p < NPAIR; p++) {
+        for (var c = 0u; c < 3u; c++) {
+            trace[o + 4u * p + c] = contact_force[p][c];
+        }
+        trace[o + 4u * p + 3u] = contact_depth[p];
+    }
+    trace[o + 4u * NPAIR] = total_normal_force;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = gid.x;
@@ -116,6 +149,9 @@ fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         running_cost(&a, k);
         a.steps_done = k + 1u;
+        if r == params.trace_candidate {
+            write_trace(k);
+        }
     }
     store_state(r);
     accums[r] = a;

@@ -82,7 +82,8 @@ struct SimParams {
     stop_damping: f32,
     kp: f32,
     kd: f32,
-    _pad0: f32,
+    // The candidate whose every step is written to the trace buffer (NO_TRACE: none).
+    trace_candidate: u32,
     _pad1: f32,
     _pad2: f32,
 }

@@ -144,6 +144,12 @@ pub struct ReplayArgs {
     /// Trajectory CSV to write (default: DIR/replay.csv).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Backend that re-simulates the policy (the balancing hold runs on the CPU).
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+    /// Worker threads of the CPU backend (0: every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -598,7 +598,8 @@ fn cmd_replay(args: ReplayArgs) -> Result<()> {
             problem.nparams()
         )));
     }
-    let replay = run::replay_params(&problem, &best.params, seconds);
+    let mut backend = make_backend(args.backend, args.threads, &problem, 1)?;
+    let replay = run::replay_params(backend.as_mut(), &problem, &best.params, seconds)?;
     let out = args.out.unwrap_or_else(|| args.dir.join("replay.csv"));
     replay
         .trajectory

@@ -352,6 +352,52 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
     });
 }
 
+#[test]
+fn the_gpu_trace_of_a_candidate_follows_the_cpu_rollout() {
+    with_gpu(
+        "the_gpu_trace_of_a_candidate_follows_the_cpu_rollout",
+        |gpu| {
+            let p = problem("recover");
+            let cands = candidates(&p, 4, 0.1, 3);
+            let (traced, samples) = gpu.trajectory(&p, &cands[2]).unwrap();
+            assert_eq!(samples.len(), p.steps);
+            // Tracing does not change the rollout: the same cost as in a population.
+            let in_population = gpu.evaluate(&p, &cands).unwrap();
+            let alone = hyq_gpu::task::rollout::summarize(&p, &traced.running, &traced.state);
+            assert_eq!(alone.cost, in_population[2].cost);
+            // Step by step against the CPU's recording, over the first 100 steps.
+            let mut cpu = hyq_gpu::sim::Trajectory::default();
+            hyq_gpu::task::rollout::rollout(&p, &cands[2], Some(&mut cpu));
+            for (k, (g, c)) in samples.iter().zip(&cpu.samples).take(100).enumerate() {
+                assert!(
+                    (g.time - c.time).abs() < 1e-9,
+                    "step {k}: time {} vs {}",
+                    g.time,
+                    c.time
+                );
+                for (a, b) in g
+                    .base_pos
+                    .iter()
+                    .zip(&c.base_pos)
+                    .chain(g.q.iter().zip(&c.q))
+                {
+                    assert!((a - b).abs() < 1e-4, "step {k}: {a} vs {b}");
+                }
+                for (a, b) in g.q_target.iter().zip(&c.q_target) {
+                    assert!((a - b).abs() < 1e-5, "step {k}: target {a} vs {b}");
+                }
+                assert!(
+                    (g.normal_force - c.normal_force).abs() <= 1e-3 * c.normal_force.abs().max(1.0),
+                    "step {k}: normal force {} vs {}",
+                    g.normal_force,
+                    c.normal_force
+                );
+                assert_eq!(g.foot_forces.len(), c.foot_forces.len());
+            }
+        },
+    );
+}
+
 // ---- The binary with the GPU backend ----
 
 fn hyq() -> assert_cmd::Command {
@@ -413,6 +459,21 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
         best_so_far[7] < best_so_far[0],
         "best cost did not improve: {best_so_far:?}"
     );
+    // The best trajectory (prelude, then 3000 policy steps) and a replay on the GPU.
+    let traj = std::fs::read_to_string(run.join("best_trajectory.csv")).unwrap();
+    assert!(traj.lines().count() > 3000, "{}", traj.lines().count());
+    let out = hyq()
+        .args(["replay", "--backend", "gpu", "--balance", "0.2"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("at T = 3.00 s"), "{stdout}");
 }
 
 #[test]

@@ -4,8 +4,19 @@ pub mod cpu;
 
 pub use cpu::CpuBackend;
 
+use crate::dynamics::State;
+use crate::sim::{Sample, Trajectory};
 use crate::task::problem::Problem;
-use crate::task::rollout::RolloutSummary;
+use crate::task::rollout::{RolloutSummary, rollout};
+
+/// One candidate's rollout recorded step by step.
+#[derive(Clone, Debug)]
+pub struct TracedRollout {
+    pub summary: RolloutSummary,
+    pub final_state: State<f32>,
+    /// One sample per control step of the policy.
+    pub samples: Vec<Sample>,
+}
 
 /// Errors of a backend.
 #[derive(Debug, thiserror::Error)]
@@ -26,4 +37,20 @@ pub trait Backend {
         problem: &Problem,
         candidates: &[Vec<f64>],
     ) -> Result<Vec<RolloutSummary>, BackendError>;
+
+    /// One candidate's rollout from the problem's start, every control step recorded (for replay
+    /// and the best trajectory). The default simulates it on the CPU.
+    fn trajectory(
+        &mut self,
+        problem: &Problem,
+        params: &[f64],
+    ) -> Result<TracedRollout, BackendError> {
+        let mut t = Trajectory::default();
+        let (summary, final_state) = rollout(problem, params, Some(&mut t));
+        Ok(TracedRollout {
+            summary,
+            final_state,
+            samples: t.samples,
+        })
+    }
 }

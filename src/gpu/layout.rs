@@ -89,8 +89,13 @@ pub struct GpuSimParams {
     pub stop_damping: f32,
     pub kp: f32,
     pub kd: f32,
-    pub _pad: [f32; 3],
+    /// The candidate whose steps go to the trace buffer ([`NO_TRACE`]: none).
+    pub trace_candidate: u32,
+    pub _pad: [f32; 2],
 }
+
+/// `trace_candidate` when no candidate is traced.
+pub const NO_TRACE: u32 = u32::MAX;
 
 /// WGSL `BaseState`.
 #[repr(C)]
@@ -165,6 +170,10 @@ impl ShaderSizes {
     /// (sphere, geometry) contact pairs per rollout.
     pub fn npair(&self) -> usize {
         self.nsphere * self.ngeom
+    }
+    /// Floats per control step written to the trace.
+    pub fn trace_floats(&self) -> usize {
+        7 + 4 * self.nq + 4 * self.npair() + 1
     }
     /// Floats per candidate written by `probe_stages`.
     pub fn probe_floats(&self) -> usize {
@@ -267,7 +276,8 @@ pub fn sim_params(
         stop_damping: cfg.joint_stop.damping,
         kp: t.policy.kp as f32,
         kd: t.policy.kd as f32,
-        _pad: [0.0; 3],
+        trace_candidate: NO_TRACE,
+        _pad: [0.0; 2],
     }
 }
 

@@ -15,13 +15,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use wgpu::util::DeviceExt;
 
-use crate::backend::{Backend, BackendError};
+use crate::backend::{Backend, BackendError, TracedRollout};
 use crate::dynamics::{Anchor, State};
 use crate::gpu::layout::{
     GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, anchors, base_state, joint_state,
     model_buffer, sim_params, unpack_state,
 };
-use crate::spatial::{Mat3, Motion, Transform, Vec3};
+use crate::sim::Sample;
+use crate::spatial::{Mat3, Motion, Quat, Transform, Vec3};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, summarize};
 
@@ -417,28 +418,18 @@ impl GpuBackend {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let layout = p.rollout.get_bind_group_layout(0);
-        let entries = [
-            (0, &params),
-            (1, &p.model_buf),
-            (2, &p.basis_buf),
-            (3, &weights),
-            (4, &bases),
-            (5, &joints),
-            (6, &anchor_buf),
-            (7, &accums),
-        ];
-        let rollout_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("rollout"),
-            layout: &layout,
-            entries: &entries
-                .iter()
-                .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                    binding: *binding,
-                    resource: buffer.as_entire_binding(),
-                })
-                .collect::<Vec<_>>(),
-        });
+        // Bound at the trace binding when nothing is traced (the bind group keeps it alive).
+        let trace_placeholder = storage("trace placeholder", 16);
+        let rollout_group = self.rollout_group(
+            p,
+            &params,
+            &weights,
+            &bases,
+            &joints,
+            &anchor_buf,
+            &accums,
+            &trace_placeholder,
+        );
         let p = self.prepared.as_mut().expect("prepared");
         p.population = Some(PopulationBuffers {
             capacity: n,
@@ -452,6 +443,43 @@ impl GpuBackend {
             rollout_group,
         });
         Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn rollout_group(
+        &self,
+        p: &Prepared,
+        params: &wgpu::Buffer,
+        weights: &wgpu::Buffer,
+        bases: &wgpu::Buffer,
+        joints: &wgpu::Buffer,
+        anchors: &wgpu::Buffer,
+        accums: &wgpu::Buffer,
+        trace: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        let layout = p.rollout.get_bind_group_layout(0);
+        let entries = [
+            (0, params),
+            (1, &p.model_buf),
+            (2, &p.basis_buf),
+            (3, weights),
+            (4, bases),
+            (5, joints),
+            (6, anchors),
+            (7, accums),
+            (9, trace),
+        ];
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("rollout"),
+            layout: &layout,
+            entries: &entries
+                .iter()
+                .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                    binding: *binding,
+                    resource: buffer.as_entire_binding(),
+                })
+                .collect::<Vec<_>>(),
+        })
     }
 
     /// Uploads the candidates' weights and start states (one state for all, or one each).
@@ -537,9 +565,84 @@ impl GpuBackend {
         candidates: &[Vec<f64>],
         steps: usize,
     ) -> Result<Vec<GpuRollout>, GpuError> {
+        Ok(self.run_traced(problem, starts, candidates, steps, None)?.0)
+    }
+
+    /// One candidate's whole rollout with every control step recorded on the device (what
+    /// `replay` and `best_trajectory.csv` show).
+    pub fn trajectory(
+        &mut self,
+        problem: &Problem,
+        params: &[f64],
+    ) -> Result<(GpuRollout, Vec<Sample>), GpuError> {
+        let (mut rollouts, trace) = self.run_traced(
+            problem,
+            std::slice::from_ref(&problem.start),
+            &[params.to_vec()],
+            problem.steps,
+            Some(0),
+        )?;
+        let rollout = rollouts.remove(0);
+        let sizes = ShaderSizes::of(problem);
+        let (nq, npair, ngeom) = (sizes.nq, sizes.npair(), sizes.ngeom);
+        let feet = problem.model.foot_spheres();
+        let dt = problem.cfg.dt as f64;
+        let samples = trace
+            .unwrap_or_default()
+            .chunks_exact(sizes.trace_floats())
+            .take(rollout.steps_done)
+            .enumerate()
+            .map(|(k, t)| {
+                let f = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+                let quat = Quat {
+                    x: t[3],
+                    y: t[4],
+                    z: t[5],
+                    w: t[6],
+                };
+                let j = &t[7..7 + 4 * nq];
+                let pairs = &t[7 + 4 * nq..7 + 4 * nq + 4 * npair];
+                let foot_force = |s: usize| {
+                    let mut acc = [0.0; 3];
+                    for g in 0..ngeom {
+                        let p = &pairs[4 * (s * ngeom + g)..];
+                        for c in 0..3 {
+                            acc[c] += p[c] as f64;
+                        }
+                    }
+                    acc
+                };
+                Sample {
+                    time: problem.start.time + (k + 1) as f64 * dt,
+                    base_pos: [t[0] as f64, t[1] as f64, t[2] as f64],
+                    base_rpy: quat.to_mat3().to_rpy().to_f64(),
+                    q: f(&j[..nq]),
+                    qd: f(&j[nq..2 * nq]),
+                    tau: f(&j[2 * nq..3 * nq]),
+                    normal_force: t[7 + 4 * nq + 4 * npair] as f64,
+                    max_penetration: pairs
+                        .chunks_exact(4)
+                        .fold(0.0f64, |a, p| a.max(p[3] as f64)),
+                    q_target: f(&j[3 * nq..4 * nq]),
+                    foot_forces: feet.iter().map(|&s| foot_force(s)).collect(),
+                }
+            })
+            .collect();
+        Ok((rollout, samples))
+    }
+
+    /// `run`, and with `trace = Some(r)` every control step of candidate `r` read back too.
+    fn run_traced(
+        &mut self,
+        problem: &Problem,
+        starts: &[State<f32>],
+        candidates: &[Vec<f64>],
+        steps: usize,
+        trace: Option<usize>,
+    ) -> Result<(Vec<GpuRollout>, Option<Vec<f32>>), GpuError> {
         let n = candidates.len();
         if n == 0 {
-            return Ok(vec![]);
+            return Ok((vec![], None));
         }
         assert!(
             starts.len() == 1 || starts.len() == n,
@@ -553,10 +656,31 @@ impl GpuBackend {
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
         let groups = (n as u32).div_ceil(shaders::WORKGROUP_SIZE);
+        let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
+        let trace_buffers = match trace {
+            None => None,
+            Some(_) => {
+                self.check_size(n, "trace", trace_bytes)?;
+                let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("trace"),
+                    size: trace_bytes,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                });
+                let group = self.rollout_group(
+                    p, &b.params, &b.weights, &b.bases, &b.joints, &b.anchors, &b.accums, &buffer,
+                );
+                Some((buffer, group))
+            }
+        };
+        let group = trace_buffers.as_ref().map_or(&b.rollout_group, |(_, g)| g);
         let mut first = 0;
         while first < steps {
             let count = chunk.min(steps - first);
-            let params = sim_params(problem, n, first, count);
+            let mut params = sim_params(problem, n, first, count);
+            if let Some(r) = trace {
+                params.trace_candidate = r as u32;
+            }
             self.queue
                 .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
             let mut encoder = self
@@ -565,7 +689,7 @@ impl GpuBackend {
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
                 pass.set_pipeline(&p.rollout);
-                pass.set_bind_group(0, &b.rollout_group, &[]);
+                pass.set_bind_group(0, group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
             self.queue.submit([encoder.finish()]);
@@ -579,6 +703,10 @@ impl GpuBackend {
             (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
             (&b.accums, bytes(size_of::<GpuAccum>())),
         ])?;
+        let traced = match &trace_buffers {
+            Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
+            None => None,
+        };
         let bases: &[GpuBaseState] = bytemuck::cast_slice(&out[0]);
         let joints: &[f32] = bytemuck::cast_slice(&out[1]);
         let anchor_data: &[GpuAnchor] = bytemuck::cast_slice(&out[2]);
@@ -592,7 +720,7 @@ impl GpuBackend {
             )));
         }
         let dt = problem.cfg.dt as f64;
-        Ok((0..n)
+        let rollouts = (0..n)
             .map(|r| {
                 let a = accums[r];
                 let start = &starts[if starts.len() == 1 { 0 } else { r }];
@@ -616,7 +744,39 @@ impl GpuBackend {
                     steps_done: a.steps_done as usize,
                 }
             })
-            .collect())
+            .collect();
+        Ok((rollouts, traced))
+    }
+
+    /// Reads a whole storage buffer (with COPY_SRC) through a fresh staging buffer.
+    fn read_buffer(&self, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<f32>, GpuError> {
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        self.queue.submit([encoder.finish()]);
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .map_err(|e| self.lost_error(e.to_string()))?
+            .map_err(|e| self.lost_error(e.to_string()))?;
+        let floats = bytemuck::cast_slice::<u8, f32>(
+            &slice
+                .get_mapped_range()
+                .map_err(|e| self.lost_error(e.to_string()))?,
+        )
+        .to_vec();
+        Ok(floats)
     }
 
     /// Runs every stage but `integrate` once on each state, with candidate `r`'s policy at control
@@ -642,12 +802,6 @@ impl GpuBackend {
             label: Some("probe"),
             size: probe_bytes,
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("probe read-back"),
-            size: probe_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let layout = p.probe.get_bind_group_layout(0);
@@ -684,25 +838,10 @@ impl GpuBackend {
             pass.set_bind_group(0, &group, &[]);
             pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
         }
-        encoder.copy_buffer_to_buffer(&probe, 0, &staging, 0, probe_bytes);
         self.queue.submit([encoder.finish()]);
         let anchor_bytes = (n * s.npair() * size_of::<GpuAnchor>()) as u64;
         let anchor_out = self.read_back(&[(&b.anchors, anchor_bytes)])?;
-        let slice = staging.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait()?;
-        rx.recv()
-            .map_err(|e| self.lost_error(e.to_string()))?
-            .map_err(|e| self.lost_error(e.to_string()))?;
-        let floats: Vec<f32> = bytemuck::cast_slice::<u8, f32>(
-            &slice
-                .get_mapped_range()
-                .map_err(|e| self.lost_error(e.to_string()))?,
-        )
-        .to_vec();
+        let floats = self.read_buffer(&probe, probe_bytes)?;
         let anchor_data: &[GpuAnchor] = bytemuck::cast_slice(&anchor_out[0]);
         Ok((0..n)
             .map(|r| {
@@ -759,6 +898,19 @@ impl GpuBackend {
 impl Backend for GpuBackend {
     fn name(&self) -> String {
         format!("gpu ({})", self.device_description())
+    }
+
+    fn trajectory(
+        &mut self,
+        problem: &Problem,
+        params: &[f64],
+    ) -> Result<TracedRollout, BackendError> {
+        let (r, samples) = GpuBackend::trajectory(self, problem, params)?;
+        Ok(TracedRollout {
+            summary: summarize(problem, &r.running, &r.state),
+            final_state: r.state,
+            samples,
+        })
     }
 
     fn evaluate(

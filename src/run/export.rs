@@ -42,7 +42,9 @@ pub fn references(dir: &Path, rate: f64) -> Result<(References, crate::run::Best
     let task = load_run_task(dir)?;
     let best = load_best(dir)?;
     let problem = Problem::new(&task)?;
-    let replay = replay_params(&problem, &best.params, 0.0);
+    // The references are the policy itself, sampled from a CPU re-simulation.
+    let mut cpu = crate::backend::CpuBackend::new(1)?;
+    let replay = replay_params(&mut cpu, &problem, &best.params, 0.0)?;
     // Policy samples: the prelude's samples come first in the trajectory.
     let offset = problem.prelude.samples.len();
     let policy_samples = &replay.trajectory.samples[offset..];

@@ -17,12 +17,12 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::backend::{Backend, BackendError};
+use crate::backend::{Backend, BackendError, TracedRollout};
 use crate::cmaes::{Cma, CmaState};
 use crate::policy::{KernelPolicy, ParamMap};
 use crate::sim::Trajectory;
 use crate::task::problem::Problem;
-use crate::task::rollout::{RolloutSummary, rollout};
+use crate::task::rollout::RolloutSummary;
 use crate::task::success::{BalanceOutcome, SuccessReport, balance, judge, judge_with_balance};
 use crate::task::{Task, TaskError};
 
@@ -432,8 +432,8 @@ fn run_loop(
             {
                 continue;
             }
-            let (summary, final_state) = rollout(problem, &candidates[k], None);
-            if judge_with_balance(problem, &summary, &final_state).success {
+            let traced = backend.trajectory(problem, &candidates[k])?;
+            if judge_with_balance(problem, &traced.summary, &traced.final_state).success {
                 gen_success = Some(k);
                 break;
             }
@@ -496,7 +496,7 @@ fn run_loop(
         }
         if !go_on {
             // Interrupted: the checkpoint stands, best.json shows the best so far.
-            let report = write_best(dir, problem, &ck)?;
+            let report = write_best(dir, problem, &ck, backend)?;
             return Ok(RunOutcome {
                 dir: dir.to_path_buf(),
                 checkpoint: ck,
@@ -505,7 +505,7 @@ fn run_loop(
         }
     }
     save_checkpoint(dir, &ck)?;
-    let report = write_best(dir, problem, &ck)?;
+    let report = write_best(dir, problem, &ck, backend)?;
     Ok(RunOutcome {
         dir: dir.to_path_buf(),
         checkpoint: ck,
@@ -518,15 +518,17 @@ fn write_best(
     dir: &Path,
     problem: &Problem,
     ck: &Checkpoint,
+    backend: &mut dyn Backend,
 ) -> Result<Option<SuccessReport>, RunError> {
     let Some(chosen) = &ck.chosen else {
         return Ok(None);
     };
     let replayed = replay_params(
+        backend,
         problem,
         &chosen.params,
         problem.task.success.balance_seconds.unwrap_or(0.0),
-    );
+    )?;
     let best = BestFile {
         task: problem.task.name.clone(),
         cost: chosen.cost,
@@ -565,9 +567,15 @@ pub struct Replay {
     pub report: SuccessReport,
 }
 
-/// Re-simulates `params`: the task's phases, the policy, then `balance_seconds` of the balancing
-/// controller (0 for none), recording everything.
-pub fn replay_params(problem: &Problem, params: &[f64], balance_seconds: f64) -> Replay {
+/// Re-simulates `params`: the task's phases (as simulated once per run), the policy on `backend`,
+/// then `balance_seconds` of the balancing controller (0 for none, on the CPU), recording
+/// everything.
+pub fn replay_params(
+    backend: &mut dyn Backend,
+    problem: &Problem,
+    params: &[f64],
+    balance_seconds: f64,
+) -> Result<Replay, BackendError> {
     let mut trajectory = problem.prelude.clone();
     trajectory.foot_names = problem
         .model
@@ -575,7 +583,12 @@ pub fn replay_params(problem: &Problem, params: &[f64], balance_seconds: f64) ->
         .iter()
         .map(|&s| problem.model.spheres[s].link.clone())
         .collect();
-    let (summary, final_state) = rollout(problem, params, Some(&mut trajectory));
+    let TracedRollout {
+        summary,
+        final_state,
+        samples,
+    } = backend.trajectory(problem, params)?;
+    trajectory.samples.extend(samples);
     let balance_outcome = (balance_seconds > 0.0 && !summary.non_finite).then(|| {
         balance(
             problem,
@@ -586,12 +599,12 @@ pub fn replay_params(problem: &Problem, params: &[f64], balance_seconds: f64) ->
     });
     let report = judge(problem, &summary, balance_outcome.as_ref());
     trajectory.finite = !summary.non_finite;
-    Replay {
+    Ok(Replay {
         trajectory,
         summary,
         balance: balance_outcome,
         report,
-    }
+    })
 }
 
 /// Reads `best.json` of a run directory.
