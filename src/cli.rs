@@ -234,6 +234,9 @@ pub struct SimulateArgs {
     /// Floating-point precision of the simulation.
     #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]
     pub precision: PrecisionArg,
+    /// Backend that simulates (gpu needs --precision f32).
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
     /// Output CSV file.
     #[arg(long, short, default_value = "trajectory.csv")]
     pub out: PathBuf,

@@ -205,13 +205,55 @@ fn cmd_simulate(args: SimulateArgs) -> Result<()> {
         )));
     }
     let model = load_model(&args.urdf)?;
-    match args.precision {
-        PrecisionArg::F32 => simulate_in::<f32>(&model.cast(), &args),
-        PrecisionArg::F64 => simulate_in::<f64>(&model, &args),
+    match (args.backend, args.precision) {
+        (BackendArg::Gpu, PrecisionArg::F64) => Err(bad_input(anyhow::anyhow!(
+            "--backend gpu computes in f32: use --precision f32 or --backend cpu"
+        ))),
+        (_, PrecisionArg::F64) | (BackendArg::Cpu, _) => match args.precision {
+            PrecisionArg::F32 => simulate_in::<f32>(&model.cast(), &args),
+            PrecisionArg::F64 => simulate_in::<f64>(&model, &args),
+        },
+        (arg, PrecisionArg::F32) => {
+            let model32: Model<f32> = model.cast();
+            let choice = if arg == BackendArg::Gpu {
+                AdapterChoice::Any
+            } else {
+                AdapterChoice::Hardware
+            };
+            let gpu = GpuBackend::new(choice).and_then(|g| {
+                let probe = Problem::holding(
+                    model32.clone(),
+                    SimConfig::default(),
+                    hyq_gpu::State::new(&model32, 1),
+                    &vec![0.0; model32.nq()],
+                    0.0,
+                    0.0,
+                    0.0,
+                );
+                g.check_population(&probe, 1).map(|()| g)
+            });
+            match (gpu, arg) {
+                (Ok(mut g), _) => {
+                    eprintln!("backend: {}", g.name());
+                    simulate_gpu(&model32, &args, &mut g)
+                }
+                (Err(e), BackendArg::Gpu) => {
+                    Err(bad_input(anyhow::Error::new(e).context("--backend gpu")))
+                }
+                (Err(e), _) => {
+                    eprintln!("backend: auto -> cpu ({e})");
+                    simulate_in::<f32>(&model32, &args)
+                }
+            }
+        }
     }
 }
 
-fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
+/// The simulation's settings, start state and held pose, from the command line.
+fn simulate_setup<T: Scalar>(
+    model: &Model<T>,
+    args: &SimulateArgs,
+) -> (SimConfig<T>, hyq_gpu::State<T>, Vec<T>) {
     let cfg = SimConfig::<f64> {
         dt: args.dt,
         substeps: args.substeps,
@@ -231,7 +273,38 @@ fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
         },
         ScenarioArg::Side => Scenario::Side,
     };
-    let (mut state, pose) = initial_state(model, &cfg, scenario);
+    let (state, pose) = initial_state(model, &cfg, scenario);
+    (cfg, state, pose)
+}
+
+/// `simulate` on the GPU backend: the pose held by a one-kernel policy, traced on the device.
+fn simulate_gpu(model: &Model<f32>, args: &SimulateArgs, gpu: &mut GpuBackend) -> Result<()> {
+    let (cfg, state, pose) = simulate_setup(model, args);
+    let start = std::time::Instant::now();
+    let problem = Problem::holding(
+        model.clone(),
+        cfg,
+        state,
+        &pose,
+        args.kp,
+        args.kd,
+        args.duration,
+    );
+    let params = problem.initial_params();
+    let (rollout, samples) = gpu.trajectory(&problem, &params)?;
+    let mut traj = problem.prelude.clone();
+    traj.samples.extend(samples.into_iter().map(|mut s| {
+        // As the CPU's `simulate` records: no targets, no per-foot forces.
+        s.q_target.clear();
+        s.foot_forces.clear();
+        s
+    }));
+    traj.finite = !rollout.running.non_finite;
+    report_simulation(model, args, &traj, start.elapsed().as_secs_f64())
+}
+
+fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
+    let (cfg, mut state, pose) = simulate_setup(model, args);
     let start = std::time::Instant::now();
     let traj = simulate_pd(
         model,
@@ -242,7 +315,15 @@ fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
         args.kd,
         args.duration,
     );
-    let wall = start.elapsed().as_secs_f64();
+    report_simulation(model, args, &traj, start.elapsed().as_secs_f64())
+}
+
+fn report_simulation<T: Scalar>(
+    model: &Model<T>,
+    args: &SimulateArgs,
+    traj: &hyq_gpu::sim::Trajectory,
+    wall: f64,
+) -> Result<()> {
     traj.write_csv(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let last = traj.samples.last().expect("at least the initial sample");

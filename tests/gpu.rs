@@ -596,3 +596,59 @@ fn bench_prints_a_table_and_writes_json() {
         assert!(r["steps_per_second"].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn simulate_on_the_gpu_backend_ends_where_the_cpu_does() {
+    if !adapter_present("simulate_on_the_gpu_backend_ends_where_the_cpu_does") {
+        return;
+    }
+    let d = tmpdir("simulate");
+    let mut finals = vec![];
+    for backend in ["gpu", "cpu"] {
+        let csv = d.join(format!("{backend}.csv"));
+        let out = hyq()
+            .args([
+                "simulate",
+                "--scenario",
+                "drop",
+                "--duration",
+                "1",
+                "--backend",
+                backend,
+            ])
+            .arg("--out")
+            .arg(&csv)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1002);
+        finals.push(
+            stdout
+                .lines()
+                .find(|l| l.starts_with("final:"))
+                .unwrap()
+                .to_string(),
+        );
+    }
+    // Printed to 0.1 mm, 0.01 deg and 0.1 N: the same after a 0.3 m drop and 1 s of landing.
+    assert_eq!(finals[0], finals[1]);
+    let out = hyq()
+        .args([
+            "simulate",
+            "--backend",
+            "gpu",
+            "--precision",
+            "f64",
+            "--out",
+        ])
+        .arg(d.join("f64.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("computes in f32"));
+}

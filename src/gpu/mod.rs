@@ -59,6 +59,8 @@ pub enum GpuError {
         bytes: u64,
         limit: u64,
     },
+    #[error("the GPU backend cannot run this: {0}")]
+    Unsupported(String),
     #[error("the GPU device '{adapter}' failed: {message}")]
     Lost { adapter: String, message: String },
 }
@@ -269,6 +271,11 @@ impl GpuBackend {
 
     /// Compiles the shaders for the problem's sizes and uploads its model and basis (once).
     fn prepare(&mut self, problem: &Problem) -> Result<(), GpuError> {
+        if problem.model.spheres.is_empty() {
+            return Err(GpuError::Unsupported(
+                "the model has no collision spheres (the GPU backend needs at least one)".into(),
+            ));
+        }
         let sizes = ShaderSizes::of(problem);
         let model_bytes = model_buffer(problem);
         if let Some(p) = &self.prepared
@@ -360,8 +367,14 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Whether a population of `n` candidates of this problem fits the device's buffers.
+    /// Whether a population of `n` candidates of this problem fits the device's buffers (and the
+    /// model has something to collide with).
     pub fn check_population(&self, problem: &Problem, n: usize) -> Result<(), GpuError> {
+        if problem.model.spheres.is_empty() {
+            return Err(GpuError::Unsupported(
+                "the model has no collision spheres (the GPU backend needs at least one)".into(),
+            ));
+        }
         for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(problem), n.max(1)) {
             self.check_size(n, what, bytes)?;
         }

@@ -5,10 +5,10 @@ use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step};
 use crate::model::Model;
 use crate::model::urdf::load_from_file;
-use crate::policy::{KernelPolicy, ParamMap};
+use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, Vec3};
-use crate::task::{Height, PhaseTarget, Pose, Task, TaskError};
+use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
 
 /// Everything a backend needs to evaluate candidates of one task.
 #[derive(Clone, Debug)]
@@ -173,6 +173,63 @@ impl Problem {
             goal_feet,
             trunk_spheres,
         })
+    }
+
+    /// A problem whose policy holds `targets` under PD (`kp`, `kd`) from `start` for `duration`
+    /// seconds, with no cost: one kernel, a constant basis, one parameter per joint (the targets).
+    /// This is how `hyq-gpu simulate` runs on the GPU backend.
+    pub fn holding(
+        model: Model<f32>,
+        cfg: SimConfig<f32>,
+        start: State<f32>,
+        targets: &[f32],
+        kp: f64,
+        kd: f64,
+        duration: f64,
+    ) -> Self {
+        let mut task = Task::load("rear").expect("the built-in rear task parses");
+        task.name = "simulate".into();
+        task.description = "hold a pose under PD".into();
+        task.model = model.name.clone();
+        task.scenario.phases.clear();
+        task.policy.kernels = 1;
+        task.policy.horizon = duration;
+        task.policy.map = MapKind::Independent;
+        task.policy.kp = kp;
+        task.policy.kd = kd;
+        task.cost = CostSpec::default();
+        task.success = SuccessSpec::default();
+        let policy = KernelPolicy {
+            kernels: 1,
+            sigma: 1.0,
+            horizon: duration,
+        };
+        let steps = (duration / cfg.dt as f64).round() as usize;
+        let joint_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
+        let map = ParamMap::new(MapKind::Independent, &joint_names, 1);
+        let trunk_spheres = (0..model.spheres.len())
+            .filter(|&s| model.spheres[s].body == 0)
+            .collect();
+        let data = Data::new(&model, cfg.terrain.ngeom());
+        Self {
+            task,
+            initial_pose: targets.iter().map(|&v| v as f64).collect(),
+            prelude: Trajectory {
+                joint_names,
+                foot_names: vec![],
+                samples: vec![Sample::record(&start, &data)],
+                finite: true,
+            },
+            start,
+            policy,
+            map,
+            basis: vec![1.0; steps],
+            steps,
+            goal_feet: vec![],
+            trunk_spheres,
+            model,
+            cfg,
+        }
     }
 
     /// Control steps at the end of the horizon over which the settle cost accumulates (at least 1).
