@@ -4,6 +4,7 @@ use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::rollout::rollout;
 
 fn small_task(name: &str, pop: usize, evals: usize) -> Task {
     let mut t = Task::load(name).unwrap();
@@ -184,4 +185,47 @@ fn the_settle_term_over_one_step_equals_the_final_velocity_terms() {
         "{} vs {want}",
         s.terms.settle
     );
+}
+
+#[test]
+fn a_start_map_searches_mirrored_policies_first_then_every_joint() {
+    // recover: every joint its own policy (192), the first run over the mirrored ones (96).
+    let task = Task::load("recover").unwrap();
+    let p = Problem::new(&task).unwrap();
+    assert_eq!(p.nparams(), 192);
+    assert_eq!(p.initial_start_params().len(), 96);
+    // Expanded, a mirrored vector costs exactly what the same task with the mirrored map says.
+    let mut mirrored = task.clone();
+    mirrored.policy.map = hyq_gpu::policy::MapKind::MirrorLeftRight;
+    mirrored.search.start_map = None;
+    let pm = Problem::new(&mirrored).unwrap();
+    assert_eq!(pm.nparams(), 96);
+    assert_eq!(pm.initial_params(), p.initial_start_params());
+    let x: Vec<f64> = pm
+        .initial_params()
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.05 * ((i * 37 % 11) as f64 - 5.0) / 5.0)
+        .collect();
+    let full = p.expand_start_params(&x);
+    assert_eq!(
+        rollout(&p, &full, None).0.cost,
+        rollout(&pm, &x, None).0.cost
+    );
+    // A run whose CMA-ES stops at once restarts (IPOP) in the full map.
+    let mut t = small_task("recover", 4, 40);
+    t.search.sigma0 = 1e-13;
+    let opts = OptimizeOptions {
+        task: t,
+        out: tmp("start-map"),
+        seed: 2,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let out = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    assert!(out.checkpoint.restarts >= 1);
+    assert_eq!(out.checkpoint.cma.mean.len(), 192);
+    assert_eq!(out.checkpoint.chosen.unwrap().params.len(), 192);
 }

@@ -280,7 +280,7 @@ pub fn optimize(
     )?;
     let s = &opts.task.search;
     let cma = Cma::new(
-        &problem.initial_params(),
+        &problem.initial_start_params(),
         s.sigma0,
         s.population,
         opts.active_cma,
@@ -415,10 +415,20 @@ fn run_loop(
             });
             break;
         }
-        let candidates = cma.ask();
+        let searched = cma.ask();
+        // The first run may search a smaller map (`search.start_map`); candidates are evaluated,
+        // kept and reported in the task's map.
+        let candidates: Vec<Vec<f64>> = if ck.restarts == 0 {
+            searched
+                .iter()
+                .map(|x| problem.expand_start_params(x))
+                .collect()
+        } else {
+            searched.clone()
+        };
         let results = backend.evaluate(problem, &candidates)?;
         let costs: Vec<f64> = results.iter().map(|r| r.cost).collect();
-        cma.tell(&candidates, &costs);
+        cma.tell(&searched, &costs);
         // Success: judge the candidates whose checks at T pass, best first.
         let mut order: Vec<usize> = (0..costs.len()).collect();
         order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));

@@ -217,6 +217,12 @@ pub struct SearchSpec {
     /// A run stalls when its best cost improved by less than 1% over this many rollouts.
     #[serde(default = "default_stall")]
     pub stall_rollouts: usize,
+    /// A smaller map for the first CMA-ES run: it searches the policies that map allows (for
+    /// `mirror-left-right`, left and right legs moving alike), copied onto every joint of the task's
+    /// map; IPOP restarts then search the task's map in full. None (the default): the full map
+    /// from the start.
+    #[serde(default)]
+    pub start_map: Option<MapKind>,
 }
 
 fn default_true() -> bool {

@@ -33,6 +33,8 @@ pub struct Problem {
     pub goal_feet: Vec<usize>,
     /// Indices of the trunk's (floating base's) spheres.
     pub trunk_spheres: Vec<usize>,
+    /// The map of the first CMA-ES run (`search.start_map`), when it differs from `map`.
+    pub start_map: Option<ParamMap>,
 }
 
 fn invalid(task: &Task, message: String) -> TaskError {
@@ -159,6 +161,11 @@ impl Problem {
         let trunk_spheres = (0..model.spheres.len())
             .filter(|&s| model.spheres[s].body == 0)
             .collect();
+        let start_map = task
+            .search
+            .start_map
+            .map(|kind| ParamMap::new(kind, &prelude.joint_names, policy.kernels))
+            .filter(|m| m.policy_of_joint != map.policy_of_joint);
         Ok(Self {
             task: task.clone(),
             model,
@@ -172,6 +179,7 @@ impl Problem {
             steps,
             goal_feet,
             trunk_spheres,
+            start_map,
         })
     }
 
@@ -227,6 +235,7 @@ impl Problem {
             steps,
             goal_feet: vec![],
             trunk_spheres,
+            start_map: None,
             model,
             cfg,
         }
@@ -236,6 +245,31 @@ impl Problem {
     pub fn settle_steps(&self) -> usize {
         ((self.task.cost.settle_window / self.cfg.dt as f64).round() as usize)
             .clamp(1, self.steps.max(1))
+    }
+
+    /// Where the first CMA-ES run starts: the parameters of its map (`start_map`, else `map`) that
+    /// hold the initial pose. A shared policy holds the angle of the last joint it drives (the right
+    /// leg's, for `mirror-left-right`), so where the legs start apart both are first driven to the
+    /// right leg's pose.
+    pub fn initial_start_params(&self) -> Vec<f64> {
+        self.start_map
+            .as_ref()
+            .unwrap_or(&self.map)
+            .holding(&self.initial_pose)
+    }
+
+    /// A parameter vector of `start_map` as the task map's: each joint takes the weights of the
+    /// policy `start_map` gives it (mirrored joints get the same weights).
+    pub fn expand_start_params(&self, start: &[f64]) -> Vec<f64> {
+        let Some(sub) = &self.start_map else {
+            return start.to_vec();
+        };
+        let m = self.map.kernels;
+        let mut full = vec![0.0; self.nparams()];
+        for (&p, &q) in self.map.policy_of_joint.iter().zip(&sub.policy_of_joint) {
+            full[p * m..(p + 1) * m].copy_from_slice(&start[q * m..(q + 1) * m]);
+        }
+        full
     }
 
     /// Number of CMA-ES parameters.
