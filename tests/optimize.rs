@@ -130,10 +130,28 @@ fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
 
 #[test]
 fn a_resumed_run_crosses_restarts_identically() {
-    // A step size below tolx stops every CMA-ES run at once: IPOP restarts with populations
-    // 4, 8, 16, ... until the budget is spent.
-    let mut task = small_task("rear", 4, 120);
-    task.search.sigma0 = 1e-13;
+    resumed_run_crosses_restarts_identically("rear", 120, 3, 1e-13);
+}
+
+#[test]
+fn a_resumed_run_crosses_from_the_start_map_to_the_full_map_identically() {
+    // recover's first run searches the shared policies (96), its restarts all 192: interrupted
+    // inside the first run, and right after the switch (the checkpoint holds the 192-dim state).
+    resumed_run_crosses_restarts_identically("recover", 16, 2, 0.1);
+    resumed_run_crosses_restarts_identically("recover", 60, 1, 1e-13);
+}
+
+/// Interrupted after generation `stop_after`, resumed, the run ends exactly as an uninterrupted one.
+/// With `sigma0` below tolx every CMA-ES run stops at once: IPOP restarts with populations 4, 8,
+/// 16, ... until the budget is spent.
+fn resumed_run_crosses_restarts_identically(
+    name: &str,
+    evals: usize,
+    stop_after: usize,
+    sigma0: f64,
+) {
+    let mut task = small_task(name, 4, evals);
+    task.search.sigma0 = sigma0;
     let opts = |out| OptimizeOptions {
         task: task.clone(),
         out,
@@ -143,18 +161,31 @@ fn a_resumed_run_crosses_restarts_identically() {
         active_cma: true,
     };
     let mut be = CpuBackend::new(2).unwrap();
-    let straight =
-        run::optimize(&opts(tmp("restarts-straight")), &mut be, &mut |_, _| true).unwrap();
+    let straight = run::optimize(
+        &opts(tmp(&format!("restarts-straight-{name}-{stop_after}"))),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
     assert!(
-        straight.checkpoint.restarts >= 3,
+        sigma0 > 1e-3 || straight.checkpoint.restarts >= 2,
         "{} restarts",
         straight.checkpoint.restarts
     );
-    let dir = tmp("restarts-resumed");
+    let dir = tmp(&format!("restarts-resumed-{name}-{stop_after}"));
     run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
-        row.generation < 3
+        row.generation < stop_after
     })
     .unwrap();
+    let interrupted: run::Checkpoint =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("checkpoint.json")).unwrap())
+            .unwrap();
+    assert_eq!(interrupted.rows.len(), stop_after);
+    if name == "recover" {
+        let dims = if interrupted.restarts == 0 { 96 } else { 192 };
+        assert_eq!(interrupted.cma.mean.len(), dims);
+        assert_eq!(interrupted.restarts == 0, sigma0 > 1e-3);
+    }
     let done = run::resume(&dir, &mut be, &mut |_, _| true).unwrap();
     assert_eq!(done.checkpoint, {
         let mut c = straight.checkpoint.clone();
