@@ -544,7 +544,19 @@ impl GpuBackend {
             offset += bytes;
         }
         self.queue.submit([encoder.finish()]);
-        let slice = b.readback.slice(0..offset);
+        let bytes = self.map_read(&b.readback, offset)?;
+        let mut out = vec![];
+        let mut at = 0usize;
+        for (_, n) in sources {
+            out.push(bytes[at..at + *n as usize].to_vec());
+            at += *n as usize;
+        }
+        Ok(out)
+    }
+
+    /// Waits for the queue, maps the first `bytes` of a MAP_READ buffer and returns a copy.
+    fn map_read(&self, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>, GpuError> {
+        let slice = buffer.slice(0..bytes);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
@@ -553,19 +565,11 @@ impl GpuBackend {
         rx.recv()
             .map_err(|e| self.lost_error(e.to_string()))?
             .map_err(|e| self.lost_error(e.to_string()))?;
-        let out = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| self.lost_error(e.to_string()))?;
-            let mut out = vec![];
-            let mut at = 0usize;
-            for (_, bytes) in sources {
-                out.push(view[at..at + *bytes as usize].to_vec());
-                at += *bytes as usize;
-            }
-            out
-        };
-        b.readback.unmap();
+        let out = slice
+            .get_mapped_range()
+            .map_err(|e| self.lost_error(e.to_string()))?
+            .to_vec();
+        buffer.unmap();
         Ok(out)
     }
 
@@ -720,10 +724,11 @@ impl GpuBackend {
             Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
             None => None,
         };
-        let bases: &[GpuBaseState] = bytemuck::cast_slice(&out[0]);
-        let joints: &[f32] = bytemuck::cast_slice(&out[1]);
-        let anchor_data: &[GpuAnchor] = bytemuck::cast_slice(&out[2]);
-        let accums: &[GpuAccum] = bytemuck::cast_slice(&out[3]);
+        // Copied into typed vectors: a Vec<u8> need not be aligned for them.
+        let bases: Vec<GpuBaseState> = bytemuck::pod_collect_to_vec(&out[0]);
+        let joints: Vec<f32> = bytemuck::pod_collect_to_vec(&out[1]);
+        let anchor_data: Vec<GpuAnchor> = bytemuck::pod_collect_to_vec(&out[2]);
+        let accums: Vec<GpuAccum> = bytemuck::pod_collect_to_vec(&out[3]);
         if let Some(r) =
             (0..n).find(|&r| accums[r].non_finite == 0 && accums[r].steps_done as usize != steps)
         {
@@ -774,22 +779,7 @@ impl GpuBackend {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
         encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
-        let slice = staging.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait()?;
-        rx.recv()
-            .map_err(|e| self.lost_error(e.to_string()))?
-            .map_err(|e| self.lost_error(e.to_string()))?;
-        let floats = bytemuck::cast_slice::<u8, f32>(
-            &slice
-                .get_mapped_range()
-                .map_err(|e| self.lost_error(e.to_string()))?,
-        )
-        .to_vec();
-        Ok(floats)
+        Ok(bytemuck::pod_collect_to_vec(&self.map_read(&staging, bytes)?))
     }
 
     /// Runs every stage but `integrate` once on each state, with candidate `r`'s policy at control
@@ -855,7 +845,7 @@ impl GpuBackend {
         let anchor_bytes = (n * s.npair() * size_of::<GpuAnchor>()) as u64;
         let anchor_out = self.read_back(&[(&b.anchors, anchor_bytes)])?;
         let floats = self.read_buffer(&probe, probe_bytes)?;
-        let anchor_data: &[GpuAnchor] = bytemuck::cast_slice(&anchor_out[0]);
+        let anchor_data: Vec<GpuAnchor> = bytemuck::pod_collect_to_vec(&anchor_out[0]);
         Ok((0..n)
             .map(|r| {
                 let mut at = r * s.probe_floats();
