@@ -387,23 +387,12 @@ impl GpuBackend {
         if p.population.as_ref().is_some_and(|b| b.capacity >= n) {
             return Ok(());
         }
-        let s = p.sizes;
         let n = n.max(1);
-        let sizes = [
-            ("weights", (n * s.nparam * 4) as u64),
-            ("base state", (n * size_of::<GpuBaseState>()) as u64),
-            ("joint state", (n * 2 * s.nq * 4) as u64),
-            (
-                "contact anchor",
-                (n * s.npair() * size_of::<GpuAnchor>()) as u64,
-            ),
-            ("running cost", (n * size_of::<GpuAccum>()) as u64),
-        ];
+        let sizes = population_buffer_sizes(&p.sizes, n);
         for (what, bytes) in sizes {
             self.check_size(n, what, bytes)?;
         }
-        let readback_bytes: u64 = sizes[1..].iter().map(|(_, b)| b).sum();
-        self.check_size(n, "read-back", readback_bytes)?;
+        let readback_bytes = sizes[5].1;
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
