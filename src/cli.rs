@@ -111,9 +111,10 @@ pub struct OptimizeArgs {
     /// Random seed; the same seed gives the same run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Backend that simulates the candidates.
-    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
-    pub backend: BackendArg,
+    /// Backend that simulates the candidates (default: auto; with --resume, the run's own, so that
+    /// it continues exactly).
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendArg>,
     /// Worker threads of the CPU backend (0: every core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,

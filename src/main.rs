@@ -566,12 +566,30 @@ fn print_outcome(outcome: &run::RunOutcome) {
     println!("run directory: {}", outcome.dir.display());
 }
 
+/// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
+/// budget allows one generation of it (the backend must fit that one too).
+fn largest_population(task: &Task) -> usize {
+    let s = &task.search;
+    let mut p = s.population;
+    while s.restarts && p.saturating_mul(2) <= s.max_evals {
+        p *= 2;
+    }
+    p
+}
+
 fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
     if let Some(dir) = &args.resume {
         let task = run::load_run_task(dir).map_err(classify_run_error)?;
+        let meta = run::load_meta(dir).map_err(classify_run_error)?;
         let problem = Problem::new(&task).map_err(bad_input)?;
-        let mut backend =
-            make_backend(args.backend, args.threads, &problem, task.search.population)?;
+        // The run's own backend by default: the backends differ in the last bits, so another one
+        // would not continue the run exactly.
+        let arg = args.backend.unwrap_or(if meta.backend.starts_with("gpu") {
+            BackendArg::Gpu
+        } else {
+            BackendArg::Cpu
+        });
+        let mut backend = make_backend(arg, args.threads, &problem, largest_population(&task))?;
         drop(problem);
         let ck: Checkpoint = serde_json::from_str(
             &std::fs::read_to_string(dir.join("checkpoint.json")).map_err(|_| {
@@ -628,10 +646,10 @@ fn cmd_optimize(args: OptimizeArgs) -> Result<()> {
         .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
     let problem_check = Problem::new(&task).map_err(bad_input)?;
     let mut backend = make_backend(
-        args.backend,
+        args.backend.unwrap_or(BackendArg::Auto),
         args.threads,
         &problem_check,
-        task.search.population,
+        largest_population(&task),
     )?;
     eprintln!(
         "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",

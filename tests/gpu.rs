@@ -105,6 +105,102 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         assert_eq!(size_of_wgsl("BaseState"), size_of::<GpuBaseState>());
         assert_eq!(size_of_wgsl("Anchor"), size_of::<GpuAnchor>());
         assert_eq!(size_of_wgsl("Accum"), size_of::<GpuAccum>());
+        // Member by member: naga's offsets equal the twins' (same names, same order).
+        let offsets_of_wgsl = |name: &str| -> Vec<(String, u32)> {
+            let (_, ty) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .unwrap();
+            match &ty.inner {
+                naga::TypeInner::Struct { members, .. } => members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap(), m.offset))
+                    .collect(),
+                _ => panic!("{name} is not a struct"),
+            }
+        };
+        macro_rules! offsets {
+            ($t:ty, $($f:ident),*) => {
+                vec![$((stringify!($f).to_string(), std::mem::offset_of!($t, $f) as u32)),*]
+            };
+        }
+        let strip = |v: Vec<(String, u32)>| -> Vec<(String, u32)> {
+            // Padding members are named _pad* on both sides (Rust groups some into arrays).
+            v.into_iter()
+                .filter(|(n, _)| !n.starts_with("_pad"))
+                .collect()
+        };
+        assert_eq!(
+            strip(offsets_of_wgsl("Body")),
+            offsets!(GpuBody, rot, pos, parent, axis, mass, com, inertia_origin)
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("Joint")),
+            offsets!(GpuJoint, lower, upper, effort, damping, policy)
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("Sphere")),
+            offsets!(GpuSphere, center, body, radius)
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("TerrainBox")),
+            offsets!(GpuTerrainBox, center, half_extents)
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("SimParams")),
+            offsets!(
+                GpuSimParams,
+                gravity,
+                physics_dt,
+                substeps,
+                steps,
+                first_step,
+                chunk_steps,
+                population,
+                ground,
+                nbox,
+                settle_steps,
+                contact_stiffness,
+                contact_damping,
+                friction,
+                tangential_stiffness,
+                tangential_damping,
+                stop_stiffness,
+                stop_damping,
+                kp,
+                kd,
+                trace_candidate
+            )
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("BaseState")),
+            offsets!(GpuBaseState, pos, quat, ang, lin)
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("Anchor")),
+            vec![
+                ("point".into(), 0),
+                (
+                    "is_active".into(),
+                    std::mem::offset_of!(GpuAnchor, active) as u32
+                )
+            ]
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("Accum")),
+            offsets!(
+                GpuAccum,
+                effort,
+                excess,
+                beyond,
+                trunk_steps,
+                peak_ratio,
+                settle,
+                non_finite,
+                steps_done
+            )
+        );
         // The model buffer the Rust side packs has exactly the WGSL ModelBuffer's size.
         assert_eq!(
             size_of_wgsl("ModelBuffer"),

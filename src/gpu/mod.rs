@@ -26,8 +26,9 @@ use crate::spatial::{Mat3, Motion, Quat, Transform, Vec3};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, summarize};
 
-/// Rollout-steps per dispatch (candidates x control steps): about 40 ms on a large GPU, well under
-/// the 2 s a desktop driver allows a dispatch.
+/// Rollout-steps per dispatch (candidates x control steps): at the 100M steps/s a large GPU should
+/// reach, about 40 ms (an estimate: no hardware GPU was measured), well under the 2 s a desktop
+/// driver allows a dispatch.
 const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 /// The most control steps one invocation runs per dispatch. lavapipe silently stops (or corrupts)
 /// an invocation after about 200 steps of this shader in one dispatch; 100 is safe there, and the
@@ -487,6 +488,11 @@ impl GpuBackend {
     /// Uploads the candidates' weights and start states (one state for all, or one each).
     fn upload(&self, starts: &[State<f32>], candidates: &[Vec<f64>]) {
         let p = self.prepared.as_ref().expect("prepared");
+        assert!(
+            candidates.iter().all(|c| c.len() == p.sizes.nparam),
+            "every candidate needs {} parameters",
+            p.sizes.nparam
+        );
         let b = p.population.as_ref().expect("population buffers");
         let n = candidates.len();
         let start = |r: usize| &starts[if starts.len() == 1 { 0 } else { r }];
@@ -768,7 +774,9 @@ impl GpuBackend {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
         encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
-        Ok(bytemuck::pod_collect_to_vec(&self.map_read(&staging, bytes)?))
+        Ok(bytemuck::pod_collect_to_vec(
+            &self.map_read(&staging, bytes)?,
+        ))
     }
 
     /// Runs every stage but `integrate` once on each state, with candidate `r`'s policy at control

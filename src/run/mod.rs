@@ -83,6 +83,12 @@ fn read_json<T: for<'de> Deserialize<'de>>(dir: &Path, name: &'static str) -> Re
 }
 
 /// Loads the task stored in a run directory.
+/// Reads `run.json` of a run directory.
+pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
+    read_json(dir, "run.json")
+}
+
+/// Reads the resolved `task.toml` of a run directory.
 pub fn load_run_task(dir: &Path) -> Result<Task, RunError> {
     let path = dir.join("task.toml");
     if !path.exists() {
