@@ -385,10 +385,10 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
             let p = problem(task);
             let n = 256;
             let cands = candidates(&p, n, 0.1, 5);
-            // States over the first 100 steps (every 4th candidate, against the CPU f32 step):
+            // States over the first 100 steps (every candidate, against the CPU f32 step):
             // per candidate, the worst relative error of the configuration (base pose, q) and of
             // the whole state (velocities too) over the checkpoints.
-            let checked: Vec<usize> = (0..n).step_by(4).collect();
+            let checked: Vec<usize> = (0..n).collect();
             let mut worst_config = vec![0.0f64; checked.len()];
             let mut worst_state = vec![0.0f64; checked.len()];
             for k in [1, 10, 50, 100] {
