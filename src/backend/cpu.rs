@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use crate::backend::{Backend, BackendError};
+use crate::dynamics::State;
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, rollout};
 
@@ -30,15 +31,15 @@ impl Backend for CpuBackend {
         format!("cpu ({} threads)", self.pool.current_num_threads())
     }
 
-    fn evaluate(
+    fn evaluate_with_states(
         &mut self,
         problem: &Problem,
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<RolloutSummary>, BackendError> {
+    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         Ok(self.pool.install(|| {
             candidates
                 .par_iter()
-                .map(|params| rollout(problem, params, None).0)
+                .map(|params| rollout(problem, params, None))
                 .collect()
         }))
     }

@@ -31,12 +31,26 @@ pub enum BackendError {
 pub trait Backend {
     /// Human-readable name and device, e.g. "cpu (2 threads)".
     fn name(&self) -> String;
-    /// One summary per candidate, in order. A rollout that goes non-finite has an infinite cost.
+    /// One summary and final state per candidate, in order. A rollout that goes non-finite has an
+    /// infinite cost.
+    fn evaluate_with_states(
+        &mut self,
+        problem: &Problem,
+        candidates: &[Vec<f64>],
+    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError>;
+
+    /// One summary per candidate, in order.
     fn evaluate(
         &mut self,
         problem: &Problem,
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<RolloutSummary>, BackendError>;
+    ) -> Result<Vec<RolloutSummary>, BackendError> {
+        Ok(self
+            .evaluate_with_states(problem, candidates)?
+            .into_iter()
+            .map(|(summary, _)| summary)
+            .collect())
+    }
 
     /// One candidate's rollout from the problem's start, every control step recorded (for replay
     /// and the best trajectory). The default simulates it on the CPU.

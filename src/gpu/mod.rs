@@ -913,11 +913,11 @@ impl Backend for GpuBackend {
         })
     }
 
-    fn evaluate(
+    fn evaluate_with_states(
         &mut self,
         problem: &Problem,
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<RolloutSummary>, BackendError> {
+    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let rollouts = self.run(
             problem,
             std::slice::from_ref(&problem.start),
@@ -925,8 +925,8 @@ impl Backend for GpuBackend {
             problem.steps,
         )?;
         Ok(rollouts
-            .iter()
-            .map(|r| summarize(problem, &r.running, &r.state))
+            .into_iter()
+            .map(|r| (summarize(problem, &r.running, &r.state), r.state))
             .collect())
     }
 }

@@ -432,7 +432,10 @@ fn run_loop(
         } else {
             searched.clone()
         };
-        let results = backend.evaluate(problem, &candidates)?;
+        let (results, final_states): (Vec<_>, Vec<_>) = backend
+            .evaluate_with_states(problem, &candidates)?
+            .into_iter()
+            .unzip();
         let costs: Vec<f64> = results.iter().map(|r| r.cost).collect();
         cma.tell(&searched, &costs);
         // Success: judge the candidates whose checks at T pass, best first.
@@ -448,8 +451,8 @@ fn run_loop(
             {
                 continue;
             }
-            let traced = backend.trajectory(problem, &candidates[k])?;
-            if judge_with_balance(problem, &traced.summary, &traced.final_state).success {
+            // The hold under the balancing controller, from the generation's own final state.
+            if judge_with_balance(problem, &results[k], &final_states[k]).success {
                 gen_success = Some(k);
                 break;
             }
