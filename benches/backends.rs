@@ -15,21 +15,9 @@ use rayon::prelude::*;
 const BATCH: usize = 256;
 const STEPS: usize = 100;
 
-fn candidates(problem: &Problem) -> Vec<Vec<f64>> {
-    let x0 = problem.initial_params();
-    (0..BATCH)
-        .map(|r| {
-            x0.iter()
-                .enumerate()
-                .map(|(i, &x)| x + 0.05 * (((r * 31 + i * 17) % 100) as f64 / 50.0 - 1.0))
-                .collect()
-        })
-        .collect()
-}
-
 fn bench_backends(c: &mut Criterion) {
     let problem = Problem::new(&Task::load("rear").unwrap()).unwrap();
-    let cands = candidates(&problem);
+    let cands = problem.spread_candidates(BATCH, 0.05);
     let mut group = c.benchmark_group("rear_rollouts");
     group.throughput(Throughput::Elements((BATCH * STEPS) as u64));
     group.sample_size(10);

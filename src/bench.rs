@@ -50,19 +50,6 @@ struct Report {
     optimize: Vec<OptimizeRow>,
 }
 
-/// Candidates spread around the holding pose (as a first CMA-ES generation is).
-fn candidates(problem: &Problem, n: usize) -> Vec<Vec<f64>> {
-    let x0 = problem.initial_params();
-    (0..n)
-        .map(|r| {
-            x0.iter()
-                .enumerate()
-                .map(|(i, &x)| x + 0.05 * (((r * 7919 + i * 104729) % 1000) as f64 / 500.0 - 1.0))
-                .collect()
-        })
-        .collect()
-}
-
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -150,7 +137,7 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
             other => bail!("unknown backend '{other}' in --backends (cpu1, cpu, gpu)"),
         };
         for &batch in &args.batches {
-            let c = candidates(&problem, batch);
+            let c = problem.spread_candidates(batch, 0.05);
             // Warm-up (shader compilation, buffer allocation, thread start).
             measure(&c[..c.len().min(64)]).with_context(|| format!("{name}, batch {batch}"))?;
             measure(&c).with_context(|| format!("{name}, batch {batch}"))?;

@@ -215,27 +215,25 @@ fn cmd_simulate(args: SimulateArgs) -> Result<()> {
         },
         (arg, PrecisionArg::F32) => {
             let model32: Model<f32> = model.cast();
+            let (cfg, state, pose) = simulate_setup(&model32, &args);
+            let problem = Problem::holding(
+                model32.clone(),
+                cfg,
+                state,
+                &pose,
+                args.kp,
+                args.kd,
+                args.duration,
+            );
             let choice = if arg == BackendArg::Gpu {
                 AdapterChoice::Any
             } else {
                 AdapterChoice::Hardware
             };
-            let gpu = GpuBackend::new(choice).and_then(|g| {
-                let probe = Problem::holding(
-                    model32.clone(),
-                    SimConfig::default(),
-                    hyq_gpu::State::new(&model32, 1),
-                    &vec![0.0; model32.nq()],
-                    0.0,
-                    0.0,
-                    0.0,
-                );
-                g.check_population(&probe, 1).map(|()| g)
-            });
-            match (gpu, arg) {
+            match (GpuBackend::for_problem(choice, &problem, 1), arg) {
                 (Ok(mut g), _) => {
                     eprintln!("backend: {}", g.name());
-                    simulate_gpu(&model32, &args, &mut g)
+                    simulate_gpu(&problem, &args, &mut g)
                 }
                 (Err(e), BackendArg::Gpu) => {
                     Err(bad_input(anyhow::Error::new(e).context("--backend gpu")))
@@ -278,20 +276,9 @@ fn simulate_setup<T: Scalar>(
 }
 
 /// `simulate` on the GPU backend: the pose held by a one-kernel policy, traced on the device.
-fn simulate_gpu(model: &Model<f32>, args: &SimulateArgs, gpu: &mut GpuBackend) -> Result<()> {
-    let (cfg, state, pose) = simulate_setup(model, args);
+fn simulate_gpu(problem: &Problem, args: &SimulateArgs, gpu: &mut GpuBackend) -> Result<()> {
     let start = std::time::Instant::now();
-    let problem = Problem::holding(
-        model.clone(),
-        cfg,
-        state,
-        &pose,
-        args.kp,
-        args.kd,
-        args.duration,
-    );
-    let params = problem.initial_params();
-    let (rollout, samples) = gpu.trajectory(&problem, &params)?;
+    let (rollout, samples) = gpu.trajectory(problem, &problem.initial_params())?;
     let mut traj = problem.prelude.clone();
     traj.samples.extend(samples.into_iter().map(|mut s| {
         // As the CPU's `simulate` records: no targets, no per-foot forces.
@@ -300,7 +287,7 @@ fn simulate_gpu(model: &Model<f32>, args: &SimulateArgs, gpu: &mut GpuBackend) -
         s
     }));
     traj.finite = !rollout.running.non_finite;
-    report_simulation(model, args, &traj, start.elapsed().as_secs_f64())
+    report_simulation(&problem.model, args, &traj, start.elapsed().as_secs_f64())
 }
 
 fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
@@ -405,8 +392,7 @@ fn make_backend(
     match arg {
         BackendArg::Cpu => cpu(),
         BackendArg::Gpu => {
-            let gpu = GpuBackend::new(AdapterChoice::Any)
-                .and_then(|g| g.check_population(problem, population).map(|()| g))
+            let gpu = GpuBackend::for_problem(AdapterChoice::Any, problem, population)
                 .map_err(|e| bad_input(anyhow::Error::new(e).context("--backend gpu")))?;
             if gpu.is_software() {
                 eprintln!(
@@ -417,9 +403,7 @@ fn make_backend(
             Ok(Box::new(gpu))
         }
         BackendArg::Auto => {
-            match GpuBackend::new(AdapterChoice::Hardware)
-                .and_then(|g| g.check_population(problem, population).map(|()| g))
-            {
+            match GpuBackend::for_problem(AdapterChoice::Hardware, problem, population) {
                 Ok(gpu) => {
                     eprintln!("backend: auto -> {}", gpu.name());
                     Ok(Box::new(gpu))

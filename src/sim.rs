@@ -127,21 +127,17 @@ impl Sample {
         ngeom: usize,
     ) -> Self {
         let f = |v: &[T]| v.iter().map(|x| x.as_f64()).collect();
-        // Sum over the (sphere, geometry) slots of sphere s.
-        let per_sphere = |s: usize| -> [f64; 3] {
-            let mut acc = [0.0; 3];
-            for g in 0..ngeom {
-                if let Some(c) = data.contact_force.get(s * ngeom + g) {
-                    acc[0] += c.x.as_f64();
-                    acc[1] += c.y.as_f64();
-                    acc[2] += c.z.as_f64();
-                }
-            }
-            acc
+        let slot_force = |i: usize| {
+            data.contact_force
+                .get(i)
+                .map(|c| [c.x.as_f64(), c.y.as_f64(), c.z.as_f64()])
         };
         Self {
             q_target: f(q_target),
-            foot_forces: feet.iter().map(|&s| per_sphere(s)).collect(),
+            foot_forces: feet
+                .iter()
+                .map(|&s| sphere_force(s, ngeom, slot_force))
+                .collect(),
             time: state.time,
             base_pos: state.base_pos.to_f64(),
             base_rpy: state.base_rpy().to_f64(),
@@ -155,6 +151,24 @@ impl Sample {
                 .fold(0.0f64, |a, d| a.max(d.as_f64())),
         }
     }
+}
+
+/// The contact force on sphere `s`: the sum over its `ngeom` (sphere, geometry) slots, each slot's
+/// force given by `slot_force` (`None` for a slot that is not there).
+pub fn sphere_force(
+    s: usize,
+    ngeom: usize,
+    slot_force: impl Fn(usize) -> Option<[f64; 3]>,
+) -> [f64; 3] {
+    let mut acc = [0.0; 3];
+    for g in 0..ngeom {
+        if let Some(c) = slot_force(s * ngeom + g) {
+            for k in 0..3 {
+                acc[k] += c[k];
+            }
+        }
+    }
+    acc
 }
 
 /// A recorded simulation.

@@ -2,26 +2,7 @@
 
 use assert_cmd::Command;
 
-fn hyq() -> Command {
-    Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
-}
-
-fn tmpdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("hyq-gpu-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn stdout_of(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+use crate::common::{hyq, stdout_of, tmpdir};
 
 fn failure_of(cmd: &mut Command) -> (i32, String) {
     let out = cmd.output().unwrap();

@@ -64,3 +64,27 @@ pub fn example_robots() -> Vec<PathBuf> {
     }
     v
 }
+
+/// The `hyq-gpu` binary of this build.
+pub fn hyq() -> assert_cmd::Command {
+    assert_cmd::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+}
+
+/// A fresh, empty temporary folder for one test (names are unique across test modules).
+pub fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hyq-gpu-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs the command, requires success (showing its stderr otherwise) and returns its stdout.
+pub fn stdout_of(cmd: &mut assert_cmd::Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}

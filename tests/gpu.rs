@@ -7,6 +7,9 @@
 
 use std::sync::Mutex;
 
+use crate::common::{hyq, stdout_of, tmpdir};
+
+use hyq_gpu::State;
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
 use hyq_gpu::dynamics::{Control, Data};
@@ -18,27 +21,29 @@ use hyq_gpu::gpu::{AdapterChoice, GpuBackend, shaders};
 use hyq_gpu::spatial::{Quat, Vec3};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
-use hyq_gpu::{State, step};
+use hyq_gpu::task::rollout::{eval_policy, joint_weights_f32, rollout_steps};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 /// One device for the whole test binary (tests run in parallel threads).
-static GPU: Mutex<Option<Option<GpuBackend>>> = Mutex::new(None);
+static GPU: Mutex<Option<Result<GpuBackend, String>>> = Mutex::new(None);
+
+/// Without an adapter: fails when `HYQ_GPU_REQUIRE_ADAPTER=1` demands one, else says the test
+/// skips.
+fn no_adapter(test: &str, why: &str) {
+    if std::env::var("HYQ_GPU_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
+        panic!("{test}: HYQ_GPU_REQUIRE_ADAPTER=1 but no GPU adapter: {why}");
+    }
+    eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers): {why}");
+}
 
 fn with_gpu(test: &str, f: impl FnOnce(&mut GpuBackend)) {
     let mut guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
-    let slot = guard.get_or_insert_with(|| match GpuBackend::new(AdapterChoice::Any) {
-        Ok(g) => Some(g),
-        Err(e) => {
-            if std::env::var("HYQ_GPU_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
-                panic!("HYQ_GPU_REQUIRE_ADAPTER=1 but no GPU adapter: {e}");
-            }
-            None
-        }
-    });
+    let slot =
+        guard.get_or_insert_with(|| GpuBackend::new(AdapterChoice::Any).map_err(|e| e.to_string()));
     match slot {
-        Some(gpu) => f(gpu),
-        None => eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers)"),
+        Ok(gpu) => f(gpu),
+        Err(why) => no_adapter(test, why),
     }
 }
 
@@ -259,13 +264,8 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
                 // The CPU f32 stages on the same state and targets.
                 let mut state = states[r].clone();
                 let mut data = Data::new(&p.model, p.cfg.terrain.ngeom());
-                let m = p.policy.kernels;
-                let weights = p.map.joint_weights(&cands[r]);
-                let b = &p.basis[k * m..(k + 1) * m];
-                let targets: Vec<f32> = weights
-                    .iter()
-                    .map(|w| w.iter().map(|&v| v as f32).zip(b).map(|(w, b)| w * b).sum())
-                    .collect();
+                let mut targets = vec![0.0f32; p.model.nq()];
+                eval_policy(&p, &joint_weights_f32(&p, &cands[r]), k, &mut targets);
                 let control =
                     Control::pd(targets, p.task.policy.kp as f32, p.task.policy.kd as f32);
                 fwd_position(&p.model, &state, &mut data);
@@ -333,25 +333,7 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
 
 /// The CPU backend's state after `k` control steps of a candidate's policy.
 fn cpu_state_after(p: &Problem, params: &[f64], k: usize) -> State<f32> {
-    let m = p.policy.kernels;
-    let weights = p.map.joint_weights(params);
-    let mut state = p.start.clone();
-    let mut data = Data::new(&p.model, p.cfg.terrain.ngeom());
-    let mut control = Control::pd(
-        vec![0.0; p.model.nq()],
-        p.task.policy.kp as f32,
-        p.task.policy.kd as f32,
-    );
-    for step_index in 0..k {
-        let b = &p.basis[step_index * m..(step_index + 1) * m];
-        for (j, w) in weights.iter().enumerate() {
-            control.q_target[j] = w.iter().map(|&v| v as f32).zip(b).map(|(w, b)| w * b).sum();
-        }
-        if !step(&p.model, &p.cfg, &mut state, &control, &mut data) {
-            break;
-        }
-    }
-    state
+    rollout_steps(p, params, k, None).1
 }
 
 fn state_vector(s: &State<f32>) -> Vec<f32> {
@@ -496,25 +478,11 @@ fn the_gpu_trace_of_a_candidate_follows_the_cpu_rollout() {
 
 // ---- The binary with the GPU backend ----
 
-fn hyq() -> assert_cmd::Command {
-    assert_cmd::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
-}
-
-fn tmpdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("hyq-gpu-gpu-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// Whether wgpu sees an adapter (failing when `HYQ_GPU_REQUIRE_ADAPTER=1` demands one).
 fn adapter_present(test: &str) -> bool {
     let present = !hyq_gpu::gpu::list_adapters().is_empty();
     if !present {
-        if std::env::var("HYQ_GPU_REQUIRE_ADAPTER").is_ok_and(|v| v == "1") {
-            panic!("{test}: HYQ_GPU_REQUIRE_ADAPTER=1 but wgpu finds no adapter");
-        }
-        eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers)");
+        no_adapter(test, "wgpu lists none");
     }
     present
 }
@@ -524,7 +492,7 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
     if !adapter_present("optimize_on_the_gpu_backend_improves_its_best_cost") {
         return;
     }
-    let run = tmpdir("optimize").join("rear");
+    let run = tmpdir("gpu-optimize").join("rear");
     let out = hyq()
         .args([
             "optimize",
@@ -558,16 +526,10 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
     // The best trajectory (prelude, then 3000 policy steps) and a replay on the GPU.
     let traj = std::fs::read_to_string(run.join("best_trajectory.csv")).unwrap();
     assert!(traj.lines().count() > 3000, "{}", traj.lines().count());
-    let out = hyq()
-        .args(["replay", "--backend", "gpu", "--balance", "0.2"])
-        .arg(&run)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let stdout = stdout_of(
+        hyq()
+            .args(["replay", "--backend", "gpu", "--balance", "0.2"])
+            .arg(&run),
     );
     assert!(stdout.contains("at T = 3.00 s"), "{stdout}");
 }
@@ -579,7 +541,7 @@ fn a_population_too_big_for_the_device_is_a_clear_error_with_exit_code_2() {
     }
     let out = hyq()
         .args(["optimize", "--backend", "gpu", "--pop", "5000000", "--out"])
-        .arg(tmpdir("too-big").join("run"))
+        .arg(tmpdir("gpu-too-big").join("run"))
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -596,7 +558,7 @@ fn without_an_adapter_gpu_fails_with_exit_code_2_and_auto_falls_back_to_the_cpu(
     if cfg!(target_os = "macos") {
         return;
     }
-    let d = tmpdir("no-adapter");
+    let d = tmpdir("gpu-no-adapter");
     let out = hyq()
         .env("WGPU_BACKEND", "metal")
         .args([
@@ -645,9 +607,7 @@ fn info_lists_the_adapters_with_backend_type_and_limits() {
     if !adapter_present("info_lists_the_adapters") {
         return;
     }
-    let out = hyq().arg("info").output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success());
+    let stdout = stdout_of(hyq().arg("info"));
     assert!(
         stdout.contains("adapter(s):") && stdout.contains("backend "),
         "{stdout}"
@@ -658,27 +618,21 @@ fn info_lists_the_adapters_with_backend_type_and_limits() {
 
 #[test]
 fn bench_prints_a_table_and_writes_json() {
-    let d = tmpdir("bench");
+    let d = tmpdir("gpu-bench");
     let json = d.join("bench.json");
-    let out = hyq()
-        .args([
-            "bench",
-            "--batches",
-            "8,16",
-            "--steps",
-            "5",
-            "--repeat",
-            "1",
-            "--json",
-        ])
-        .arg(&json)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let stdout = stdout_of(
+        hyq()
+            .args([
+                "bench",
+                "--batches",
+                "8,16",
+                "--steps",
+                "5",
+                "--repeat",
+                "1",
+                "--json",
+            ])
+            .arg(&json),
     );
     assert!(
         stdout.contains("steps/s") && stdout.contains("cpu1"),
@@ -698,29 +652,23 @@ fn simulate_on_the_gpu_backend_ends_where_the_cpu_does() {
     if !adapter_present("simulate_on_the_gpu_backend_ends_where_the_cpu_does") {
         return;
     }
-    let d = tmpdir("simulate");
+    let d = tmpdir("gpu-simulate");
     let mut finals = vec![];
     for backend in ["gpu", "cpu"] {
         let csv = d.join(format!("{backend}.csv"));
-        let out = hyq()
-            .args([
-                "simulate",
-                "--scenario",
-                "drop",
-                "--duration",
-                "1",
-                "--backend",
-                backend,
-            ])
-            .arg("--out")
-            .arg(&csv)
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let stdout = stdout_of(
+            hyq()
+                .args([
+                    "simulate",
+                    "--scenario",
+                    "drop",
+                    "--duration",
+                    "1",
+                    "--backend",
+                    backend,
+                ])
+                .arg("--out")
+                .arg(&csv),
         );
         assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1002);
         finals.push(

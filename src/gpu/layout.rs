@@ -6,6 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use crate::dynamics::{Anchor, SimConfig, State};
 use crate::spatial::{Mat3, Quat, Vec3};
 use crate::task::problem::Problem;
+use crate::task::rollout::RunningCost;
 
 /// WGSL `mat3x3<f32>`: three columns, each padded to 16 bytes.
 pub type GpuMat3 = [[f32; 4]; 3];
@@ -333,10 +334,31 @@ pub fn unpack_state(
     s.q.copy_from_slice(&joints[..nq]);
     s.qd.copy_from_slice(&joints[nq..2 * nq]);
     for (a, g) in s.anchors.iter_mut().zip(anchors) {
-        *a = Anchor {
-            point: Vec3::new(g.point[0], g.point[1], g.point[2]),
-            active: g.active != 0,
-        };
+        *a = g.to_anchor();
     }
     s
+}
+
+impl GpuAnchor {
+    pub fn to_anchor(&self) -> Anchor<f32> {
+        Anchor {
+            point: Vec3::new(self.point[0], self.point[1], self.point[2]),
+            active: self.active != 0,
+        }
+    }
+}
+
+impl GpuAccum {
+    /// The CPU's running cost of the same rollout.
+    pub fn to_running_cost(&self) -> RunningCost {
+        RunningCost {
+            effort: self.effort,
+            excess: self.excess,
+            beyond: self.beyond,
+            trunk_steps: self.trunk_steps,
+            peak_ratio: self.peak_ratio,
+            settle: self.settle,
+            non_finite: self.non_finite != 0,
+        }
+    }
 }

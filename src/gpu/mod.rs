@@ -21,7 +21,7 @@ use crate::gpu::layout::{
     GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, anchors, base_state, joint_state,
     model_buffer, sim_params, unpack_state,
 };
-use crate::sim::Sample;
+use crate::sim::{Sample, sphere_force};
 use crate::spatial::{Mat3, Motion, Quat, Transform, Vec3};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, summarize};
@@ -168,6 +168,21 @@ fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6
     ]
 }
 
+/// What the shaders cannot size: a model without collision spheres.
+fn check_model(problem: &Problem) -> Result<(), GpuError> {
+    if problem.model.spheres.is_empty() {
+        return Err(GpuError::Unsupported(
+            "the model has no collision spheres (the GPU backend needs at least one)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The start state of candidate `r`: one for all, or one each.
+fn start_of(starts: &[State<f32>], r: usize) -> &State<f32> {
+    &starts[if starts.len() == 1 { 0 } else { r }]
+}
+
 struct Prepared {
     sizes: ShaderSizes,
     model_bytes: Vec<u8>,
@@ -270,13 +285,21 @@ impl GpuBackend {
         }
     }
 
+    /// Opens an adapter (see [`GpuBackend::new`]) and checks that `population` candidates of
+    /// `problem` fit it.
+    pub fn for_problem(
+        choice: AdapterChoice,
+        problem: &Problem,
+        population: usize,
+    ) -> Result<Self, GpuError> {
+        let gpu = Self::new(choice)?;
+        gpu.check_population(problem, population)?;
+        Ok(gpu)
+    }
+
     /// Compiles the shaders for the problem's sizes and uploads its model and basis (once).
     fn prepare(&mut self, problem: &Problem) -> Result<(), GpuError> {
-        if problem.model.spheres.is_empty() {
-            return Err(GpuError::Unsupported(
-                "the model has no collision spheres (the GPU backend needs at least one)".into(),
-            ));
-        }
+        check_model(problem)?;
         let sizes = ShaderSizes::of(problem);
         let model_bytes = model_buffer(problem);
         if let Some(p) = &self.prepared
@@ -371,11 +394,7 @@ impl GpuBackend {
     /// Whether a population of `n` candidates of this problem fits the device's buffers (and the
     /// model has something to collide with).
     pub fn check_population(&self, problem: &Problem, n: usize) -> Result<(), GpuError> {
-        if problem.model.spheres.is_empty() {
-            return Err(GpuError::Unsupported(
-                "the model has no collision spheres (the GPU backend needs at least one)".into(),
-            ));
-        }
+        check_model(problem)?;
         for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(problem), n.max(1)) {
             self.check_size(n, what, bytes)?;
         }
@@ -460,21 +479,31 @@ impl GpuBackend {
         accums: &wgpu::Buffer,
         trace: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        let layout = p.rollout.get_bind_group_layout(0);
-        let entries = [
-            (0, params),
-            (1, &p.model_buf),
-            (2, &p.basis_buf),
-            (3, weights),
-            (4, bases),
-            (5, joints),
-            (6, anchors),
-            (7, accums),
-            (9, trace),
-        ];
+        self.bind_group(
+            &p.rollout,
+            &[
+                (0, params),
+                (1, &p.model_buf),
+                (2, &p.basis_buf),
+                (3, weights),
+                (4, bases),
+                (5, joints),
+                (6, anchors),
+                (7, accums),
+                (9, trace),
+            ],
+        )
+    }
+
+    /// A bind group of whole buffers for `pipeline`'s (automatic) layout.
+    fn bind_group(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        entries: &[(u32, &wgpu::Buffer)],
+    ) -> wgpu::BindGroup {
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("rollout"),
-            layout: &layout,
+            label: None,
+            layout: &pipeline.get_bind_group_layout(0),
             entries: &entries
                 .iter()
                 .map(|(binding, buffer)| wgpu::BindGroupEntry {
@@ -483,6 +512,20 @@ impl GpuBackend {
                 })
                 .collect::<Vec<_>>(),
         })
+    }
+
+    /// Submits one dispatch of `pipeline` with one invocation per candidate.
+    fn dispatch(&self, pipeline: &wgpu::ComputePipeline, group: &wgpu::BindGroup, n: usize) {
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
+        }
+        self.queue.submit([encoder.finish()]);
     }
 
     /// Uploads the candidates' weights and start states (one state for all, or one each).
@@ -495,7 +538,7 @@ impl GpuBackend {
         );
         let b = p.population.as_ref().expect("population buffers");
         let n = candidates.len();
-        let start = |r: usize| &starts[if starts.len() == 1 { 0 } else { r }];
+        let start = |r: usize| start_of(starts, r);
         let weights: Vec<f32> = candidates
             .iter()
             .flat_map(|c| c.iter().map(|&v| v as f32))
@@ -614,15 +657,10 @@ impl GpuBackend {
                 };
                 let j = &t[7..7 + 4 * nq];
                 let pairs = &t[7 + 4 * nq..7 + 4 * nq + 4 * npair];
-                let foot_force = |s: usize| {
-                    let mut acc = [0.0; 3];
-                    for g in 0..ngeom {
-                        let p = &pairs[4 * (s * ngeom + g)..];
-                        for c in 0..3 {
-                            acc[c] += p[c] as f64;
-                        }
-                    }
-                    acc
+                let slot_force = |i: usize| {
+                    pairs
+                        .get(4 * i..4 * i + 3)
+                        .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
                 };
                 Sample {
                     time: problem.start.time + (k + 1) as f64 * dt,
@@ -636,7 +674,10 @@ impl GpuBackend {
                         .chunks_exact(4)
                         .fold(0.0f64, |a, p| a.max(p[3] as f64)),
                     q_target: f(&j[3 * nq..4 * nq]),
-                    foot_forces: feet.iter().map(|&s| foot_force(s)).collect(),
+                    foot_forces: feet
+                        .iter()
+                        .map(|&s| sphere_force(s, ngeom, slot_force))
+                        .collect(),
                 }
             })
             .collect();
@@ -667,7 +708,6 @@ impl GpuBackend {
         let chunk = (STEPS_PER_DISPATCH_BUDGET / n).clamp(1, MAX_STEPS_PER_DISPATCH);
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
-        let groups = (n as u32).div_ceil(shaders::WORKGROUP_SIZE);
         let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
         let trace_buffers = match trace {
             None => None,
@@ -695,16 +735,7 @@ impl GpuBackend {
             }
             self.queue
                 .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
-            let mut encoder = self
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-                pass.set_pipeline(&p.rollout);
-                pass.set_bind_group(0, group, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-            }
-            self.queue.submit([encoder.finish()]);
+            self.dispatch(&p.rollout, group, n);
             first += count;
         }
         let s = p.sizes;
@@ -736,24 +767,15 @@ impl GpuBackend {
         let rollouts = (0..n)
             .map(|r| {
                 let a = accums[r];
-                let start = &starts[if starts.len() == 1 { 0 } else { r }];
                 GpuRollout {
                     state: unpack_state(
-                        start,
+                        start_of(starts, r),
                         &bases[r],
                         &joints[r * 2 * s.nq..(r + 1) * 2 * s.nq],
                         &anchor_data[r * s.npair()..(r + 1) * s.npair()],
                         a.steps_done as f64 * dt,
                     ),
-                    running: RunningCost {
-                        effort: a.effort,
-                        excess: a.excess,
-                        beyond: a.beyond,
-                        trunk_steps: a.trunk_steps,
-                        peak_ratio: a.peak_ratio,
-                        settle: a.settle,
-                        non_finite: a.non_finite != 0,
-                    },
+                    running: a.to_running_cost(),
                     steps_done: a.steps_done as usize,
                 }
             })
@@ -804,41 +826,23 @@ impl GpuBackend {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let layout = p.probe.get_bind_group_layout(0);
-        let entries = [
-            (0, &b.params),
-            (1, &p.model_buf),
-            (2, &p.basis_buf),
-            (3, &b.weights),
-            (4, &b.bases),
-            (5, &b.joints),
-            (6, &b.anchors),
-            (8, &probe),
-        ];
-        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("probe"),
-            layout: &layout,
-            entries: &entries
-                .iter()
-                .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                    binding: *binding,
-                    resource: buffer.as_entire_binding(),
-                })
-                .collect::<Vec<_>>(),
-        });
+        let group = self.bind_group(
+            &p.probe,
+            &[
+                (0, &b.params),
+                (1, &p.model_buf),
+                (2, &p.basis_buf),
+                (3, &b.weights),
+                (4, &b.bases),
+                (5, &b.joints),
+                (6, &b.anchors),
+                (8, &probe),
+            ],
+        );
         let params = sim_params(problem, n, step_index, 1);
         self.queue
             .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-            pass.set_pipeline(&p.probe);
-            pass.set_bind_group(0, &group, &[]);
-            pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
-        }
-        self.queue.submit([encoder.finish()]);
+        self.dispatch(&p.probe, &group, n);
         let anchor_bytes = (n * s.npair() * size_of::<GpuAnchor>()) as u64;
         let anchor_out = self.read_back(&[(&b.anchors, anchor_bytes)])?;
         let floats = self.read_buffer(&probe, probe_bytes)?;
@@ -876,10 +880,7 @@ impl GpuBackend {
                 let tau = take(s.nq);
                 let anchors = anchor_data[r * s.npair()..(r + 1) * s.npair()]
                     .iter()
-                    .map(|g| Anchor {
-                        point: Vec3::new(g.point[0], g.point[1], g.point[2]),
-                        active: g.active != 0,
-                    })
+                    .map(GpuAnchor::to_anchor)
                     .collect();
                 StageProbe {
                     x_world_from_body,

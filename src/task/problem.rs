@@ -272,6 +272,22 @@ impl Problem {
         full
     }
 
+    /// `n` deterministic candidates around the holding parameters, each weight moved by up to
+    /// `amplitude` rad (inputs for throughput benchmarks).
+    pub fn spread_candidates(&self, n: usize, amplitude: f64) -> Vec<Vec<f64>> {
+        let x0 = self.initial_params();
+        (0..n)
+            .map(|r| {
+                x0.iter()
+                    .enumerate()
+                    .map(|(i, &x)| {
+                        x + amplitude * (((r * 7919 + i * 104729) % 1000) as f64 / 500.0 - 1.0)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Number of CMA-ES parameters.
     pub fn nparams(&self) -> usize {
         self.map.nparams()

@@ -97,7 +97,8 @@ pub struct RunningCost {
 }
 
 impl RunningCost {
-    /// Adds control step `k` (its state and the data of its last substep).
+    /// Stage `running_cost` (the WGSL's twin): adds control step `k` (its state and the data of
+    /// its last substep).
     pub fn accumulate(
         &mut self,
         problem: &Problem,
@@ -132,6 +133,27 @@ impl RunningCost {
     }
 }
 
+/// Each joint's kernel weights in f32 (what the policy computes with), `[nq][M]`.
+pub fn joint_weights_f32(problem: &Problem, params: &[f64]) -> Vec<f32> {
+    problem
+        .map
+        .joint_weights(params)
+        .into_iter()
+        .flat_map(|w| w.into_iter().map(|v| v as f32))
+        .collect()
+}
+
+/// Stage `eval_policy` (the WGSL's twin): `f_j(t_k) = sum_i w_ij basis_i(t_k)`, the normalised
+/// kernel average, for every joint at control step `k`.
+pub fn eval_policy(problem: &Problem, weights: &[f32], k: usize, q_target: &mut [f32]) {
+    let m = problem.policy.kernels;
+    let b = &problem.basis[k * m..(k + 1) * m];
+    for (j, target) in q_target.iter_mut().enumerate() {
+        let w = &weights[j * m..(j + 1) * m];
+        *target = w.iter().zip(b).map(|(w, b)| w * b).sum();
+    }
+}
+
 /// Simulates candidate `params` from the problem's start state. With `record`, every control step
 /// is appended to it (targets and foot forces included); the final state is returned too.
 pub fn rollout(
@@ -154,15 +176,8 @@ pub fn rollout_steps(
     let model = &problem.model;
     let cfg = &problem.cfg;
     let nq = model.nq();
-    let m = problem.policy.kernels;
     let ngeom = cfg.terrain.ngeom();
-    // Kernel weights per joint, f32, [nq][M].
-    let weights: Vec<f32> = problem
-        .map
-        .joint_weights(params)
-        .into_iter()
-        .flat_map(|w| w.into_iter().map(|v| v as f32))
-        .collect();
+    let weights = joint_weights_f32(problem, params);
     let t = &problem.task;
     let mut state = problem.start.clone();
     let mut data = Data::new(model, ngeom);
@@ -170,12 +185,7 @@ pub fn rollout_steps(
     let feet = model.foot_spheres();
     let mut running = RunningCost::default();
     for k in 0..steps.min(problem.steps) {
-        // Policy: f_j(t_k) = sum_i w_ij basis_i(t_k).
-        let b = &problem.basis[k * m..(k + 1) * m];
-        for j in 0..nq {
-            let w = &weights[j * m..(j + 1) * m];
-            control.q_target[j] = w.iter().zip(b).map(|(w, b)| w * b).sum();
-        }
+        eval_policy(problem, &weights, k, &mut control.q_target);
         if !step(model, cfg, &mut state, &control, &mut data) {
             running.non_finite = true;
             break;
