@@ -14,6 +14,7 @@ pub mod run;
 pub mod sim;
 pub mod spatial;
 pub mod task;
+pub mod urdf;
 
 pub use dynamics::{Control, Data, SimConfig, State, step, step_batch};
 pub use error::{ModelError, SimError};

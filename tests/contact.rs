@@ -244,7 +244,7 @@ fn other_quadrupeds_stand_with_four_substeps() {
         if name.contains("kinova") {
             continue; // an arm on the back: not a standing quadruped test
         }
-        let m: Model<f32> = hyq_gpu::model::urdf::load_from_file(&path).unwrap().cast();
+        let m: Model<f32> = hyq_gpu::urdf::load_from_file(&path).unwrap().cast();
         if m.spheres.is_empty() {
             eprintln!("{name}: no collision spheres (mesh-only collision), skipped");
             continue;

@@ -5,8 +5,8 @@ use hyq_gpu::State;
 use hyq_gpu::dynamics::aba::aba;
 use hyq_gpu::dynamics::crba::crba;
 use hyq_gpu::dynamics::rnea::rnea;
-use hyq_gpu::model::urdf::load_from_file;
 use hyq_gpu::spatial::{Force, Mat3, Motion, Quat, RigidInertia, Transform, Vec3};
+use hyq_gpu::urdf::load_from_file;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 

@@ -2,8 +2,8 @@
 
 use hyq_gpu::Model;
 use hyq_gpu::dynamics::kinematics::fwd_position;
-use hyq_gpu::model::urdf::load_from_file;
 use hyq_gpu::sim::nominal_pose;
+use hyq_gpu::urdf::load_from_file;
 use hyq_gpu::{Data, State};
 
 use crate::common::reference_urdf;

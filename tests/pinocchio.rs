@@ -1,8 +1,8 @@
 //! Forward dynamics against Pinocchio 4.1.0 (`pin.aba`) on the reference HyQ2Max URDF.
 
 use hyq_gpu::dynamics::aba::aba;
-use hyq_gpu::model::urdf::load_from_file;
 use hyq_gpu::spatial::{Motion, Quat, Scalar, Vec3};
+use hyq_gpu::urdf::load_from_file;
 use hyq_gpu::{Model, State};
 
 use crate::common::{oracle, reference_urdf, rel_err, vec3};

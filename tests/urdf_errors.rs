@@ -1,7 +1,7 @@
 //! Loading URDFs: other robots load without edits; bad input gets a clear error naming the element.
 
 use hyq_gpu::ModelError;
-use hyq_gpu::model::urdf::{load_from_file, load_from_str};
+use hyq_gpu::urdf::{load_from_file, load_from_str};
 
 use crate::common::example_robots;
 

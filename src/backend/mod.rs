@@ -1,7 +1,9 @@
 //! Backends evaluate a whole population of candidates into costs and summaries.
 
 pub mod cpu;
+pub mod gpu;
 
+pub use crate::gpu::GpuBackend;
 pub use cpu::CpuBackend;
 
 use crate::dynamics::State;

@@ -1,14 +1,39 @@
-//! The one place that loads the WGSL: the files in `shaders/`, embedded at compile time and
-//! assembled in order behind the constants that size the model's arrays.
+//! The one place that loads the WGSL: each file sits beside its Rust twin (`src/spatial.wgsl`
+//! beside `src/spatial.rs`, `src/dynamics/aba.wgsl` beside `aba.rs`, ...); they are embedded at
+//! compile time and assembled in this order behind the constants that size the model's arrays.
 
 use crate::gpu::layout::ShaderSizes;
 
-/// The shader files, in the order they are concatenated.
-pub const SOURCES: [(&str, &str); 4] = [
-    ("types.wgsl", include_str!("../../shaders/types.wgsl")),
-    ("spatial.wgsl", include_str!("../../shaders/spatial.wgsl")),
-    ("dynamics.wgsl", include_str!("../../shaders/dynamics.wgsl")),
-    ("rollout.wgsl", include_str!("../../shaders/rollout.wgsl")),
+/// The shader files (paths relative to `src/`), in the order they are concatenated: buffer
+/// structs, spatial algebra, the per-invocation state, the stages of a step, the step, then the
+/// policy, running cost and entry points.
+pub const SOURCES: [(&str, &str); 11] = [
+    ("gpu/layout.wgsl", include_str!("layout.wgsl")),
+    ("spatial.wgsl", include_str!("../spatial.wgsl")),
+    (
+        "dynamics/state.wgsl",
+        include_str!("../dynamics/state.wgsl"),
+    ),
+    (
+        "dynamics/kinematics.wgsl",
+        include_str!("../dynamics/kinematics.wgsl"),
+    ),
+    (
+        "dynamics/actuation.wgsl",
+        include_str!("../dynamics/actuation.wgsl"),
+    ),
+    (
+        "dynamics/contact.wgsl",
+        include_str!("../dynamics/contact.wgsl"),
+    ),
+    ("dynamics/aba.wgsl", include_str!("../dynamics/aba.wgsl")),
+    (
+        "dynamics/integrate.wgsl",
+        include_str!("../dynamics/integrate.wgsl"),
+    ),
+    ("dynamics/step.wgsl", include_str!("../dynamics/step.wgsl")),
+    ("task/rollout.wgsl", include_str!("../task/rollout.wgsl")),
+    ("gpu/probe.wgsl", include_str!("probe.wgsl")),
 ];
 
 /// Invocations per workgroup (one invocation per candidate).
@@ -43,7 +68,7 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
         WORKGROUP_SIZE,
     );
     for (name, text) in SOURCES {
-        src.push_str(&format!("\n// ---- shaders/{name} ----\n"));
+        src.push_str(&format!("\n// ---- src/{name} ----\n"));
         src.push_str(text);
     }
     src

@@ -1,19 +1,15 @@
-//! The immutable robot model: loaded once, shared by every rollout, packed once for the GPU
-//! (`crate::gpu::layout::model_buffer`).
+//! The immutable robot model: loaded once (by [`crate::urdf`]), shared by every rollout, packed
+//! once for the GPU (`gpu::layout::model_buffer`).
 //!
 //! Bodies are stored parent-before-child (`body_parent[i] < i`); body 0 is the floating base.
 //! Every other body hangs on exactly one revolute (or continuous) joint, so joint `j` moves body
 //! `j + 1` and `nq == nbody - 1`. Fixed joints are merged into their parent when the model is built.
 
 pub mod shapes;
-pub mod urdf;
 
 use crate::spatial::{Mat3, RigidInertia, Scalar, Transform, Vec3};
 
 pub use shapes::{CollisionSphere, Shape, VisualShape};
-
-/// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
-pub const HYQ2MAX_URDF: &str = include_str!("../../models/hyq2max.urdf");
 
 /// The kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -135,12 +131,5 @@ impl<T: Scalar> Model<T> {
             .filter(|(_, s)| s.is_foot)
             .map(|(i, _)| i)
             .collect()
-    }
-}
-
-impl Model<f64> {
-    /// The embedded default robot (HyQ2Max).
-    pub fn hyq2max() -> Self {
-        urdf::load_from_str(HYQ2MAX_URDF).expect("the embedded HyQ2Max model is valid")
     }
 }

@@ -82,10 +82,14 @@ fn read_json<T: for<'de> Deserialize<'de>>(dir: &Path, name: &'static str) -> Re
     })
 }
 
-/// Loads the task stored in a run directory.
 /// Reads `run.json` of a run directory.
 pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
     read_json(dir, "run.json")
+}
+
+/// Reads `checkpoint.json` of a run directory (the CMA-ES state after the last generation).
+pub fn load_checkpoint(dir: &Path) -> Result<Checkpoint, RunError> {
+    read_json(dir, "checkpoint.json")
 }
 
 /// Reads the resolved `task.toml` of a run directory.
@@ -317,7 +321,7 @@ pub fn resume(
 ) -> Result<RunOutcome, RunError> {
     let task = load_run_task(dir)?;
     let meta: RunMeta = read_json(dir, "run.json")?;
-    let checkpoint: Checkpoint = read_json(dir, "checkpoint.json")?;
+    let checkpoint = load_checkpoint(dir)?;
     if let Some(reason) = &checkpoint.stop_reason {
         return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));
     }

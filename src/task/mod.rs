@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::Model;
 use crate::policy::MapKind;
+use crate::urdf::load_from_file;
 
 /// Errors from reading a task.
 #[derive(Debug, thiserror::Error)]
@@ -289,6 +291,19 @@ impl Task {
         let mut task = Self::from_toml(&text, &path.display().to_string())?;
         task.base_dir = path.parent().map(|p| p.to_path_buf());
         Ok(task)
+    }
+
+    /// The task's robot: the embedded HyQ2Max for `model = "hyq2max"`, else the URDF at `model`
+    /// (relative to the task file's folder).
+    pub fn load_model(&self) -> Result<Model<f64>, TaskError> {
+        if self.model == "hyq2max" {
+            return Ok(Model::hyq2max());
+        }
+        let path = match &self.base_dir {
+            Some(dir) => dir.join(&self.model),
+            None => self.model.clone().into(),
+        };
+        load_from_file(&path).map_err(|e| self.invalid(format!("model: {e}")))
     }
 
     /// The task as TOML (what a run directory stores).

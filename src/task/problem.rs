@@ -4,7 +4,6 @@
 use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step};
 use crate::model::Model;
-use crate::model::urdf::load_from_file;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, Vec3};
@@ -47,16 +46,7 @@ fn invalid(task: &Task, message: String) -> TaskError {
 impl Problem {
     /// Loads the task's model and simulates its phases.
     pub fn new(task: &Task) -> Result<Self, TaskError> {
-        let model64 = if task.model == "hyq2max" {
-            Model::hyq2max()
-        } else {
-            let path = match &task.base_dir {
-                Some(dir) => dir.join(&task.model),
-                None => task.model.clone().into(),
-            };
-            load_from_file(&path).map_err(|e| invalid(task, format!("model: {e}")))?
-        };
-        let model: Model<f32> = model64.cast();
+        let model: Model<f32> = task.load_model()?.cast();
         let cfg = SimConfig::<f32> {
             terrain: Terrain {
                 ground: true,

@@ -1,6 +1,5 @@
-// Entry points: `rollout` advances every candidate of the population by up to `chunk_steps`
-// control steps of its kernel policy, accumulating the running cost (src/task/rollout.rs);
-// `probe_stages` runs the stages once on given states, for the parity tests.
+// Entry point `rollout`: advances every candidate of the population by up to `chunk_steps`
+// control steps of its kernel policy, accumulating the running cost (src/task/rollout.rs).
 // One invocation per candidate; buffers are population-major.
 
 @group(0) @binding(0) var<uniform> params: SimParams;
@@ -15,8 +14,6 @@
 // [population][NPAIR].
 @group(0) @binding(6) var<storage, read_write> anchors: array<Anchor>;
 @group(0) @binding(7) var<storage, read_write> accums: array<Accum>;
-// Stage outputs of `probe_stages`, [population][PROBE_FLOATS].
-@group(0) @binding(8) var<storage, read_write> probe: array<f32>;
 // Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
 // placeholder when nothing is traced).
 @group(0) @binding(9) var<storage, read_write> trace: array<f32>;
@@ -26,9 +23,6 @@ const NO_TRACE: u32 = 0xffffffffu;
 // and depth of every pair, total normal force.
 const TRACE_FLOATS: u32 = 7u + 4u * NQ + 4u * NPAIR + 1u;
 
-// Per candidate: world pose of every body (rotation row-major, then translation), contact force
-// and depth of every pair, base acceleration [angular; linear], qdd, tau.
-const PROBE_FLOATS: u32 = NBODY * 12u + NPAIR * 4u + 6u + 2u * NQ;
 
 fn load_state(r: u32) {
     let b = bases[r];
@@ -155,55 +149,4 @@ fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     store_state(r);
     accums[r] = a;
-}
-
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let r = gid.x;
-    if r >= params.population {
-        return;
-    }
-    load_state(r);
-    eval_policy(r, params.first_step);
-    fwd_position();
-    fwd_velocity();
-    fwd_actuation();
-    fwd_contact();
-    let ok = fwd_acceleration();
-    store_state(r);
-    var o = r * PROBE_FLOATS;
-    for (var i = 0u; i < NBODY; i++) {
-        let x = x_world_from_body[i];
-        for (var row = 0u; row < 3u; row++) {
-            for (var col = 0u; col < 3u; col++) {
-                probe[o] = x.rot[col][row];
-                o++;
-            }
-        }
-        for (var c = 0u; c < 3u; c++) {
-            probe[o] = x.pos[c];
-            o++;
-        }
-    }
-    for (var p = 0u; p < NPAIR; p++) {
-        for (var c = 0u; c < 3u; c++) {
-            probe[o] = contact_force[p][c];
-            o++;
-        }
-        probe[o] = contact_depth[p];
-        o++;
-    }
-    var acc6 = array<f32, 6>(base_acc.ang.x, base_acc.ang.y, base_acc.ang.z, base_acc.lin.x, base_acc.lin.y, base_acc.lin.z);
-    for (var c = 0u; c < 6u; c++) {
-        probe[o] = select(0.0, acc6[c], ok);
-        o++;
-    }
-    for (var j = 0u; j < NQ; j++) {
-        probe[o] = qdd[j];
-        o++;
-    }
-    for (var j = 0u; j < NQ; j++) {
-        probe[o] = tau[j];
-        o++;
-    }
 }

@@ -3,11 +3,11 @@
 
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::BenchArgs;
+use crate::args::{BenchArgs, BenchBackend};
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::run::{self, OptimizeOptions};
@@ -71,17 +71,14 @@ fn machine() -> String {
     )
 }
 
-pub fn cmd_bench(args: BenchArgs) -> Result<()> {
+pub fn run(args: BenchArgs) -> Result<()> {
     let task = Task::load(&args.task)?;
     let mut problem = Problem::new(&task)?;
-    let steps = args.steps.clamp(1, problem.steps);
+    let steps = args.steps.min(problem.steps);
     // Only the measured steps are simulated (the GPU runs the rollout prefix, like the CPU).
     problem.steps = steps;
     problem.basis.truncate(steps * problem.policy.kernels);
-    if args.batches.is_empty() || args.batches.contains(&0) {
-        bail!("--batches must list positive batch sizes");
-    }
-    let repeat = args.repeat.max(1);
+    let repeat = args.repeat;
     let substeps = problem.cfg.substeps.max(1);
     let dt = problem.cfg.dt as f64;
     let mut rows = vec![];
@@ -90,10 +87,11 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
         "{:<6} {:<44} {:>7} {:>14} {:>12} {:>12}",
         "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
     );
-    for name in &args.backends {
-        let (device, mut measure): (String, Measure) = match name.as_str() {
-            "cpu1" | "cpu" => {
-                let threads = if name == "cpu1" { 1 } else { 0 };
+    for &backend in &args.backends {
+        let name = backend.label();
+        let (device, mut measure): (String, Measure) = match backend {
+            BenchBackend::Cpu1 | BenchBackend::Cpu => {
+                let threads = if backend == BenchBackend::Cpu1 { 1 } else { 0 };
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()?;
@@ -115,7 +113,7 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
                     }),
                 )
             }
-            "gpu" => {
+            BenchBackend::Gpu => {
                 let g = match GpuBackend::new(AdapterChoice::Any) {
                     Ok(g) => g,
                     Err(e) => {
@@ -134,7 +132,6 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
                     }),
                 )
             }
-            other => bail!("unknown backend '{other}' in --backends (cpu1, cpu, gpu)"),
         };
         for &batch in &args.batches {
             let c = problem.spread_candidates(batch, 0.05);
@@ -150,7 +147,7 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
             let secs = median(times);
             let physics_steps = (batch * steps * substeps) as f64;
             let row = Row {
-                backend: name.clone(),
+                backend: name.to_string(),
                 device: device.clone(),
                 batch,
                 steps_per_rollout: steps,
@@ -175,11 +172,12 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
     drop(gpu);
     let mut optimize_rows = vec![];
     if args.optimize {
-        for name in &args.backends {
-            if name == "cpu1" {
+        for &which in &args.backends {
+            let name = which.label();
+            if which == BenchBackend::Cpu1 {
                 continue;
             }
-            let mut backend: Box<dyn Backend> = if name == "gpu" {
+            let mut backend: Box<dyn Backend> = if which == BenchBackend::Gpu {
                 match GpuBackend::new(AdapterChoice::Any) {
                     Ok(g) => Box::new(g),
                     Err(e) => {
@@ -208,7 +206,7 @@ pub fn cmd_bench(args: BenchArgs) -> Result<()> {
             let wall = start.elapsed().as_secs_f64();
             let ck = &outcome.checkpoint;
             let row = OptimizeRow {
-                backend: name.clone(),
+                backend: name.to_string(),
                 device: backend.name(),
                 rollouts: ck.rows.last().map_or(0, |r| r.rollouts),
                 generations: ck.rows.len(),

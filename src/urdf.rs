@@ -1,4 +1,5 @@
-//! URDF (through urdf-rs) to [`Model`].
+//! URDF (through urdf-rs) to [`Model`]: the loader sits above `model` and `dynamics` (it checks
+//! the loaded model's inertias with the dynamics), and builds the embedded HyQ2Max.
 //!
 //! The root link becomes the floating base; links joined by fixed joints are merged into their
 //! parent (mass, COM, inertia, frames, collision and visual shapes carried over); every revolute or
@@ -11,6 +12,16 @@ use crate::error::ModelError;
 use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
 use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
 use crate::spatial::{Mat3, RigidInertia, Transform, Vec3};
+
+/// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
+pub const HYQ2MAX_URDF: &str = include_str!("../models/hyq2max.urdf");
+
+impl Model<f64> {
+    /// The embedded default robot (HyQ2Max).
+    pub fn hyq2max() -> Self {
+        load_from_str(HYQ2MAX_URDF).expect("the embedded HyQ2Max model is valid")
+    }
+}
 
 /// Loads a URDF file.
 pub fn load_from_file(path: impl AsRef<Path>) -> Result<Model<f64>, ModelError> {

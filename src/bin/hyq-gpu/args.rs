@@ -1,8 +1,49 @@
-//! Command-line interface (clap).
+//! Command-line interface (clap). Every range check is a value parser, so a bad value is
+//! refused by clap (exit code 2) before any command runs.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// A finite number greater than zero.
+fn positive(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a positive finite number, got {v}"))
+    }
+}
+
+/// A finite number greater than or equal to zero.
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a finite number >= 0, got {v}"))
+    }
+}
+
+/// A whole number of at least 1.
+fn at_least_one(s: &str) -> Result<usize, String> {
+    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
+    if v >= 1 {
+        Ok(v)
+    } else {
+        Err("must be at least 1".to_string())
+    }
+}
+
+/// A CMA-ES population: at least two candidates to rank.
+fn population(s: &str) -> Result<usize, String> {
+    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
+    if v >= 2 {
+        Ok(v)
+    } else {
+        Err(format!("--pop must be at least 2, got {v}"))
+    }
+}
 
 /// hyq-gpu: dynamic-motion synthesis for legged robots.
 ///
@@ -46,16 +87,16 @@ pub struct BenchArgs {
     #[arg(long, default_value = "rear")]
     pub task: String,
     /// Batch sizes (rollouts simulated together).
-    #[arg(long, value_delimiter = ',', default_values_t = [64, 256, 1024, 4096, 16384, 65536])]
+    #[arg(long, value_delimiter = ',', value_parser = at_least_one, default_values_t = [64, 256, 1024, 4096, 16384, 65536])]
     pub batches: Vec<usize>,
     /// Control steps (1 ms each) simulated per rollout.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = at_least_one)]
     pub steps: usize,
-    /// Backends to measure: cpu1 (one thread), cpu (every core), gpu.
-    #[arg(long, value_delimiter = ',', default_values_t = ["cpu1".to_string(), "cpu".to_string(), "gpu".to_string()])]
-    pub backends: Vec<String>,
+    /// Backends to measure.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [BenchBackend::Cpu1, BenchBackend::Cpu, BenchBackend::Gpu])]
+    pub backends: Vec<BenchBackend>,
     /// Timed repetitions per measurement (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = at_least_one)]
     pub repeat: usize,
     /// Also time a whole `optimize --task rear --pop 256` run per backend (minutes on a CPU).
     #[arg(long)]
@@ -63,6 +104,27 @@ pub struct BenchArgs {
     /// Write the results as JSON to this file too.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchBackend {
+    /// The CPU backend on one thread.
+    Cpu1,
+    /// The CPU backend on every core.
+    Cpu,
+    /// The WGSL backend (a hardware GPU, else a software one).
+    Gpu,
+}
+
+impl BenchBackend {
+    /// The name on the command line and in the report.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Cpu1 => "cpu1",
+            Self::Cpu => "cpu",
+            Self::Gpu => "gpu",
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -100,13 +162,13 @@ pub struct OptimizeArgs {
     #[arg(long, default_value = "rear")]
     pub task: String,
     /// CMA-ES population size (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = population)]
     pub pop: Option<usize>,
     /// Initial step size in rad (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = positive)]
     pub sigma0: Option<f64>,
     /// Evaluation budget in rollouts (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one)]
     pub max_evals: Option<usize>,
     /// Random seed; the same seed gives the same run.
     #[arg(long, default_value_t = 1)]
@@ -140,7 +202,7 @@ pub struct ReplayArgs {
     /// Run directory written by `hyq-gpu optimize`.
     pub dir: PathBuf,
     /// Seconds of the balancing controller after the policy (default: the task's, else 2).
-    #[arg(long)]
+    #[arg(long, value_parser = non_negative)]
     pub balance: Option<f64>,
     /// Trajectory CSV to write (default: DIR/replay.csv).
     #[arg(long)]
@@ -164,7 +226,7 @@ pub struct ExportArgs {
     /// Run directory written by `hyq-gpu optimize`.
     pub dir: PathBuf,
     /// Sample rate in Hz.
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, value_parser = positive)]
     pub rate: f64,
     #[arg(long, value_enum, default_value_t = FormatArg::Csv)]
     pub format: FormatArg,
@@ -206,31 +268,31 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value_t = ScenarioArg::Stand)]
     pub scenario: ScenarioArg,
     /// Drop height in m (for --scenario drop).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, value_parser = non_negative)]
     pub height: f64,
     /// Simulated time in s.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = positive)]
     pub duration: f64,
     /// PD proportional gain, N m/rad.
-    #[arg(long, default_value_t = 600.0)]
+    #[arg(long, default_value_t = 600.0, value_parser = non_negative)]
     pub kp: f64,
     /// PD derivative gain, N m s/rad.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub kd: f64,
     /// Control step in s.
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.001, value_parser = positive)]
     pub dt: f64,
     /// Physics substeps per control step.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     pub substeps: usize,
     /// Contact normal stiffness, N/m.
-    #[arg(long, default_value_t = 1e5)]
+    #[arg(long, default_value_t = 1e5, value_parser = positive)]
     pub stiffness: f64,
     /// Contact normal damping, N s/m.
-    #[arg(long, default_value_t = 1e3)]
+    #[arg(long, default_value_t = 1e3, value_parser = non_negative)]
     pub damping: f64,
     /// Coulomb friction coefficient.
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(long, default_value_t = 0.9, value_parser = non_negative)]
     pub friction: f64,
     /// Floating-point precision of the simulation.
     #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]

@@ -1,0 +1,87 @@
+//! One module per command, each with a `run` and its own helpers; what several share is here.
+
+pub mod export;
+pub mod info;
+pub mod model;
+pub mod optimize;
+pub mod plot;
+pub mod replay;
+pub mod simulate;
+pub mod tasks;
+pub mod view;
+
+use anyhow::{Context, Result};
+
+use hyq_gpu::Model;
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
+use hyq_gpu::run::RunError;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::urdf::load_from_file;
+
+use crate::args::BackendArg;
+use crate::bad_input;
+
+/// The URDF at `urdf`, or the embedded HyQ2Max; prints the loader's warnings.
+pub fn load_model(urdf: &Option<std::path::PathBuf>) -> Result<Model<f64>> {
+    let model = match urdf {
+        Some(path) => load_from_file(path)
+            .map_err(bad_input)
+            .with_context(|| format!("loading {}", path.display()))?,
+        None => Model::hyq2max(),
+    };
+    for w in &model.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(model)
+}
+
+/// Task and run-directory errors caused by the user's input get exit code 2.
+pub fn classify_run_error(e: RunError) -> anyhow::Error {
+    match e {
+        RunError::Exists(_)
+        | RunError::NotARun { .. }
+        | RunError::Corrupt { .. }
+        | RunError::Finished(..)
+        | RunError::Task(_) => bad_input(e),
+        other => other.into(),
+    }
+}
+
+/// The backend for `arg`. Auto takes a hardware GPU when there is one and the population fits
+/// it, else the CPU backend, and says which; an explicit `gpu` that cannot run is bad input.
+pub fn make_backend(
+    arg: BackendArg,
+    threads: usize,
+    problem: &Problem,
+    population: usize,
+) -> Result<Box<dyn Backend>> {
+    let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::new(threads)?)) };
+    match arg {
+        BackendArg::Cpu => cpu(),
+        BackendArg::Gpu => {
+            let gpu = GpuBackend::for_problem(AdapterChoice::Any, problem, population)
+                .map_err(|e| bad_input(anyhow::Error::new(e).context("--backend gpu")))?;
+            if gpu.is_software() {
+                eprintln!(
+                    "backend: gpu on a software adapter ({}); expect CPU-like speed",
+                    gpu.device_description()
+                );
+            }
+            Ok(Box::new(gpu))
+        }
+        BackendArg::Auto => {
+            match GpuBackend::for_problem(AdapterChoice::Hardware, problem, population) {
+                Ok(gpu) => {
+                    eprintln!("backend: auto -> {}", gpu.name());
+                    Ok(Box::new(gpu))
+                }
+                Err(e) => {
+                    let be = cpu()?;
+                    eprintln!("backend: auto -> {} ({e})", be.name());
+                    Ok(be)
+                }
+            }
+        }
+    }
+}

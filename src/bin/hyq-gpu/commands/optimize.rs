@@ -1,0 +1,199 @@
+//! `hyq-gpu optimize`: a new run, or `--resume` of one, with a progress bar or plain lines.
+
+use anyhow::Result;
+
+use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+
+use super::{classify_run_error, make_backend};
+use crate::args::{BackendArg, OptimizeArgs};
+use crate::bad_input;
+
+/// Progress: a bar on a terminal, otherwise a plain line at most every second.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    last_line: std::time::Instant,
+    start_rollouts: usize,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    fn new(total: usize, plain: bool, done: usize) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!plain && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(total as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30.cyan/blue} {pos}/{len} rollouts  {msg}  ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            b.set_position(done as u64);
+            b
+        });
+        Self {
+            bar,
+            last_line: std::time::Instant::now() - std::time::Duration::from_secs(10),
+            start_rollouts: done,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    /// Shows a generation; always asks the run to go on.
+    fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) -> bool {
+        let rate = (row.rollouts - self.start_rollouts) as f64
+            / self.start.elapsed().as_secs_f64().max(1e-9);
+        let msg = format!(
+            "gen {} best {:.3} median {:.3} sigma {:.4} {:.0} rollouts/s{}",
+            row.generation,
+            row.best_so_far,
+            row.median,
+            row.sigma,
+            rate,
+            match ck.first_success_rollouts {
+                Some(n) => format!(" goal reached at {n}"),
+                None => String::new(),
+            }
+        );
+        match &self.bar {
+            Some(b) => {
+                b.set_position(row.rollouts as u64);
+                b.set_message(msg);
+            }
+            None => {
+                if self.last_line.elapsed().as_secs_f64() >= 1.0 || ck.stop_reason.is_some() {
+                    eprintln!("rollouts {}/{}: {msg}", row.rollouts, ck.max_evals);
+                    self.last_line = std::time::Instant::now();
+                }
+            }
+        }
+        true
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+fn print_outcome(outcome: &run::RunOutcome) {
+    let ck = &outcome.checkpoint;
+    println!(
+        "\nstopped: {}",
+        ck.stop_reason.as_deref().unwrap_or("interrupted")
+    );
+    let last = ck.rows.last();
+    println!(
+        "{} rollouts, {} generations, {:.1} s",
+        last.map_or(0, |r| r.rollouts),
+        last.map_or(0, |r| r.generation),
+        ck.wall_seconds
+    );
+    match ck.first_success_rollouts {
+        Some(n) => println!(
+            "goal first reached after {n} rollouts ({:.1} s)",
+            ck.first_success_seconds.unwrap_or(0.0)
+        ),
+        None => println!("goal not reached"),
+    }
+    if let Some(c) = &ck.chosen {
+        println!(
+            "kept candidate: cost {:.4} (rollout {})",
+            c.cost, c.rollouts
+        );
+    }
+    if let Some(r) = &outcome.report {
+        println!("{r}");
+    }
+    println!("run directory: {}", outcome.dir.display());
+}
+
+/// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
+/// budget allows one generation of it (the backend must fit that one too).
+fn largest_population(task: &Task) -> usize {
+    let s = &task.search;
+    let mut p = s.population;
+    while s.restarts && p.saturating_mul(2) <= s.max_evals {
+        p *= 2;
+    }
+    p
+}
+
+pub fn run(args: OptimizeArgs) -> Result<()> {
+    if let Some(dir) = &args.resume {
+        let task = run::load_run_task(dir).map_err(classify_run_error)?;
+        let meta = run::load_meta(dir).map_err(classify_run_error)?;
+        let problem = Problem::new(&task).map_err(bad_input)?;
+        // The run's own backend by default: the backends differ in the last bits, so another one
+        // would not continue the run exactly.
+        let arg = args.backend.unwrap_or(if meta.backend.starts_with("gpu") {
+            BackendArg::Gpu
+        } else {
+            BackendArg::Cpu
+        });
+        let mut backend = make_backend(arg, args.threads, &problem, largest_population(&task))?;
+        drop(problem);
+        let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
+        let done = ck.rows.last().map_or(0, |r| r.rollouts);
+        let mut progress = Progress::new(ck.max_evals, args.no_progress_bar, done);
+        eprintln!("resuming {} at {} rollouts", dir.display(), done);
+        let outcome = run::resume(dir, backend.as_mut(), &mut |row, ck| {
+            progress.update(row, ck)
+        })
+        .map_err(classify_run_error)?;
+        progress.finish();
+        print_outcome(&outcome);
+        return Ok(());
+    }
+    let mut task = Task::load(&args.task).map_err(bad_input)?;
+    if let Some(p) = args.pop {
+        task.search.population = p;
+    }
+    if let Some(s) = args.sigma0 {
+        task.search.sigma0 = s;
+    }
+    if let Some(m) = args.max_evals {
+        task.search.max_evals = m;
+    }
+    task.validate().map_err(bad_input)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
+    let problem_check = Problem::new(&task).map_err(bad_input)?;
+    let mut backend = make_backend(
+        args.backend.unwrap_or(BackendArg::Auto),
+        args.threads,
+        &problem_check,
+        largest_population(&task),
+    )?;
+    eprintln!(
+        "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
+        task.name,
+        problem_check.nparams(),
+        task.search.population,
+        task.search.sigma0,
+        task.search.max_evals,
+        backend.name(),
+        out.display()
+    );
+    drop(problem_check);
+    let opts = OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: args.seed,
+        force: args.force,
+        stop_on_success: !args.keep_going,
+        active_cma: true,
+    };
+    let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
+    let outcome = run::optimize(&opts, backend.as_mut(), &mut |row, ck| {
+        progress.update(row, ck)
+    })
+    .map_err(classify_run_error)?;
+    progress.finish();
+    print_outcome(&outcome);
+    Ok(())
+}

@@ -1,0 +1,74 @@
+//! The `hyq-gpu` binary: parses the command line, runs it, prints the error chain on failure.
+//!
+//! Exit codes: 0 on success, 2 for bad input (a flag, a task file, a URDF, a run directory),
+//! 1 for a failure while running.
+
+mod args;
+mod bench;
+mod commands;
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Parser;
+
+use args::{Cli, Command};
+
+/// An error caused by the user's input (exit code 2), as opposed to a failure while running (1).
+/// It shows as the error it wraps.
+#[derive(Debug)]
+struct BadInput(anyhow::Error);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.0, f)
+    }
+}
+
+impl std::error::Error for BadInput {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+/// Marks an error as the user's (exit code 2).
+fn bad_input(e: impl Into<anyhow::Error>) -> anyhow::Error {
+    anyhow::Error::new(BadInput(e.into()))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let mut chain = e.chain();
+            if let Some(first) = chain.next() {
+                eprintln!("error: {first}");
+            }
+            for cause in chain {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(if e.downcast_ref::<BadInput>().is_some() {
+                2
+            } else {
+                1
+            })
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    use commands::*;
+    match cli.command {
+        Command::Model(args) => model::run(args),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Optimize(args) => optimize::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Tasks => tasks::run(),
+        Command::Plot(args) => plot::run(args),
+        Command::View(args) => view::run(args),
+        Command::Info => info::run(),
+        Command::Bench(args) => bench::run(args),
+    }
+}

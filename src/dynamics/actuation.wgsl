@@ -1,0 +1,23 @@
+// Stage fwd_actuation (src/dynamics/actuation.rs).
+
+// Stage fwd_actuation: tau = clamp(Kp (q* - q) - Kd qd, +-effort) - b qd + one-sided joint stop.
+fn fwd_actuation() {
+    let ks = params.stop_stiffness;
+    let ds = params.stop_damping;
+    for (var j = 0u; j < NQ; j++) {
+        let joint = model.joints[j];
+        let qj = q[j];
+        let qdj = qd[j];
+        let demand = params.kp * (q_target[j] - qj) - params.kd * qdj;
+        let actuator = min(max(demand, -joint.effort), joint.effort);
+        var stop = 0.0;
+        if qj > joint.upper {
+            stop = min(-ks * (qj - joint.upper) - ds * qdj, 0.0);
+        } else if qj < joint.lower {
+            stop = max(ks * (joint.lower - qj) - ds * qdj, 0.0);
+        }
+        tau_demand[j] = demand;
+        tau_actuator[j] = actuator;
+        tau[j] = actuator - joint.damping * qdj + stop;
+    }
+}

@@ -1,0 +1,100 @@
+// Stage fwd_contact (src/dynamics/contact.rs).
+
+// Closest-surface query of a sphere centre against one terrain geometry.
+struct SurfaceHit {
+    normal: vec3<f32>,
+    distance: f32,
+}
+
+// An axis-aligned box: the closest point outside, or the nearest face inside.
+fn box_hit(b: TerrainBox, p: vec3<f32>) -> SurfaceHit {
+    let l = p - b.center;
+    let h = b.half_extents;
+    let clamped = min(max(l, -h), h);
+    let d = l - clamped;
+    let dist = length(d);
+    if dist > 1e-9 {
+        return SurfaceHit(d * (1.0 / dist), dist);
+    }
+    // Inside: leave through the nearest face (no dynamic indexing: see spatial_solve's note).
+    let gaps = h - abs(l);
+    let sign_l = select(vec3<f32>(1.0), vec3<f32>(-1.0), l < vec3<f32>(0.0));
+    if gaps.x <= gaps.y && gaps.x <= gaps.z {
+        return SurfaceHit(vec3<f32>(sign_l.x, 0.0, 0.0), -gaps.x);
+    }
+    if gaps.y <= gaps.z {
+        return SurfaceHit(vec3<f32>(0.0, sign_l.y, 0.0), -gaps.y);
+    }
+    return SurfaceHit(vec3<f32>(0.0, 0.0, sign_l.z), -gaps.z);
+}
+
+// Stage fwd_contact: penalty normal force f_n = max(0, k d - c v_n), stiction spring
+// f_t = -k_t (p - a)_t - c_t v_t limited by |f_t| <= mu f_n (anchor dragged when sliding).
+fn fwd_contact() {
+    for (var i = 0u; i < NBODY; i++) {
+        body_ext_force[i] = force_zero();
+    }
+    total_normal_force = 0.0;
+    for (var s = 0u; s < NSPHERE; s++) {
+        let sphere = model.spheres[s];
+        let x = x_world_from_body[sphere.body];
+        let centre = transform_point(x, sphere.center);
+        for (var g = 0u; g < NGEOM; g++) {
+            let slot = s * NGEOM + g;
+            var hit: SurfaceHit;
+            if g == 0u {
+                if params.ground == 0u {
+                    contact_depth[slot] = 0.0;
+                    contact_force[slot] = vec3<f32>(0.0);
+                    anchor_active[slot] = false;
+                    continue;
+                }
+                hit = SurfaceHit(vec3<f32>(0.0, 0.0, 1.0), centre.z);
+            } else {
+                hit = box_hit(model.boxes[g - 1u], centre);
+            }
+            let depth = sphere.radius - hit.distance;
+            contact_depth[slot] = depth;
+            if depth <= 0.0 {
+                contact_force[slot] = vec3<f32>(0.0);
+                anchor_active[slot] = false;
+                continue;
+            }
+            let n = hit.normal;
+            let point = centre - n * hit.distance;
+            // Velocity of the body's material point there, in the world.
+            let v = body_vel[sphere.body];
+            let omega_w = x.rot * v.ang;
+            let vel = x.rot * v.lin + cross(omega_w, point - x.pos);
+            let vn = dot(vel, n);
+            let fn_mag = max(params.contact_stiffness * depth - params.contact_damping * vn, 0.0);
+            if !anchor_active[slot] {
+                anchor_active[slot] = true;
+                anchor_point[slot] = point;
+            }
+            let delta = point - anchor_point[slot];
+            let delta_t = delta - n * dot(delta, n);
+            let vel_t = vel - n * vn;
+            var ft = -(delta_t * params.tangential_stiffness + vel_t * params.tangential_damping);
+            let ft_norm = length(ft);
+            let limit = params.friction * fn_mag;
+            if ft_norm > limit {
+                // Sliding: Coulomb force against the motion, anchor dragged to the cone's edge.
+                if ft_norm > 0.0 {
+                    ft = ft * (limit / ft_norm);
+                } else {
+                    ft = vec3<f32>(0.0);
+                }
+                anchor_point[slot] = point + ft * (1.0 / params.tangential_stiffness);
+            }
+            let f = n * fn_mag + ft;
+            contact_force[slot] = f;
+            total_normal_force += fn_mag;
+            let rt = transpose(x.rot);
+            body_ext_force[sphere.body] = force_add(
+                body_ext_force[sphere.body],
+                force_at_point(rt * f, rt * (point - x.pos)),
+            );
+        }
+    }
+}

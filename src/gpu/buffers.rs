@@ -1,0 +1,251 @@
+//! The population buffers of the GPU backend: their sizes, creation, upload, read-back and bind
+//! groups. States are population-major and stay on the device between dispatches.
+
+use crate::dynamics::State;
+use crate::gpu::layout::{
+    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, anchors, base_state, joint_state,
+};
+use crate::gpu::{GpuBackend, GpuError, Prepared};
+
+/// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights).
+pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6] {
+    let sizes = [
+        ("weights", (n * s.nparam * 4) as u64),
+        ("base state", (n * size_of::<GpuBaseState>()) as u64),
+        ("joint state", (n * 2 * s.nq * 4) as u64),
+        (
+            "contact anchor",
+            (n * s.npair() * size_of::<GpuAnchor>()) as u64,
+        ),
+        ("running cost", (n * size_of::<GpuAccum>()) as u64),
+    ];
+    let readback = sizes[1..].iter().map(|(_, b)| b).sum();
+    [
+        sizes[0],
+        sizes[1],
+        sizes[2],
+        sizes[3],
+        sizes[4],
+        ("read-back", readback),
+    ]
+}
+
+/// The start state of candidate `r`: one for all, or one each.
+pub(super) fn start_of(starts: &[State<f32>], r: usize) -> &State<f32> {
+    &starts[if starts.len() == 1 { 0 } else { r }]
+}
+
+pub(super) struct PopulationBuffers {
+    pub(super) capacity: usize,
+    pub(super) params: wgpu::Buffer,
+    pub(super) weights: wgpu::Buffer,
+    pub(super) bases: wgpu::Buffer,
+    pub(super) joints: wgpu::Buffer,
+    pub(super) anchors: wgpu::Buffer,
+    pub(super) accums: wgpu::Buffer,
+    pub(super) readback: wgpu::Buffer,
+    pub(super) rollout_group: wgpu::BindGroup,
+}
+
+impl GpuBackend {
+    /// Makes sure the population buffers hold `n` rollouts.
+    pub(super) fn ensure_population(&mut self, n: usize) -> Result<(), GpuError> {
+        let p = self.prepared.as_ref().expect("prepared");
+        if p.population.as_ref().is_some_and(|b| b.capacity >= n) {
+            return Ok(());
+        }
+        let n = n.max(1);
+        let sizes = population_buffer_sizes(&p.sizes, n);
+        for (what, bytes) in sizes {
+            self.ctx.check_size(n, what, bytes)?;
+        }
+        let readback_bytes = sizes[5].1;
+        let storage = |label: &str, size: u64| {
+            self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_DST
+                    | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let params = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("params"),
+            size: size_of::<GpuSimParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let weights = storage("weights", sizes[0].1);
+        let bases = storage("bases", sizes[1].1);
+        let joints = storage("joint states", sizes[2].1);
+        let anchor_buf = storage("anchors", sizes[3].1);
+        let accums = storage("accums", sizes[4].1);
+        let readback = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("read-back"),
+            size: readback_bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // Bound at the trace binding when nothing is traced (the bind group keeps it alive).
+        let trace_placeholder = storage("trace placeholder", 16);
+        let rollout_group = self.rollout_group(
+            p,
+            &params,
+            &weights,
+            &bases,
+            &joints,
+            &anchor_buf,
+            &accums,
+            &trace_placeholder,
+        );
+        let p = self.prepared.as_mut().expect("prepared");
+        p.population = Some(PopulationBuffers {
+            capacity: n,
+            params,
+            weights,
+            bases,
+            joints,
+            anchors: anchor_buf,
+            accums,
+            readback,
+            rollout_group,
+        });
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn rollout_group(
+        &self,
+        p: &Prepared,
+        params: &wgpu::Buffer,
+        weights: &wgpu::Buffer,
+        bases: &wgpu::Buffer,
+        joints: &wgpu::Buffer,
+        anchors: &wgpu::Buffer,
+        accums: &wgpu::Buffer,
+        trace: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        self.bind_group(
+            &p.rollout,
+            &[
+                (0, params),
+                (1, &p.model_buf),
+                (2, &p.basis_buf),
+                (3, weights),
+                (4, bases),
+                (5, joints),
+                (6, anchors),
+                (7, accums),
+                (9, trace),
+            ],
+        )
+    }
+
+    /// A bind group of whole buffers for `pipeline`'s (automatic) layout.
+    pub(super) fn bind_group(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        entries: &[(u32, &wgpu::Buffer)],
+    ) -> wgpu::BindGroup {
+        self.ctx
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &entries
+                    .iter()
+                    .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                        binding: *binding,
+                        resource: buffer.as_entire_binding(),
+                    })
+                    .collect::<Vec<_>>(),
+            })
+    }
+
+    /// Uploads the candidates' weights and start states (one state for all, or one each).
+    pub(super) fn upload(&self, starts: &[State<f32>], candidates: &[Vec<f64>]) {
+        let p = self.prepared.as_ref().expect("prepared");
+        assert!(
+            candidates.iter().all(|c| c.len() == p.sizes.nparam),
+            "every candidate needs {} parameters",
+            p.sizes.nparam
+        );
+        let b = p.population.as_ref().expect("population buffers");
+        let n = candidates.len();
+        let start = |r: usize| start_of(starts, r);
+        let weights: Vec<f32> = candidates
+            .iter()
+            .flat_map(|c| c.iter().map(|&v| v as f32))
+            .collect();
+        let bases: Vec<GpuBaseState> = (0..n).map(|r| base_state(start(r))).collect();
+        let joints: Vec<f32> = (0..n).flat_map(|r| joint_state(start(r))).collect();
+        let anchor_data: Vec<GpuAnchor> = (0..n).flat_map(|r| anchors(start(r))).collect();
+        let accums = vec![GpuAccum::default(); n];
+        self.ctx
+            .queue
+            .write_buffer(&b.weights, 0, bytemuck::cast_slice(&weights));
+        self.ctx
+            .queue
+            .write_buffer(&b.bases, 0, bytemuck::cast_slice(&bases));
+        self.ctx
+            .queue
+            .write_buffer(&b.joints, 0, bytemuck::cast_slice(&joints));
+        self.ctx
+            .queue
+            .write_buffer(&b.anchors, 0, bytemuck::cast_slice(&anchor_data));
+        self.ctx
+            .queue
+            .write_buffer(&b.accums, 0, bytemuck::cast_slice(&accums));
+    }
+
+    /// Copies `sources` (buffer, bytes) into the read-back buffer, maps it and returns the bytes.
+    pub(super) fn read_back(
+        &self,
+        sources: &[(&wgpu::Buffer, u64)],
+    ) -> Result<Vec<Vec<u8>>, GpuError> {
+        let p = self.prepared.as_ref().expect("prepared");
+        let b = p.population.as_ref().expect("population buffers");
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        let mut offset = 0;
+        for (src, bytes) in sources {
+            encoder.copy_buffer_to_buffer(src, 0, &b.readback, offset, *bytes);
+            offset += bytes;
+        }
+        self.ctx.queue.submit([encoder.finish()]);
+        let bytes = self.ctx.map_read(&b.readback, offset)?;
+        let mut out = vec![];
+        let mut at = 0usize;
+        for (_, n) in sources {
+            out.push(bytes[at..at + *n as usize].to_vec());
+            at += *n as usize;
+        }
+        Ok(out)
+    }
+
+    /// Reads a whole storage buffer (with COPY_SRC) through a fresh staging buffer.
+    pub(super) fn read_buffer(
+        &self,
+        buffer: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<f32>, GpuError> {
+        let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        self.ctx.queue.submit([encoder.finish()]);
+        Ok(bytemuck::pod_collect_to_vec(
+            &self.ctx.map_read(&staging, bytes)?,
+        ))
+    }
+}

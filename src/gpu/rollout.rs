@@ -1,0 +1,227 @@
+//! Rollouts on the GPU: the horizon in chunks of control steps per dispatch, the running costs and
+//! final states read back once, and the step-by-step trace of one candidate.
+
+use crate::dynamics::State;
+use crate::gpu::buffers::start_of;
+use crate::gpu::layout::{
+    GpuAccum, GpuAnchor, GpuBaseState, ShaderSizes, sim_params, unpack_state,
+};
+use crate::gpu::{GpuBackend, GpuError, shaders};
+use crate::sim::{Sample, sphere_force};
+use crate::spatial::Quat;
+use crate::task::problem::Problem;
+use crate::task::rollout::RunningCost;
+
+/// Rollout-steps per dispatch (candidates x control steps): at the 100M steps/s a large GPU should
+/// reach, about 40 ms (an estimate: no hardware GPU was measured), well under the 2 s a desktop
+/// driver allows a dispatch.
+const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
+
+/// The most control steps one invocation runs per dispatch. lavapipe silently stops (or corrupts)
+/// an invocation after about 200 steps of this shader in one dispatch; 100 is safe there, and the
+/// extra dispatches cost microseconds on a real GPU. `run` checks every rollout finished.
+const MAX_STEPS_PER_DISPATCH: usize = 100;
+
+/// One rollout's state on the device after some control steps, with its running cost.
+#[derive(Clone, Debug)]
+pub struct GpuRollout {
+    pub state: State<f32>,
+    pub running: RunningCost,
+    /// Control steps completed (fewer than asked if it went non-finite).
+    pub steps_done: usize,
+}
+
+impl GpuBackend {
+    /// Simulates `steps` control steps of each candidate's policy from `starts` (one state for all,
+    /// or one per candidate) and returns the states and running costs.
+    pub fn run(
+        &mut self,
+        problem: &Problem,
+        starts: &[State<f32>],
+        candidates: &[Vec<f64>],
+        steps: usize,
+    ) -> Result<Vec<GpuRollout>, GpuError> {
+        Ok(self.run_traced(problem, starts, candidates, steps, None)?.0)
+    }
+
+    /// One candidate's whole rollout with every control step recorded on the device (what
+    /// `replay` and `best_trajectory.csv` show).
+    pub fn trajectory(
+        &mut self,
+        problem: &Problem,
+        params: &[f64],
+    ) -> Result<(GpuRollout, Vec<Sample>), GpuError> {
+        let (mut rollouts, trace) = self.run_traced(
+            problem,
+            std::slice::from_ref(&problem.start),
+            &[params.to_vec()],
+            problem.steps,
+            Some(0),
+        )?;
+        let rollout = rollouts.remove(0);
+        let sizes = ShaderSizes::of(problem);
+        let (nq, npair, ngeom) = (sizes.nq, sizes.npair(), sizes.ngeom);
+        let feet = problem.model.foot_spheres();
+        let dt = problem.cfg.dt as f64;
+        let samples = trace
+            .unwrap_or_default()
+            .chunks_exact(sizes.trace_floats())
+            .take(rollout.steps_done)
+            .enumerate()
+            .map(|(k, t)| {
+                let f = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+                let quat = Quat {
+                    x: t[3],
+                    y: t[4],
+                    z: t[5],
+                    w: t[6],
+                };
+                let j = &t[7..7 + 4 * nq];
+                let pairs = &t[7 + 4 * nq..7 + 4 * nq + 4 * npair];
+                let slot_force = |i: usize| {
+                    pairs
+                        .get(4 * i..4 * i + 3)
+                        .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
+                };
+                Sample {
+                    time: problem.start.time + (k + 1) as f64 * dt,
+                    base_pos: [t[0] as f64, t[1] as f64, t[2] as f64],
+                    base_rpy: quat.to_mat3().to_rpy().to_f64(),
+                    q: f(&j[..nq]),
+                    qd: f(&j[nq..2 * nq]),
+                    tau: f(&j[2 * nq..3 * nq]),
+                    normal_force: t[7 + 4 * nq + 4 * npair] as f64,
+                    max_penetration: pairs
+                        .chunks_exact(4)
+                        .fold(0.0f64, |a, p| a.max(p[3] as f64)),
+                    q_target: f(&j[3 * nq..4 * nq]),
+                    foot_forces: feet
+                        .iter()
+                        .map(|&s| sphere_force(s, ngeom, slot_force))
+                        .collect(),
+                }
+            })
+            .collect();
+        Ok((rollout, samples))
+    }
+
+    /// `run`, and with `trace = Some(r)` every control step of candidate `r` read back too.
+    fn run_traced(
+        &mut self,
+        problem: &Problem,
+        starts: &[State<f32>],
+        candidates: &[Vec<f64>],
+        steps: usize,
+        trace: Option<usize>,
+    ) -> Result<(Vec<GpuRollout>, Option<Vec<f32>>), GpuError> {
+        let n = candidates.len();
+        if n == 0 {
+            return Ok((vec![], None));
+        }
+        assert!(
+            starts.len() == 1 || starts.len() == n,
+            "one start or one per candidate"
+        );
+        self.prepare(problem)?;
+        self.ensure_population(n)?;
+        self.upload(starts, candidates);
+        let steps = steps.min(problem.steps);
+        let chunk = (STEPS_PER_DISPATCH_BUDGET / n).clamp(1, MAX_STEPS_PER_DISPATCH);
+        let p = self.prepared.as_ref().expect("prepared");
+        let b = p.population.as_ref().expect("population buffers");
+        let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
+        let trace_buffers = match trace {
+            None => None,
+            Some(_) => {
+                self.ctx.check_size(n, "trace", trace_bytes)?;
+                let buffer = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("trace"),
+                    size: trace_bytes,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                });
+                let group = self.rollout_group(
+                    p, &b.params, &b.weights, &b.bases, &b.joints, &b.anchors, &b.accums, &buffer,
+                );
+                Some((buffer, group))
+            }
+        };
+        let group = trace_buffers.as_ref().map_or(&b.rollout_group, |(_, g)| g);
+        let mut first = 0;
+        while first < steps {
+            let count = chunk.min(steps - first);
+            let mut params = sim_params(problem, n, first, count);
+            if let Some(r) = trace {
+                params.trace_candidate = r as u32;
+            }
+            self.ctx
+                .queue
+                .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
+            self.dispatch(&p.rollout, group, n);
+            first += count;
+        }
+        let s = p.sizes;
+        let bytes = |per: usize| (n * per) as u64;
+        let out = self.read_back(&[
+            (&b.bases, bytes(size_of::<GpuBaseState>())),
+            (&b.joints, bytes(2 * s.nq * 4)),
+            (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
+            (&b.accums, bytes(size_of::<GpuAccum>())),
+        ])?;
+        let traced = match &trace_buffers {
+            Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
+            None => None,
+        };
+        // Copied into typed vectors: a Vec<u8> need not be aligned for them.
+        let bases: Vec<GpuBaseState> = bytemuck::pod_collect_to_vec(&out[0]);
+        let joints: Vec<f32> = bytemuck::pod_collect_to_vec(&out[1]);
+        let anchor_data: Vec<GpuAnchor> = bytemuck::pod_collect_to_vec(&out[2]);
+        let accums: Vec<GpuAccum> = bytemuck::pod_collect_to_vec(&out[3]);
+        if let Some(r) =
+            (0..n).find(|&r| accums[r].non_finite == 0 && accums[r].steps_done as usize != steps)
+        {
+            return Err(self.ctx.lost_error(format!(
+                "rollout {r} stopped after {} of {steps} steps without an error (a driver limit?)",
+                accums[r].steps_done
+            )));
+        }
+        let dt = problem.cfg.dt as f64;
+        let rollouts = (0..n)
+            .map(|r| {
+                let a = accums[r];
+                GpuRollout {
+                    state: unpack_state(
+                        start_of(starts, r),
+                        &bases[r],
+                        &joints[r * 2 * s.nq..(r + 1) * 2 * s.nq],
+                        &anchor_data[r * s.npair()..(r + 1) * s.npair()],
+                        a.steps_done as f64 * dt,
+                    ),
+                    running: a.to_running_cost(),
+                    steps_done: a.steps_done as usize,
+                }
+            })
+            .collect();
+        Ok((rollouts, traced))
+    }
+
+    /// Submits one dispatch of `pipeline` with one invocation per candidate.
+    pub(super) fn dispatch(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        group: &wgpu::BindGroup,
+        n: usize,
+    ) {
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
+        }
+        self.ctx.queue.submit([encoder.finish()]);
+    }
+}
