@@ -24,7 +24,7 @@ fn bench_backends(c: &mut Criterion) {
     group.bench_function("cpu_all_threads_256x100", |b| {
         b.iter(|| {
             cands.par_iter().for_each(|p| {
-                black_box(rollout_steps(&problem, p, STEPS, None));
+                black_box(rollout_steps(&problem.system, p, STEPS, None));
             })
         })
     });
@@ -32,8 +32,8 @@ fn bench_backends(c: &mut Criterion) {
         Ok(mut gpu) => {
             let name = format!("gpu_256x100 ({})", gpu.device_description());
             gpu.run(
-                &problem,
-                std::slice::from_ref(&problem.start),
+                &problem.system,
+                std::slice::from_ref(&problem.system.start),
                 &cands,
                 STEPS,
             )
@@ -42,8 +42,8 @@ fn bench_backends(c: &mut Criterion) {
                 b.iter(|| {
                     black_box(
                         gpu.run(
-                            &problem,
-                            std::slice::from_ref(&problem.start),
+                            &problem.system,
+                            std::slice::from_ref(&problem.system.start),
                             &cands,
                             STEPS,
                         )

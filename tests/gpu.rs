@@ -90,7 +90,7 @@ fn naga_module(source: &str) -> naga::Module {
 fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
     for task in ["rear", "recover"] {
         let p = problem(task);
-        let source = shaders::assemble(&ShaderSizes::of(&p));
+        let source = shaders::assemble(&ShaderSizes::of(&p.system));
         let module = naga_module(&source);
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
@@ -209,7 +209,7 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         // The model buffer the Rust side packs has exactly the WGSL ModelBuffer's size.
         assert_eq!(
             size_of_wgsl("ModelBuffer"),
-            hyq_gpu::gpu::layout::model_buffer(&p).len(),
+            hyq_gpu::gpu::layout::model_buffer(&p.system).len(),
             "{task}"
         );
         // Both entry points exist.
@@ -226,11 +226,11 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
 /// some anchors already active (displaced from the contact point).
 fn random_states(problem: &Problem, n: usize, seed: u64) -> Vec<State<f32>> {
     let mut rng = StdRng::seed_from_u64(seed);
-    let model = &problem.model;
+    let model = &problem.system.model;
     let mut u = |lo: f32, hi: f32| lo + (hi - lo) * rng.random::<f32>();
     (0..n)
         .map(|_| {
-            let mut s = problem.start.clone();
+            let mut s = problem.system.start.clone();
             for (j, joint) in model.joints.iter().enumerate() {
                 s.q[j] = u(joint.lower as f32, joint.upper as f32);
                 s.qd[j] = u(-3.0, 3.0);
@@ -256,25 +256,44 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
             let n = 128;
             let states = random_states(&p, n, 7);
             let cands = candidates(&p, n, 0.3, 11);
-            let k = p.steps / 3;
-            let probes = gpu.probe_stages(&p, &states, &cands, k).unwrap();
+            let k = p.system.steps / 3;
+            let probes = gpu.probe_stages(&p.system, &states, &cands, k).unwrap();
             let mut worst = [0.0f64; 4];
             let mut touching = 0;
             for r in 0..n {
                 // The CPU f32 stages on the same state and targets.
                 let mut state = states[r].clone();
-                let mut data = Data::new(&p.model, p.cfg.terrain.ngeom());
-                let mut targets = vec![0.0f32; p.model.nq()];
-                eval_policy(&p, &joint_weights_f32(&p, &cands[r]), k, &mut targets);
+                let mut data = Data::new(&p.system.model, p.system.cfg.terrain.ngeom());
+                let mut targets = vec![0.0f32; p.system.model.nq()];
+                eval_policy(
+                    &p.system,
+                    &joint_weights_f32(&p.system, &cands[r]),
+                    k,
+                    &mut targets,
+                );
                 let control =
                     Control::pd(targets, p.task.policy.kp as f32, p.task.policy.kd as f32);
-                fwd_position(&p.model, &state, &mut data);
-                fwd_velocity(&p.model, &state, &mut data);
+                fwd_position(&p.system.model, &state, &mut data);
+                fwd_velocity(&p.system.model, &state, &mut data);
                 hyq_gpu::dynamics::actuation::fwd_actuation(
-                    &p.model, &p.cfg, &state, &control, &mut data,
+                    &p.system.model,
+                    &p.system.cfg,
+                    &state,
+                    &control,
+                    &mut data,
                 );
-                hyq_gpu::dynamics::contact::fwd_contact(&p.model, &p.cfg, &mut state, &mut data);
-                hyq_gpu::dynamics::aba::fwd_acceleration(&p.model, &p.cfg, &state, &mut data);
+                hyq_gpu::dynamics::contact::fwd_contact(
+                    &p.system.model,
+                    &p.system.cfg,
+                    &mut state,
+                    &mut data,
+                );
+                hyq_gpu::dynamics::aba::fwd_acceleration(
+                    &p.system.model,
+                    &p.system.cfg,
+                    &state,
+                    &mut data,
+                );
                 let g = &probes[r];
                 let pose = |x: &[hyq_gpu::spatial::Transform<f32>]| -> Vec<f32> {
                     x.iter()
@@ -333,7 +352,7 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
 
 /// The CPU backend's state after `k` control steps of a candidate's policy.
 fn cpu_state_after(p: &Problem, params: &[f64], k: usize) -> State<f32> {
-    rollout_steps(p, params, k, None).1
+    rollout_steps(&p.system, params, k, None).1
 }
 
 fn state_vector(s: &State<f32>) -> Vec<f32> {
@@ -375,7 +394,7 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
             let mut worst_state = vec![0.0f64; checked.len()];
             for k in [1, 10, 50, 100] {
                 let g = gpu
-                    .run(&p, std::slice::from_ref(&p.start), &cands, k)
+                    .run(&p.system, std::slice::from_ref(&p.system.start), &cands, k)
                     .unwrap();
                 for (i, &r) in checked.iter().enumerate() {
                     let cpu_state = cpu_state_after(&p, &cands[r], k);
@@ -437,8 +456,8 @@ fn the_gpu_trace_of_a_candidate_follows_the_cpu_rollout() {
         |gpu| {
             let p = problem("recover");
             let cands = candidates(&p, 4, 0.1, 3);
-            let (traced, samples) = gpu.trajectory(&p, &cands[2]).unwrap();
-            assert_eq!(samples.len(), p.steps);
+            let (traced, samples) = gpu.trajectory(&p.system, &cands[2]).unwrap();
+            assert_eq!(samples.len(), p.system.steps);
             // Tracing does not change the rollout: the same cost as in a population.
             let in_population = gpu.evaluate(&p, &cands).unwrap();
             let alone = hyq_gpu::task::rollout::summarize(&p, &traced.running, &traced.state);

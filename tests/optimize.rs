@@ -47,7 +47,7 @@ fn a_non_finite_rollout_gets_an_infinite_cost_and_is_counted() {
     let problem = Problem::new(&task).unwrap();
     // A violent candidate on a step far too long for the contact stiffness blows up.
     let mut unstable = problem.clone();
-    unstable.cfg.dt = 0.02;
+    unstable.system.cfg.dt = 0.02;
     let mut violent = problem.initial_params();
     for (i, p) in violent.iter_mut().enumerate() {
         *p += if i % 2 == 0 { 1.5 } else { -1.5 };

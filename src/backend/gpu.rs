@@ -17,7 +17,7 @@ impl Backend for GpuBackend {
         problem: &Problem,
         params: &[f64],
     ) -> Result<TracedRollout, BackendError> {
-        let (r, samples) = GpuBackend::trajectory(self, problem, params)?;
+        let (r, samples) = GpuBackend::trajectory(self, &problem.system, params)?;
         Ok(TracedRollout {
             summary: summarize(problem, &r.running, &r.state),
             final_state: r.state,
@@ -31,10 +31,10 @@ impl Backend for GpuBackend {
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let rollouts = self.run(
-            problem,
-            std::slice::from_ref(&problem.start),
+            &problem.system,
+            std::slice::from_ref(&problem.system.start),
             candidates,
-            problem.steps,
+            problem.system.steps,
         )?;
         Ok(rollouts
             .into_iter()

@@ -1,12 +1,12 @@
-//! `#[repr(C)]` twins of the WGSL structs in `shaders/types.wgsl`, and the packing of a problem
+//! `#[repr(C)]` twins of the WGSL structs in `shaders/types.wgsl`, and the packing of a system
 //! and of states into them. Sizes are asserted here and compared with naga's layout in a test.
 
 use bytemuck::{Pod, Zeroable};
 
 use crate::dynamics::{Anchor, SimConfig, State};
 use crate::spatial::{Mat3, Quat, Vec3};
-use crate::task::problem::Problem;
 use crate::task::rollout::RunningCost;
+use crate::task::system::System;
 
 /// WGSL `mat3x3<f32>`: three columns, each padded to 16 bytes.
 pub type GpuMat3 = [[f32; 4]; 3];
@@ -158,14 +158,14 @@ pub struct ShaderSizes {
 }
 
 impl ShaderSizes {
-    pub fn of(problem: &Problem) -> Self {
+    pub fn of(system: &System) -> Self {
         Self {
-            nbody: problem.model.nbody(),
-            nq: problem.model.nq(),
-            nsphere: problem.model.spheres.len(),
-            ngeom: problem.cfg.terrain.ngeom(),
-            nkernel: problem.policy.kernels,
-            nparam: problem.nparams(),
+            nbody: system.model.nbody(),
+            nq: system.model.nq(),
+            nsphere: system.model.spheres.len(),
+            ngeom: system.cfg.terrain.ngeom(),
+            nkernel: system.policy.kernels,
+            nparam: system.nparams(),
         }
     }
     /// (sphere, geometry) contact pairs per rollout.
@@ -182,9 +182,9 @@ impl ShaderSizes {
     }
 }
 
-/// The WGSL `ModelBuffer` of a problem: bodies, joints (with their policy index), spheres, boxes.
-pub fn model_buffer(problem: &Problem) -> Vec<u8> {
-    let m = &problem.model;
+/// The WGSL `ModelBuffer` of a system: bodies, joints (with their policy index), spheres, boxes.
+pub fn model_buffer(system: &System) -> Vec<u8> {
+    let m = &system.model;
     let bodies: Vec<GpuBody> = (0..m.nbody())
         .map(|i| {
             let x = m.body_x_parent_from_joint[i];
@@ -205,7 +205,7 @@ pub fn model_buffer(problem: &Problem) -> Vec<u8> {
     let joints: Vec<GpuJoint> = m
         .joints
         .iter()
-        .zip(&problem.map.policy_of_joint)
+        .zip(&system.map.policy_of_joint)
         .map(|(j, &policy)| GpuJoint {
             lower: clamp(j.lower),
             upper: clamp(j.upper),
@@ -225,7 +225,7 @@ pub fn model_buffer(problem: &Problem) -> Vec<u8> {
             _pad: [0; 3],
         })
         .collect();
-    let mut boxes: Vec<GpuTerrainBox> = problem
+    let mut boxes: Vec<GpuTerrainBox> = system
         .cfg
         .terrain
         .boxes
@@ -250,24 +250,23 @@ pub fn model_buffer(problem: &Problem) -> Vec<u8> {
 
 /// The uniform of a dispatch that runs `chunk_steps` control steps from `first_step`.
 pub fn sim_params(
-    problem: &Problem,
+    system: &System,
     population: usize,
     first_step: usize,
     chunk_steps: usize,
 ) -> GpuSimParams {
-    let cfg: &SimConfig<f32> = &problem.cfg;
-    let t = &problem.task;
+    let cfg: &SimConfig<f32> = &system.cfg;
     GpuSimParams {
         gravity: v3(cfg.gravity),
         physics_dt: cfg.physics_dt(),
         substeps: cfg.substeps.max(1) as u32,
-        steps: problem.steps as u32,
+        steps: system.steps as u32,
         first_step: first_step as u32,
         chunk_steps: chunk_steps as u32,
         population: population as u32,
         ground: cfg.terrain.ground as u32,
         nbox: cfg.terrain.boxes.len() as u32,
-        settle_steps: problem.settle_steps() as u32,
+        settle_steps: system.settle_steps() as u32,
         contact_stiffness: cfg.contact.stiffness,
         contact_damping: cfg.contact.damping,
         friction: cfg.contact.friction,
@@ -275,8 +274,8 @@ pub fn sim_params(
         tangential_damping: cfg.contact.tangential_damping,
         stop_stiffness: cfg.joint_stop.stiffness,
         stop_damping: cfg.joint_stop.damping,
-        kp: t.policy.kp as f32,
-        kd: t.policy.kd as f32,
+        kp: system.kp,
+        kd: system.kd,
         trace_candidate: NO_TRACE,
         _pad: [0.0; 2],
     }

@@ -1,7 +1,7 @@
 //! The WGSL backend: every candidate of a population stepped at once in compute shaders (wgpu),
 //! one invocation per candidate, the kernel policy evaluated on the GPU.
 //!
-//! The model and the policy's basis table go into read-only buffers once per problem; the states
+//! The model and the policy's basis table go into read-only buffers once per system; the states
 //! are population-major buffers that stay on the device for the whole horizon, advanced a chunk of
 //! control steps per dispatch (short enough for a desktop driver's watchdog). A generation reads
 //! back only the final states and the running-cost accumulators; the terminal cost is then scored
@@ -19,7 +19,7 @@ use wgpu::util::DeviceExt;
 
 use crate::gpu::buffers::{PopulationBuffers, population_buffer_sizes};
 use crate::gpu::layout::{ShaderSizes, model_buffer};
-use crate::task::problem::Problem;
+use crate::task::system::System;
 
 pub use context::{AdapterChoice, AdapterSummary, GpuContext, list_adapters};
 pub use error::GpuError;
@@ -27,8 +27,8 @@ pub use probe::StageProbe;
 pub use rollout::GpuRollout;
 
 /// What the shaders cannot size: a model without collision spheres.
-fn check_model(problem: &Problem) -> Result<(), GpuError> {
-    if problem.model.spheres.is_empty() {
+fn check_model(system: &System) -> Result<(), GpuError> {
+    if system.model.spheres.is_empty() {
         return Err(GpuError::Unsupported(
             "the model has no collision spheres (the GPU backend needs at least one)".into(),
         ));
@@ -36,7 +36,7 @@ fn check_model(problem: &Problem) -> Result<(), GpuError> {
     Ok(())
 }
 
-/// The compiled pipelines and uploaded model of one problem, and its population buffers.
+/// The compiled pipelines and uploaded model of one system, and its population buffers.
 pub(crate) struct Prepared {
     sizes: ShaderSizes,
     model_bytes: Vec<u8>,
@@ -48,7 +48,7 @@ pub(crate) struct Prepared {
     population: Option<PopulationBuffers>,
 }
 
-/// The WGSL backend on one adapter: the context, and the pipelines and buffers of the last problem.
+/// The WGSL backend on one adapter: the context, and the pipelines and buffers of the last system.
 pub struct GpuBackend {
     ctx: GpuContext,
     prepared: Option<Prepared>,
@@ -74,26 +74,26 @@ impl GpuBackend {
     }
 
     /// Opens an adapter (see [`GpuBackend::new`]) and checks that `population` candidates of
-    /// `problem` fit it.
-    pub fn for_problem(
+    /// `system` fit it.
+    pub fn for_system(
         choice: AdapterChoice,
-        problem: &Problem,
+        system: &System,
         population: usize,
     ) -> Result<Self, GpuError> {
         let gpu = Self::new(choice)?;
-        gpu.check_population(problem, population)?;
+        gpu.check_population(system, population)?;
         Ok(gpu)
     }
 
-    /// Compiles the shaders for the problem's sizes and uploads its model and basis (once).
-    fn prepare(&mut self, problem: &Problem) -> Result<(), GpuError> {
-        check_model(problem)?;
-        let sizes = ShaderSizes::of(problem);
-        let model_bytes = model_buffer(problem);
+    /// Compiles the shaders for the system's sizes and uploads its model and basis (once).
+    fn prepare(&mut self, system: &System) -> Result<(), GpuError> {
+        check_model(system)?;
+        let sizes = ShaderSizes::of(system);
+        let model_bytes = model_buffer(system);
         if let Some(p) = &self.prepared
             && p.sizes == sizes
             && p.model_bytes == model_bytes
-            && p.basis == problem.basis
+            && p.basis == system.basis
         {
             return Ok(());
         }
@@ -138,10 +138,10 @@ impl GpuBackend {
                 usage: wgpu::BufferUsages::STORAGE,
             });
         // A one-step placeholder keeps the binding non-empty for a zero-step horizon.
-        let basis_data: Vec<f32> = if problem.basis.is_empty() {
+        let basis_data: Vec<f32> = if system.basis.is_empty() {
             vec![0.0; sizes.nkernel.max(1)]
         } else {
-            problem.basis.clone()
+            system.basis.clone()
         };
         let basis_buf = self
             .ctx
@@ -154,7 +154,7 @@ impl GpuBackend {
         self.prepared = Some(Prepared {
             sizes,
             model_bytes,
-            basis: problem.basis.clone(),
+            basis: system.basis.clone(),
             rollout,
             probe,
             model_buf,
@@ -164,11 +164,11 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Whether a population of `n` candidates of this problem fits the device's buffers (and the
+    /// Whether a population of `n` candidates of this system fits the device's buffers (and the
     /// model has something to collide with).
-    pub fn check_population(&self, problem: &Problem, n: usize) -> Result<(), GpuError> {
-        check_model(problem)?;
-        for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(problem), n.max(1)) {
+    pub fn check_population(&self, system: &System, n: usize) -> Result<(), GpuError> {
+        check_model(system)?;
+        for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(system), n.max(1)) {
             self.ctx.check_size(n, what, bytes)?;
         }
         Ok(())

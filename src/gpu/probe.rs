@@ -5,7 +5,7 @@ use crate::dynamics::{Anchor, State};
 use crate::gpu::layout::{GpuAnchor, sim_params};
 use crate::gpu::{GpuBackend, GpuError};
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
-use crate::task::problem::Problem;
+use crate::task::system::System;
 
 /// What `probe_stages` computes for one state: the outputs of every stage but `integrate`.
 #[derive(Clone, Debug)]
@@ -25,14 +25,14 @@ impl GpuBackend {
     /// step `step_index` as the PD targets (for the parity tests).
     pub fn probe_stages(
         &mut self,
-        problem: &Problem,
+        system: &System,
         states: &[State<f32>],
         candidates: &[Vec<f64>],
         step_index: usize,
     ) -> Result<Vec<StageProbe>, GpuError> {
         let n = candidates.len();
         assert_eq!(states.len(), n);
-        self.prepare(problem)?;
+        self.prepare(system)?;
         self.ensure_population(n)?;
         self.upload(states, candidates);
         let p = self.prepared.as_ref().expect("prepared");
@@ -59,7 +59,7 @@ impl GpuBackend {
                 (8, &probe),
             ],
         );
-        let params = sim_params(problem, n, step_index, 1);
+        let params = sim_params(system, n, step_index, 1);
         self.ctx
             .queue
             .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));

@@ -9,8 +9,8 @@ use crate::gpu::layout::{
 use crate::gpu::{GpuBackend, GpuError, shaders};
 use crate::sim::{Sample, sphere_force};
 use crate::spatial::Quat;
-use crate::task::problem::Problem;
 use crate::task::rollout::RunningCost;
+use crate::task::system::System;
 
 /// Rollout-steps per dispatch (candidates x control steps): at the 100M steps/s a large GPU should
 /// reach, about 40 ms (an estimate: no hardware GPU was measured), well under the 2 s a desktop
@@ -36,33 +36,33 @@ impl GpuBackend {
     /// or one per candidate) and returns the states and running costs.
     pub fn run(
         &mut self,
-        problem: &Problem,
+        system: &System,
         starts: &[State<f32>],
         candidates: &[Vec<f64>],
         steps: usize,
     ) -> Result<Vec<GpuRollout>, GpuError> {
-        Ok(self.run_traced(problem, starts, candidates, steps, None)?.0)
+        Ok(self.run_traced(system, starts, candidates, steps, None)?.0)
     }
 
     /// One candidate's whole rollout with every control step recorded on the device (what
     /// `replay` and `best_trajectory.csv` show).
     pub fn trajectory(
         &mut self,
-        problem: &Problem,
+        system: &System,
         params: &[f64],
     ) -> Result<(GpuRollout, Vec<Sample>), GpuError> {
         let (mut rollouts, trace) = self.run_traced(
-            problem,
-            std::slice::from_ref(&problem.start),
+            system,
+            std::slice::from_ref(&system.start),
             &[params.to_vec()],
-            problem.steps,
+            system.steps,
             Some(0),
         )?;
         let rollout = rollouts.remove(0);
-        let sizes = ShaderSizes::of(problem);
+        let sizes = ShaderSizes::of(system);
         let (nq, npair, ngeom) = (sizes.nq, sizes.npair(), sizes.ngeom);
-        let feet = problem.model.foot_spheres();
-        let dt = problem.cfg.dt as f64;
+        let feet = system.model.foot_spheres();
+        let dt = system.cfg.dt as f64;
         let samples = trace
             .unwrap_or_default()
             .chunks_exact(sizes.trace_floats())
@@ -84,7 +84,7 @@ impl GpuBackend {
                         .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
                 };
                 Sample {
-                    time: problem.start.time + (k + 1) as f64 * dt,
+                    time: system.start.time + (k + 1) as f64 * dt,
                     base_pos: [t[0] as f64, t[1] as f64, t[2] as f64],
                     base_rpy: quat.to_mat3().to_rpy().to_f64(),
                     q: f(&j[..nq]),
@@ -108,7 +108,7 @@ impl GpuBackend {
     /// `run`, and with `trace = Some(r)` every control step of candidate `r` read back too.
     fn run_traced(
         &mut self,
-        problem: &Problem,
+        system: &System,
         starts: &[State<f32>],
         candidates: &[Vec<f64>],
         steps: usize,
@@ -122,10 +122,10 @@ impl GpuBackend {
             starts.len() == 1 || starts.len() == n,
             "one start or one per candidate"
         );
-        self.prepare(problem)?;
+        self.prepare(system)?;
         self.ensure_population(n)?;
         self.upload(starts, candidates);
-        let steps = steps.min(problem.steps);
+        let steps = steps.min(system.steps);
         let chunk = (STEPS_PER_DISPATCH_BUDGET / n).clamp(1, MAX_STEPS_PER_DISPATCH);
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
@@ -150,7 +150,7 @@ impl GpuBackend {
         let mut first = 0;
         while first < steps {
             let count = chunk.min(steps - first);
-            let mut params = sim_params(problem, n, first, count);
+            let mut params = sim_params(system, n, first, count);
             if let Some(r) = trace {
                 params.trace_candidate = r as u32;
             }
@@ -185,7 +185,7 @@ impl GpuBackend {
                 accums[r].steps_done
             )));
         }
-        let dt = problem.cfg.dt as f64;
+        let dt = system.cfg.dt as f64;
         let rollouts = (0..n)
             .map(|r| {
                 let a = accums[r];

@@ -42,7 +42,7 @@ impl PlotData {
             let best = load_best(path)?;
             let trajectory = Table::read(&path.join("best_trajectory.csv"))?;
             let generations = Table::read(&path.join("generations.csv")).ok();
-            let model = crate::task::problem::Problem::new(&task)?.model;
+            let model = crate::task::problem::Problem::new(&task)?.system.model;
             let policy_start = task.scenario.phases.iter().map(|p| p.duration).sum();
             Ok(Self {
                 title: format!("{} (cost {:.3})", task.name, best.cost),

@@ -102,7 +102,7 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
                 size: b.size,
             })
             .collect();
-        let model: Model<f64> = problem.model.cast();
+        let model: Model<f64> = problem.system.model.cast();
         (
             model,
             boxes,

@@ -48,8 +48,8 @@ pub fn references(dir: &Path, rate: f64) -> Result<(References, crate::run::Best
     // Policy samples: the prelude's samples come first in the trajectory.
     let offset = problem.prelude.samples.len();
     let policy_samples = &replay.trajectory.samples[offset..];
-    let dt = problem.cfg.dt as f64;
-    let horizon = problem.policy.horizon;
+    let dt = problem.system.cfg.dt as f64;
+    let horizon = problem.system.policy.horizon;
     let n = (horizon * rate).floor() as usize + 1;
     let mut out = References {
         time: Vec::with_capacity(n),
@@ -63,7 +63,7 @@ pub fn references(dir: &Path, rate: f64) -> Result<(References, crate::run::Best
         out.position.push(
             best.joint_weights
                 .iter()
-                .map(|w| problem.policy.eval(w, t))
+                .map(|w| problem.system.policy.eval(w, t))
                 .collect(),
         );
         // Sample i of the policy holds the torque applied during step i (time i dt .. (i+1) dt).

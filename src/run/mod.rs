@@ -559,13 +559,13 @@ fn write_best(
         rollouts: chosen.rollouts,
         generation: chosen.generation,
         params: chosen.params.clone(),
-        policy: problem.policy.clone(),
-        map: problem.map.clone(),
+        policy: problem.system.policy.clone(),
+        map: problem.system.map.clone(),
         joint_names: problem.prelude.joint_names.clone(),
-        joint_weights: problem.map.joint_weights(&chosen.params),
+        joint_weights: problem.system.map.joint_weights(&chosen.params),
         kp: problem.task.policy.kp,
         kd: problem.task.policy.kd,
-        dt: problem.cfg.dt as f64,
+        dt: problem.system.cfg.dt as f64,
         summary: chosen.summary.clone(),
         stop_reason: ck.stop_reason.clone(),
         first_success_rollouts: ck.first_success_rollouts,
@@ -601,10 +601,11 @@ pub fn replay_params(
 ) -> Result<Replay, BackendError> {
     let mut trajectory = problem.prelude.clone();
     trajectory.foot_names = problem
+        .system
         .model
         .foot_spheres()
         .iter()
-        .map(|&s| problem.model.spheres[s].link.clone())
+        .map(|&s| problem.system.model.spheres[s].link.clone())
         .collect();
     let TracedRollout {
         summary,

@@ -5,6 +5,7 @@
 pub mod problem;
 pub mod rollout;
 pub mod success;
+pub mod system;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

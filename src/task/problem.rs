@@ -1,37 +1,27 @@
 //! A task compiled for evaluation: the model in f32, the terrain, the state where the policy starts
 //! (the phases before it simulated once per run), the policy's basis table and parameter map.
 
-use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step};
 use crate::model::Model;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, Vec3};
+use crate::task::system::{System, trunk_spheres};
 use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
 
-/// Everything a backend needs to evaluate candidates of one task.
+/// A task compiled for evaluation: the [`System`] every backend simulates, and what scoring and
+/// the run around it need besides.
 #[derive(Clone, Debug)]
 pub struct Problem {
+    pub system: System,
     pub task: Task,
-    pub model: Model<f32>,
-    pub cfg: SimConfig<f32>,
     /// The joint targets held when the policy begins (what the initial weights hold): the last
     /// phase's target, or the scenario's pose when there is no phase.
     pub initial_pose: Vec<f64>,
-    /// State at the start of the policy.
-    pub start: State<f32>,
     /// What happened before the policy (the settle or fall phases), one sample per step.
     pub prelude: Trajectory,
-    pub policy: KernelPolicy,
-    pub map: ParamMap,
-    /// Normalised kernel basis at every control step of the policy, `[steps][M]`.
-    pub basis: Vec<f32>,
-    /// Control steps in the policy.
-    pub steps: usize,
     /// Indices of the foot spheres named by the success spec's `feet_on_ground`.
     pub goal_feet: Vec<usize>,
-    /// Indices of the trunk's (floating base's) spheres.
-    pub trunk_spheres: Vec<usize>,
     /// The map of the first CMA-ES run (`search.start_map`), when it differs from `map`.
     pub start_map: Option<ParamMap>,
 }
@@ -148,27 +138,29 @@ impl Problem {
                 })?;
             goal_feet.push(s);
         }
-        let trunk_spheres = (0..model.spheres.len())
-            .filter(|&s| model.spheres[s].body == 0)
-            .collect();
         let start_map = task
             .search
             .start_map
             .map(|kind| ParamMap::new(kind, &prelude.joint_names, policy.kernels))
             .filter(|m| m.policy_of_joint != map.policy_of_joint);
         Ok(Self {
+            system: System {
+                trunk_spheres: trunk_spheres(&model),
+                model,
+                cfg,
+                start: state,
+                policy,
+                map,
+                basis,
+                steps,
+                kp: task.policy.kp as f32,
+                kd: task.policy.kd as f32,
+                settle_window: task.cost.settle_window,
+            },
             task: task.clone(),
-            model,
-            cfg,
             initial_pose: pose,
-            start: state,
             prelude,
-            policy,
-            map,
-            basis,
-            steps,
             goal_feet,
-            trunk_spheres,
             start_map,
         })
     }
@@ -205,36 +197,33 @@ impl Problem {
         let steps = (duration / cfg.dt as f64).round() as usize;
         let joint_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
         let map = ParamMap::new(MapKind::Independent, &joint_names, 1);
-        let trunk_spheres = (0..model.spheres.len())
-            .filter(|&s| model.spheres[s].body == 0)
-            .collect();
         let data = Data::new(&model, cfg.terrain.ngeom());
+        let prelude = Trajectory {
+            joint_names,
+            foot_names: vec![],
+            samples: vec![Sample::record(&start, &data)],
+            finite: true,
+        };
         Self {
+            system: System {
+                trunk_spheres: trunk_spheres(&model),
+                model,
+                cfg,
+                start,
+                policy,
+                map,
+                basis: vec![1.0; steps],
+                steps,
+                kp: kp as f32,
+                kd: kd as f32,
+                settle_window: task.cost.settle_window,
+            },
             task,
             initial_pose: targets.iter().map(|&v| v as f64).collect(),
-            prelude: Trajectory {
-                joint_names,
-                foot_names: vec![],
-                samples: vec![Sample::record(&start, &data)],
-                finite: true,
-            },
-            start,
-            policy,
-            map,
-            basis: vec![1.0; steps],
-            steps,
+            prelude,
             goal_feet: vec![],
-            trunk_spheres,
             start_map: None,
-            model,
-            cfg,
         }
-    }
-
-    /// Control steps at the end of the horizon over which the settle cost accumulates (at least 1).
-    pub fn settle_steps(&self) -> usize {
-        ((self.task.cost.settle_window / self.cfg.dt as f64).round() as usize)
-            .clamp(1, self.steps.max(1))
     }
 
     /// Where the first CMA-ES run starts: the parameters of its map (`start_map`, else `map`) that
@@ -244,7 +233,7 @@ impl Problem {
     pub fn initial_start_params(&self) -> Vec<f64> {
         self.start_map
             .as_ref()
-            .unwrap_or(&self.map)
+            .unwrap_or(&self.system.map)
             .holding(&self.initial_pose)
     }
 
@@ -254,9 +243,15 @@ impl Problem {
         let Some(sub) = &self.start_map else {
             return start.to_vec();
         };
-        let m = self.map.kernels;
+        let m = self.system.map.kernels;
         let mut full = vec![0.0; self.nparams()];
-        for (&p, &q) in self.map.policy_of_joint.iter().zip(&sub.policy_of_joint) {
+        for (&p, &q) in self
+            .system
+            .map
+            .policy_of_joint
+            .iter()
+            .zip(&sub.policy_of_joint)
+        {
             full[p * m..(p + 1) * m].copy_from_slice(&start[q * m..(q + 1) * m]);
         }
         full
@@ -280,28 +275,11 @@ impl Problem {
 
     /// Number of CMA-ES parameters.
     pub fn nparams(&self) -> usize {
-        self.map.nparams()
+        self.system.nparams()
     }
 
     /// The parameters that hold the initial pose (where CMA-ES starts).
     pub fn initial_params(&self) -> Vec<f64> {
-        self.map.holding(&self.initial_pose)
-    }
-
-    /// Height of each sphere's lowest point above the terrain under it (ground or box top).
-    pub fn sphere_clearance(&self, state: &State<f32>, data: &mut Data<f32>) -> Vec<f32> {
-        fwd_position(&self.model, state, data);
-        self.model
-            .spheres
-            .iter()
-            .map(|s| {
-                let c = data.x_world_from_body[s.body].point(s.center);
-                let mut d = c.z;
-                for b in &self.cfg.terrain.boxes {
-                    d = d.min(crate::dynamics::contact::box_hit(b, c).distance);
-                }
-                d - s.radius
-            })
-            .collect()
+        self.system.map.holding(&self.initial_pose)
     }
 }

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::dynamics::{Control, Data, State, step};
 use crate::sim::{Sample, Trajectory};
 use crate::task::problem::Problem;
+use crate::task::system::System;
 
 /// Each cost term's contribution (already weighted).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -99,14 +100,8 @@ pub struct RunningCost {
 impl RunningCost {
     /// Stage `running_cost` (the WGSL's twin): adds control step `k` (its state and the data of
     /// its last substep).
-    pub fn accumulate(
-        &mut self,
-        problem: &Problem,
-        k: usize,
-        state: &State<f32>,
-        data: &Data<f32>,
-    ) {
-        for (j, joint) in problem.model.joints.iter().enumerate() {
+    pub fn accumulate(&mut self, system: &System, k: usize, state: &State<f32>, data: &Data<f32>) {
+        for (j, joint) in system.model.joints.iter().enumerate() {
             let (lower, upper, limit) =
                 (joint.lower as f32, joint.upper as f32, joint.effort as f32);
             self.effort += data.tau_actuator[j].abs();
@@ -117,13 +112,13 @@ impl RunningCost {
                 self.beyond += 1.0;
             }
         }
-        if k + problem.settle_steps() >= problem.steps {
+        if k + system.settle_steps() >= system.steps {
             let v = state.base_linear_velocity_world();
             let w = state.base_angular_velocity_world();
             self.settle += v.norm_squared() + w.norm_squared();
         }
-        let ngeom = problem.cfg.terrain.ngeom();
-        if problem
+        let ngeom = system.cfg.terrain.ngeom();
+        if system
             .trunk_spheres
             .iter()
             .any(|&s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
@@ -134,8 +129,8 @@ impl RunningCost {
 }
 
 /// Each joint's kernel weights in f32 (what the policy computes with), `[nq][M]`.
-pub fn joint_weights_f32(problem: &Problem, params: &[f64]) -> Vec<f32> {
-    problem
+pub fn joint_weights_f32(system: &System, params: &[f64]) -> Vec<f32> {
+    system
         .map
         .joint_weights(params)
         .into_iter()
@@ -145,9 +140,9 @@ pub fn joint_weights_f32(problem: &Problem, params: &[f64]) -> Vec<f32> {
 
 /// Stage `eval_policy` (the WGSL's twin): `f_j(t_k) = sum_i w_ij basis_i(t_k)`, the normalised
 /// kernel average, for every joint at control step `k`.
-pub fn eval_policy(problem: &Problem, weights: &[f32], k: usize, q_target: &mut [f32]) {
-    let m = problem.policy.kernels;
-    let b = &problem.basis[k * m..(k + 1) * m];
+pub fn eval_policy(system: &System, weights: &[f32], k: usize, q_target: &mut [f32]) {
+    let m = system.policy.kernels;
+    let b = &system.basis[k * m..(k + 1) * m];
     for (j, target) in q_target.iter_mut().enumerate() {
         let w = &weights[j * m..(j + 1) * m];
         *target = w.iter().zip(b).map(|(w, b)| w * b).sum();
@@ -161,36 +156,35 @@ pub fn rollout(
     params: &[f64],
     record: Option<&mut Trajectory>,
 ) -> (RolloutSummary, State<f32>) {
-    let (running, state) = rollout_steps(problem, params, problem.steps, record);
+    let (running, state) = rollout_steps(&problem.system, params, problem.system.steps, record);
     (summarize(problem, &running, &state), state)
 }
 
 /// The first `steps` control steps of a rollout (all of them if `steps >= problem.steps`): the
 /// running cost so far and the state reached.
 pub fn rollout_steps(
-    problem: &Problem,
+    system: &System,
     params: &[f64],
     steps: usize,
     mut record: Option<&mut Trajectory>,
 ) -> (RunningCost, State<f32>) {
-    let model = &problem.model;
-    let cfg = &problem.cfg;
+    let model = &system.model;
+    let cfg = &system.cfg;
     let nq = model.nq();
     let ngeom = cfg.terrain.ngeom();
-    let weights = joint_weights_f32(problem, params);
-    let t = &problem.task;
-    let mut state = problem.start.clone();
+    let weights = joint_weights_f32(system, params);
+    let mut state = system.start.clone();
     let mut data = Data::new(model, ngeom);
-    let mut control = Control::pd(vec![0.0f32; nq], t.policy.kp as f32, t.policy.kd as f32);
+    let mut control = Control::pd(vec![0.0f32; nq], system.kp, system.kd);
     let feet = model.foot_spheres();
     let mut running = RunningCost::default();
-    for k in 0..steps.min(problem.steps) {
-        eval_policy(problem, &weights, k, &mut control.q_target);
+    for k in 0..steps.min(system.steps) {
+        eval_policy(system, &weights, k, &mut control.q_target);
         if !step(model, cfg, &mut state, &control, &mut data) {
             running.non_finite = true;
             break;
         }
-        running.accumulate(problem, k, &state, &data);
+        running.accumulate(system, k, &state, &data);
         if let Some(traj) = record.as_deref_mut() {
             traj.samples.push(Sample::record_with(
                 &state,
@@ -207,12 +201,12 @@ pub fn rollout_steps(
 /// The rollout's summary and total cost (running plus terminal, in f64) from its running cost and
 /// final state. Both backends score with this function.
 pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -> RolloutSummary {
-    let model = &problem.model;
-    let cfg = &problem.cfg;
+    let model = &problem.system.model;
+    let cfg = &problem.system.cfg;
     let ngeom = cfg.terrain.ngeom();
     let t = &problem.task;
     let dt = cfg.dt as f64;
-    let steps = problem.steps.max(1) as f64;
+    let steps = problem.system.steps.max(1) as f64;
     let rpy = state.base_rpy().to_f64();
     let pos = state.base_pos.to_f64();
     let v = state.base_linear_velocity_world().to_f64();
@@ -239,11 +233,11 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         feet_off_ground: 0.0,
         other_contacts: 0.0,
         trunk_contact: c.trunk_contact * running.trunk_steps as f64 * dt,
-        settle: c.settle * running.settle as f64 / problem.settle_steps() as f64,
+        settle: c.settle * running.settle as f64 / problem.system.settle_steps() as f64,
     };
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);
-        let clearance = problem.sphere_clearance(state, &mut data);
+        let clearance = problem.system.sphere_clearance(state, &mut data);
         terms.feet_height = c.feet_height
             * problem
                 .goal_feet

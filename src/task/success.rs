@@ -65,8 +65,8 @@ pub fn balance(
     seconds: f64,
     mut record: Option<&mut Trajectory>,
 ) -> BalanceOutcome {
-    let model = &problem.model;
-    let cfg = &problem.cfg;
+    let model = &problem.system.model;
+    let cfg = &problem.system.cfg;
     let ngeom = cfg.terrain.ngeom();
     let b = &problem.task.balance;
     let control = Control::pd(from.q.clone(), b.kp as f32, b.kd as f32);
@@ -197,7 +197,7 @@ pub fn judge(
             .iter()
             .enumerate()
             .filter(|(i, t)| **t && !problem.goal_feet.contains(i))
-            .map(|(i, _)| problem.model.spheres[i].link.clone())
+            .map(|(i, _)| problem.system.model.spheres[i].link.clone())
             .collect();
         add(
             "nothing else touches at T",

@@ -74,13 +74,16 @@ fn machine() -> String {
 pub fn run(args: BenchArgs) -> Result<()> {
     let task = Task::load(&args.task)?;
     let mut problem = Problem::new(&task)?;
-    let steps = args.steps.min(problem.steps);
+    let steps = args.steps.min(problem.system.steps);
     // Only the measured steps are simulated (the GPU runs the rollout prefix, like the CPU).
-    problem.steps = steps;
-    problem.basis.truncate(steps * problem.policy.kernels);
+    problem.system.steps = steps;
+    problem
+        .system
+        .basis
+        .truncate(steps * problem.system.policy.kernels);
     let repeat = args.repeat;
-    let substeps = problem.cfg.substeps.max(1);
-    let dt = problem.cfg.dt as f64;
+    let substeps = problem.system.cfg.substeps.max(1);
+    let dt = problem.system.cfg.dt as f64;
     let mut rows = vec![];
     let mut gpu: Option<GpuBackend> = None;
     println!(
@@ -106,7 +109,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     Box::new(move |c: &[Vec<f64>]| {
                         pool.install(|| {
                             c.par_iter().for_each(|params| {
-                                std::hint::black_box(rollout_steps(p, params, steps, None));
+                                std::hint::black_box(rollout_steps(&p.system, params, steps, None));
                             })
                         });
                         Ok(())
@@ -127,7 +130,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 (
                     device,
                     Box::new(move |c: &[Vec<f64>]| {
-                        g.run(p, std::slice::from_ref(&p.start), c, steps)?;
+                        g.run(&p.system, std::slice::from_ref(&p.system.start), c, steps)?;
                         Ok(())
                     }),
                 )

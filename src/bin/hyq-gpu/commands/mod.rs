@@ -60,7 +60,7 @@ pub fn make_backend(
     match arg {
         BackendArg::Cpu => cpu(),
         BackendArg::Gpu => {
-            let gpu = GpuBackend::for_problem(AdapterChoice::Any, problem, population)
+            let gpu = GpuBackend::for_system(AdapterChoice::Any, &problem.system, population)
                 .map_err(|e| bad_input(anyhow::Error::new(e).context("--backend gpu")))?;
             if gpu.is_software() {
                 eprintln!(
@@ -71,7 +71,7 @@ pub fn make_backend(
             Ok(Box::new(gpu))
         }
         BackendArg::Auto => {
-            match GpuBackend::for_problem(AdapterChoice::Hardware, problem, population) {
+            match GpuBackend::for_system(AdapterChoice::Hardware, &problem.system, population) {
                 Ok(gpu) => {
                     eprintln!("backend: auto -> {}", gpu.name());
                     Ok(Box::new(gpu))

@@ -35,7 +35,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     );
     println!(
         "at T = {:.2} s: trunk ({:.3}, {:.3}, {:.3}) m, roll/pitch/yaw ({:.2}, {:.2}, {:.2}) deg, |v| {:.3} m/s, |omega| {:.3} rad/s, peak torque {:.0}% of the limit",
-        problem.policy.horizon,
+        problem.system.policy.horizon,
         s.final_position[0],
         s.final_position[1],
         s.final_position[2],

@@ -47,7 +47,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             } else {
                 AdapterChoice::Hardware
             };
-            match (GpuBackend::for_problem(choice, &problem, 1), arg) {
+            match (GpuBackend::for_system(choice, &problem.system, 1), arg) {
                 (Ok(mut g), _) => {
                     eprintln!("backend: {}", g.name());
                     simulate_gpu(&problem, &args, &mut g)
@@ -95,7 +95,7 @@ fn simulate_setup<T: Scalar>(
 /// `simulate` on the GPU backend: the pose held by a one-kernel policy, traced on the device.
 fn simulate_gpu(problem: &Problem, args: &SimulateArgs, gpu: &mut GpuBackend) -> Result<()> {
     let start = std::time::Instant::now();
-    let (rollout, samples) = gpu.trajectory(problem, &problem.initial_params())?;
+    let (rollout, samples) = gpu.trajectory(&problem.system, &problem.initial_params())?;
     let mut traj = problem.prelude.clone();
     traj.samples.extend(samples.into_iter().map(|mut s| {
         // As the CPU's `simulate` records: no targets, no per-foot forces.
@@ -104,7 +104,12 @@ fn simulate_gpu(problem: &Problem, args: &SimulateArgs, gpu: &mut GpuBackend) ->
         s
     }));
     traj.finite = !rollout.running.non_finite;
-    report_simulation(&problem.model, args, &traj, start.elapsed().as_secs_f64())
+    report_simulation(
+        &problem.system.model,
+        args,
+        &traj,
+        start.elapsed().as_secs_f64(),
+    )
 }
 
 fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {

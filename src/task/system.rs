@@ -1,0 +1,66 @@
+//! What a backend simulates for every candidate of a problem (brax's `System`): the model, the
+//! simulation settings, the state where the policy starts, the policy's basis table and parameter
+//! map, and what the running cost needs. Built once per problem, uploaded once by the GPU
+//! backend, never changed by a rollout. What only scoring needs is in [`crate::task::problem`].
+
+use crate::dynamics::kinematics::fwd_position;
+use crate::dynamics::{Data, SimConfig, State};
+use crate::model::Model;
+use crate::policy::{KernelPolicy, ParamMap};
+
+#[derive(Clone, Debug)]
+pub struct System {
+    pub model: Model<f32>,
+    pub cfg: SimConfig<f32>,
+    /// State at the start of the policy.
+    pub start: State<f32>,
+    pub policy: KernelPolicy,
+    pub map: ParamMap,
+    /// Normalised kernel basis at every control step of the policy, `[steps][M]`.
+    pub basis: Vec<f32>,
+    /// Control steps in the policy.
+    pub steps: usize,
+    /// PD gains that track the policy's targets, N m/rad and N m s/rad.
+    pub kp: f32,
+    pub kd: f32,
+    /// Seconds at the end of the horizon over which the settle running cost accumulates.
+    pub settle_window: f64,
+    /// Indices of the trunk's (floating base's) spheres: the running cost counts their contact.
+    pub trunk_spheres: Vec<usize>,
+}
+
+impl System {
+    /// Number of CMA-ES parameters.
+    pub fn nparams(&self) -> usize {
+        self.map.nparams()
+    }
+
+    /// Control steps at the end of the horizon over which the settle cost accumulates (at least 1).
+    pub fn settle_steps(&self) -> usize {
+        ((self.settle_window / self.cfg.dt as f64).round() as usize).clamp(1, self.steps.max(1))
+    }
+
+    /// Height of each sphere's lowest point above the terrain under it (ground or box top).
+    pub fn sphere_clearance(&self, state: &State<f32>, data: &mut Data<f32>) -> Vec<f32> {
+        fwd_position(&self.model, state, data);
+        self.model
+            .spheres
+            .iter()
+            .map(|s| {
+                let c = data.x_world_from_body[s.body].point(s.center);
+                let mut d = c.z;
+                for b in &self.cfg.terrain.boxes {
+                    d = d.min(crate::dynamics::contact::box_hit(b, c).distance);
+                }
+                d - s.radius
+            })
+            .collect()
+    }
+}
+
+/// Indices of the spheres on the floating base.
+pub fn trunk_spheres(model: &Model<f32>) -> Vec<usize> {
+    (0..model.spheres.len())
+        .filter(|&s| model.spheres[s].body == 0)
+        .collect()
+}
