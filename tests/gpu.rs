@@ -37,7 +37,7 @@ fn no_adapter(test: &str, why: &str) {
     eprintln!("{test}: skipped, no GPU adapter (install mesa-vulkan-drivers): {why}");
 }
 
-fn with_gpu(test: &str, f: impl FnOnce(&mut GpuBackend)) {
+pub fn with_gpu(test: &str, f: impl FnOnce(&mut GpuBackend)) {
     let mut guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
     let slot =
         guard.get_or_insert_with(|| GpuBackend::new(AdapterChoice::Any).map_err(|e| e.to_string()));
@@ -47,7 +47,7 @@ fn with_gpu(test: &str, f: impl FnOnce(&mut GpuBackend)) {
     }
 }
 
-fn problem(task: &str) -> Problem {
+pub fn problem(task: &str) -> Problem {
     Problem::new(&Task::load(task).unwrap()).unwrap()
 }
 

@@ -8,6 +8,7 @@ mod conservation;
 mod contact;
 mod cross_check;
 mod gpu;
+mod gpu_spatial;
 mod model_file;
 mod optimize;
 mod pinocchio;

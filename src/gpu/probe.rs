@@ -1,9 +1,11 @@
-//! The stage probe: every stage but `integrate` run once on given states, their outputs read back
-//! for the parity tests against the CPU stages.
+//! The probes, for the parity tests: every stage but `integrate` run once on given states, and
+//! every function of `src/spatial.wgsl` on random inputs, their outputs read back.
 
 use crate::dynamics::{Anchor, State};
 use crate::gpu::layout::{GpuAnchor, sim_params};
+use crate::gpu::shaders::{SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use crate::gpu::{GpuBackend, GpuError};
+use wgpu::util::DeviceExt;
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
 use crate::task::system::System;
 
@@ -114,5 +116,37 @@ impl GpuBackend {
                 }
             })
             .collect())
+    }
+
+    /// Runs every function of `src/spatial.wgsl` on each case of `inputs`
+    /// (`[cases][SPATIAL_IN_FLOATS]`, laid out as `src/gpu/probe.wgsl` says) and returns their
+    /// outputs, `[cases][SPATIAL_OUT_FLOATS]`. The system only sizes the assembled module.
+    pub fn probe_spatial(&mut self, system: &System, inputs: &[f32]) -> Result<Vec<f32>, GpuError> {
+        assert!(
+            !inputs.is_empty() && inputs.len() % SPATIAL_IN_FLOATS == 0,
+            "whole cases of {SPATIAL_IN_FLOATS} floats"
+        );
+        let n = inputs.len() / SPATIAL_IN_FLOATS;
+        self.prepare(system)?;
+        let out_bytes = (n * SPATIAL_OUT_FLOATS * 4) as u64;
+        self.ctx.check_size(n, "spatial probe", out_bytes)?;
+        let input = self
+            .ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("spatial probe input"),
+                contents: bytemuck::cast_slice(inputs),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+        let output = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("spatial probe output"),
+            size: out_bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let p = self.prepared.as_ref().expect("prepared");
+        let group = self.bind_group(&p.spatial_probe, &[(10, &input), (11, &output)]);
+        self.dispatch(&p.spatial_probe, &group, n);
+        self.read_buffer(&output, out_bytes)
     }
 }

@@ -42,6 +42,11 @@ pub const WORKGROUP_SIZE: u32 = 64;
 /// The entry points of the assembled module.
 pub const ROLLOUT_ENTRY: &str = "rollout";
 pub const PROBE_ENTRY: &str = "probe_stages";
+pub const SPATIAL_PROBE_ENTRY: &str = "probe_spatial";
+
+/// Floats per case of `probe_spatial`'s input and output (see `src/gpu/probe.wgsl`).
+pub const SPATIAL_IN_FLOATS: usize = 72;
+pub const SPATIAL_OUT_FLOATS: usize = 223;
 
 /// The WGSL module for a model of these sizes.
 pub fn assemble(sizes: &ShaderSizes) -> String {
@@ -56,7 +61,9 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
          const NKERNEL: u32 = {}u;\n\
          const NPARAM: u32 = {}u;\n\
          const NPAIR: u32 = {}u;\n\
-         const WORKGROUP_SIZE: u32 = {}u;\n",
+         const WORKGROUP_SIZE: u32 = {}u;\n\
+         const SPATIAL_IN_FLOATS: u32 = {}u;\n\
+         const SPATIAL_OUT_FLOATS: u32 = {}u;\n",
         sizes.nbody,
         sizes.nq,
         sizes.nsphere,
@@ -66,6 +73,8 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
         sizes.nparam,
         sizes.npair(),
         WORKGROUP_SIZE,
+        SPATIAL_IN_FLOATS,
+        SPATIAL_OUT_FLOATS,
     );
     for (name, text) in SOURCES {
         src.push_str(&format!("\n// ---- src/{name} ----\n"));
