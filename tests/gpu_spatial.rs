@@ -171,12 +171,14 @@ fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
         ("force_scale", fo(force(a, b).scale(c.s))),
         (
             "is_finite_f32",
-            [flag(f0.is_finite()), flag(f1.is_finite()), flag(f2.is_finite())].concat(),
+            [
+                flag(f0.is_finite()),
+                flag(f1.is_finite()),
+                flag(f2.is_finite()),
+            ]
+            .concat(),
         ),
-        (
-            "is_finite_vec3",
-            flag(Vec3::new(f0, f1, f2).is_finite()),
-        ),
+        ("is_finite_vec3", flag(Vec3::new(f0, f1, f2).is_finite())),
     ]
 }
 
@@ -187,7 +189,10 @@ fn every_spatial_wgsl_function_equals_its_rust_twin_on_random_inputs() {
     let input: Vec<f32> = cases.iter().flat_map(inputs).collect();
     // The layout of the outputs is the same length as the probe's.
     assert_eq!(
-        expected(&cases[0]).iter().map(|(_, v)| v.len()).sum::<usize>(),
+        expected(&cases[0])
+            .iter()
+            .map(|(_, v)| v.len())
+            .sum::<usize>(),
         SPATIAL_OUT_FLOATS
     );
     with_gpu("spatial_wgsl", |gpu| {

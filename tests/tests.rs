@@ -9,6 +9,7 @@ mod contact;
 mod cross_check;
 mod gpu;
 mod gpu_spatial;
+mod house;
 mod model_file;
 mod optimize;
 mod pinocchio;

@@ -5,9 +5,9 @@ use crate::dynamics::{Anchor, State};
 use crate::gpu::layout::{GpuAnchor, sim_params};
 use crate::gpu::shaders::{SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use crate::gpu::{GpuBackend, GpuError};
-use wgpu::util::DeviceExt;
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
 use crate::task::system::System;
+use wgpu::util::DeviceExt;
 
 /// What `probe_stages` computes for one state: the outputs of every stage but `integrate`.
 #[derive(Clone, Debug)]
@@ -123,7 +123,7 @@ impl GpuBackend {
     /// outputs, `[cases][SPATIAL_OUT_FLOATS]`. The system only sizes the assembled module.
     pub fn probe_spatial(&mut self, system: &System, inputs: &[f32]) -> Result<Vec<f32>, GpuError> {
         assert!(
-            !inputs.is_empty() && inputs.len() % SPATIAL_IN_FLOATS == 0,
+            !inputs.is_empty() && inputs.len().is_multiple_of(SPATIAL_IN_FLOATS),
             "whole cases of {SPATIAL_IN_FLOATS} floats"
         );
         let n = inputs.len() / SPATIAL_IN_FLOATS;

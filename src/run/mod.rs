@@ -11,214 +11,25 @@
 //! - `best_trajectory.csv`: that candidate's rollout, the phases before the policy included.
 
 pub mod export;
+pub mod files;
+pub mod replay;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
-
-use crate::backend::{Backend, BackendError, TracedRollout};
-use crate::cmaes::{Cma, CmaState};
-use crate::policy::{KernelPolicy, ParamMap};
-use crate::sim::Trajectory;
+use crate::backend::Backend;
+use crate::cmaes::Cma;
+use crate::task::Task;
 use crate::task::problem::Problem;
-use crate::task::rollout::RolloutSummary;
-use crate::task::success::{BalanceOutcome, SuccessReport, balance, judge, judge_with_balance};
-use crate::task::{Task, TaskError};
+use crate::task::success::{SuccessReport, judge, judge_with_balance};
 
-/// Errors of a run directory.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    #[error("{0} exists; pass --force to overwrite it, or --resume {0} to continue it")]
-    Exists(PathBuf),
-    #[error(
-        "{dir} is not a run directory ({what} is missing); `hyq-gpu optimize --out DIR` writes one"
-    )]
-    NotARun { dir: PathBuf, what: &'static str },
-    #[error("cannot read {path}: {message}")]
-    Corrupt { path: PathBuf, message: String },
-    #[error("cannot write {path}: {source}")]
-    Write {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error(transparent)]
-    Task(#[from] TaskError),
-    #[error(transparent)]
-    Backend(#[from] BackendError),
-    #[error("the run in {0} already finished ({1}); start a new one with --force")]
-    Finished(PathBuf, String),
-}
+pub use files::{
+    BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, load_best, load_checkpoint,
+    load_meta, load_run_task, write_atomic,
+};
+pub use replay::{Replay, replay_params};
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    let wrap = |source| RunError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    std::fs::write(&tmp, bytes).map_err(wrap)?;
-    std::fs::rename(&tmp, path).map_err(wrap)
-}
-
-fn read_json<T: for<'de> Deserialize<'de>>(dir: &Path, name: &'static str) -> Result<T, RunError> {
-    let path = dir.join(name);
-    if !path.exists() {
-        return Err(RunError::NotARun {
-            dir: dir.to_path_buf(),
-            what: name,
-        });
-    }
-    let text = std::fs::read_to_string(&path).map_err(|e| RunError::Corrupt {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    serde_json::from_str(&text).map_err(|e| RunError::Corrupt {
-        path,
-        message: e.to_string(),
-    })
-}
-
-/// Reads `run.json` of a run directory.
-pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
-    read_json(dir, "run.json")
-}
-
-/// Reads `checkpoint.json` of a run directory (the CMA-ES state after the last generation).
-pub fn load_checkpoint(dir: &Path) -> Result<Checkpoint, RunError> {
-    read_json(dir, "checkpoint.json")
-}
-
-/// Reads the resolved `task.toml` of a run directory.
-pub fn load_run_task(dir: &Path) -> Result<Task, RunError> {
-    let path = dir.join("task.toml");
-    if !path.exists() {
-        return Err(RunError::NotARun {
-            dir: dir.to_path_buf(),
-            what: "task.toml",
-        });
-    }
-    let text = std::fs::read_to_string(&path).map_err(|e| RunError::Corrupt {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    let mut task = Task::from_toml(&text, &path.display().to_string())?;
-    let meta: RunMeta = read_json(dir, "run.json")?;
-    task.base_dir = meta.task_dir.map(PathBuf::from);
-    Ok(task)
-}
-
-/// Settings of a run that are not in the task.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunMeta {
-    pub seed: u64,
-    pub backend: String,
-    pub stop_on_success: bool,
-    pub active_cma: bool,
-    /// Where the task file was (for model paths relative to it).
-    pub task_dir: Option<String>,
-    pub version: String,
-}
-
-/// One line of `generations.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GenerationRow {
-    pub generation: usize,
-    pub rollouts: usize,
-    pub best: f64,
-    pub median: f64,
-    pub best_so_far: f64,
-    pub sigma: f64,
-    pub axis_ratio: f64,
-    pub wall_seconds: f64,
-    pub non_finite: usize,
-    pub success: bool,
-    /// Which CMA-ES restart (0 for the first run) produced this generation.
-    pub restart: usize,
-    pub population: usize,
-}
-
-const GENERATIONS_HEADER: &str = "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds,non_finite,success,restart,population";
-
-impl GenerationRow {
-    fn csv(&self) -> String {
-        format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6e},{:.4},{:.3},{},{},{},{}",
-            self.generation,
-            self.rollouts,
-            self.best,
-            self.median,
-            self.best_so_far,
-            self.sigma,
-            self.axis_ratio,
-            self.wall_seconds,
-            self.non_finite,
-            self.success as u8,
-            self.restart,
-            self.population
-        )
-    }
-}
-
-/// The candidate a run keeps.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Chosen {
-    pub params: Vec<f64>,
-    pub cost: f64,
-    pub rollouts: usize,
-    pub generation: usize,
-    pub success: bool,
-    pub summary: RolloutSummary,
-}
-
-/// Everything to continue a run exactly.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Checkpoint {
-    pub cma: CmaState,
-    pub population: usize,
-    pub max_evals: usize,
-    pub rows: Vec<GenerationRow>,
-    pub chosen: Option<Chosen>,
-    /// Rollouts when the goal was first reached.
-    pub first_success_rollouts: Option<usize>,
-    pub first_success_seconds: Option<f64>,
-    /// Wall time spent so far, s.
-    pub wall_seconds: f64,
-    /// Set when the run has ended.
-    pub stop_reason: Option<String>,
-    /// CMA-ES restarts so far, and the rollouts spent before the current one.
-    #[serde(default)]
-    pub restarts: usize,
-    #[serde(default)]
-    pub evals_before: usize,
-}
-
-/// What `best.json` holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct BestFile {
-    pub task: String,
-    pub cost: f64,
-    pub success: bool,
-    pub rollouts: usize,
-    pub generation: usize,
-    pub params: Vec<f64>,
-    pub policy: KernelPolicy,
-    pub map: ParamMap,
-    pub joint_names: Vec<String>,
-    /// Kernel weights per joint (rad), `[nq][M]`.
-    pub joint_weights: Vec<Vec<f64>>,
-    /// Control gains of the policy phase.
-    pub kp: f64,
-    pub kd: f64,
-    /// Control step, s.
-    pub dt: f64,
-    pub summary: RolloutSummary,
-    pub stop_reason: Option<String>,
-    pub first_success_rollouts: Option<usize>,
-}
+use files::{read_json, save_checkpoint};
 
 /// Options of `optimize`.
 #[derive(Clone, Debug)]
@@ -327,21 +138,6 @@ pub fn resume(
     }
     let problem = Problem::new(&task)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
-}
-
-fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError> {
-    let mut csv = String::with_capacity(c.rows.len() * 80 + 100);
-    csv.push_str(GENERATIONS_HEADER);
-    csv.push('\n');
-    for r in &c.rows {
-        csv.push_str(&r.csv());
-        csv.push('\n');
-    }
-    write_atomic(&dir.join("generations.csv"), csv.as_bytes())?;
-    write_atomic(
-        &dir.join("checkpoint.json"),
-        serde_json::to_string(c).unwrap().as_bytes(),
-    )
 }
 
 /// Whether the current CMA-ES run's best cost improved by less than 1% over the last
@@ -580,58 +376,4 @@ fn write_best(
         .write_csv(&path)
         .map_err(|source| RunError::Write { path, source })?;
     Ok(Some(replayed.report))
-}
-
-/// A candidate simulated again from the very start: prelude, policy, then the balancing hold.
-pub struct Replay {
-    pub trajectory: Trajectory,
-    pub summary: RolloutSummary,
-    pub balance: Option<BalanceOutcome>,
-    pub report: SuccessReport,
-}
-
-/// Re-simulates `params`: the task's phases (as simulated once per run), the policy on `backend`,
-/// then `balance_seconds` of the balancing controller (0 for none, on the CPU), recording
-/// everything.
-pub fn replay_params(
-    backend: &mut dyn Backend,
-    problem: &Problem,
-    params: &[f64],
-    balance_seconds: f64,
-) -> Result<Replay, BackendError> {
-    let mut trajectory = problem.prelude.clone();
-    trajectory.foot_names = problem
-        .system
-        .model
-        .foot_spheres()
-        .iter()
-        .map(|&s| problem.system.model.spheres[s].link.clone())
-        .collect();
-    let TracedRollout {
-        summary,
-        final_state,
-        samples,
-    } = backend.trajectory(problem, params)?;
-    trajectory.samples.extend(samples);
-    let balance_outcome = (balance_seconds > 0.0 && !summary.non_finite).then(|| {
-        balance(
-            problem,
-            &final_state,
-            balance_seconds,
-            Some(&mut trajectory),
-        )
-    });
-    let report = judge(problem, &summary, balance_outcome.as_ref());
-    trajectory.finite = !summary.non_finite;
-    Ok(Replay {
-        trajectory,
-        summary,
-        balance: balance_outcome,
-        report,
-    })
-}
-
-/// Reads `best.json` of a run directory.
-pub fn load_best(dir: &Path) -> Result<BestFile, RunError> {
-    read_json(dir, "best.json")
 }
