@@ -57,5 +57,10 @@ fn bench_backends(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_backends);
+// No plots: criterion's plotters backend panics on a machine without system fonts.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench_backends
+}
 criterion_main!(benches);

@@ -13,10 +13,10 @@ use hyq_gpu::dynamics::aba::fwd_acceleration;
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
 use hyq_gpu::dynamics::{Control, Data, SimConfig, State, step, step_batch};
 use hyq_gpu::sim::{Scenario, initial_state};
-use hyq_gpu::spatial::Scalar;
+use hyq_gpu::spatial::Real;
 
 /// A standing robot settled for 1 s, and the control that holds it.
-fn settled<T: Scalar>(model: &Model<T>, cfg: &SimConfig<T>) -> (State<T>, Control<T>) {
+fn settled<T: Real>(model: &Model<T>, cfg: &SimConfig<T>) -> (State<T>, Control<T>) {
     let (mut state, pose) = initial_state(model, cfg, Scenario::Stand);
     let control = Control::pd(pose, T::of(600.0), T::of(10.0));
     let mut data = Data::new(model, 1);
@@ -26,7 +26,7 @@ fn settled<T: Scalar>(model: &Model<T>, cfg: &SimConfig<T>) -> (State<T>, Contro
     (state, control)
 }
 
-fn one_second<T: Scalar>(
+fn one_second<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     start: &State<T>,
@@ -117,7 +117,12 @@ fn summary() {
     );
 }
 
-criterion_group!(benches, bench_standing, bench_aba, bench_batch);
+// No plots: criterion's plotters backend panics on a machine without system fonts.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench_standing, bench_aba, bench_batch
+}
 
 fn main() {
     summary();

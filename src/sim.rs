@@ -6,12 +6,12 @@ use std::path::Path;
 use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::{Control, Data, SimConfig, State, step};
 use crate::model::Model;
-use crate::spatial::{Quat, Scalar, Vec3};
+use crate::spatial::{Quat, QuatExt, Real, Vec3, Vec3Ext};
 
 /// Nominal standing pose of HyQ2Max (hyq2max.md): HAA -0.075, HFE +-0.63, KFE -+1.32 (front/hind).
 /// For joints whose names do not follow the `lf_/rf_/lh_/rh_` + `haa/hfe/kfe` pattern the pose is
 /// 0, clamped into the joint's limits.
-pub fn nominal_pose<T: Scalar>(model: &Model<T>) -> Vec<f64> {
+pub fn nominal_pose<T: Real>(model: &Model<T>) -> Vec<f64> {
     model
         .joints
         .iter()
@@ -44,7 +44,7 @@ pub fn nominal_pose<T: Scalar>(model: &Model<T>) -> Vec<f64> {
 
 /// Lowest point of the collision spheres, relative to the base origin, for a base at the origin
 /// with orientation `quat` and joint angles `q`.
-pub fn lowest_sphere_point<T: Scalar>(model: &Model<T>, q: &[T], quat: Quat<T>) -> T {
+pub fn lowest_sphere_point<T: Real>(model: &Model<T>, q: &[T], quat: Quat<T>) -> T {
     let mut state = State::new(model, 1);
     state.q.copy_from_slice(q);
     state.base_quat = quat;
@@ -69,7 +69,7 @@ pub enum Scenario {
 }
 
 /// The initial state of a scenario, and the joint targets that hold its pose.
-pub fn initial_state<T: Scalar>(
+pub fn initial_state<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     scenario: Scenario,
@@ -113,13 +113,13 @@ pub struct Sample {
 }
 
 impl Sample {
-    pub fn record<T: Scalar>(state: &State<T>, data: &Data<T>) -> Self {
+    pub fn record<T: Real>(state: &State<T>, data: &Data<T>) -> Self {
         Self::record_with(state, data, &[], &[], 1)
     }
 
     /// Records the PD targets and the contact forces on the given foot spheres too (`ngeom`
     /// terrain geometries per sphere).
-    pub fn record_with<T: Scalar>(
+    pub fn record_with<T: Real>(
         state: &State<T>,
         data: &Data<T>,
         q_target: &[T],
@@ -184,7 +184,7 @@ pub struct Trajectory {
 
 /// Holds the pose `targets` under PD (`kp`, `kd`) for `duration` s from `state`, recording every
 /// control step. Stops early if the state goes non-finite.
-pub fn simulate_pd<T: Scalar>(
+pub fn simulate_pd<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &mut State<T>,
@@ -198,7 +198,7 @@ pub fn simulate_pd<T: Scalar>(
 }
 
 /// Simulates `duration` s, asking `control_at(state)` for the control of each step.
-pub fn simulate_with<T: Scalar>(
+pub fn simulate_with<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &mut State<T>,

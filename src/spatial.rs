@@ -4,7 +4,8 @@
 //! mirrors it): a motion vector is `(omega, v)`, a force vector is `(n, f)`. A [`Transform`] named
 //! `x_a_from_b` maps coordinates of frame `b` into frame `a`: `p_a = rot * p_b + pos`.
 //!
-//! [`Vec3`], [`Mat3`] and [`Quat`] (in `vectors`) are the small linear algebra the stages need;
+//! [`Vec3`], [`Mat3`] and [`Quat`] (in `vectors`) are nalgebra's, with extension traits for the
+//! operations the stages need in the WGSL's formulas;
 //! [`Transform`], [`Motion`], [`Force`], [`RigidInertia`] and [`SpatialMat`] (in `algebra`) are the
 //! spatial types. `src/spatial.wgsl` is the WGSL twin of both, function by function.
 
@@ -12,23 +13,20 @@ mod algebra;
 mod vectors;
 
 pub use algebra::{Force, Motion, RigidInertia, SpatialMat, Transform};
-pub use vectors::{Mat3, Quat, Vec3};
-
-use std::fmt::Debug;
-use std::ops::{AddAssign, SubAssign};
+pub use vectors::{Mat3, Mat3Ext, Quat, QuatExt, Vec3, Vec3Ext};
 
 /// The floating-point type dynamics are computed in: `f32` (what the GPU computes in) or `f64`
-/// (the accuracy reference).
-pub trait Scalar:
-    num_traits::Float + Debug + Default + Send + Sync + AddAssign + SubAssign + 'static
-{
+/// (the accuracy reference). Real maths comes from nalgebra's `RealField`.
+pub trait Real: nalgebra::RealField + Copy + Default + Send + Sync + 'static {
     /// Converts an `f64` constant into this scalar.
     fn of(x: f64) -> Self;
     /// Converts this scalar into `f64`.
     fn as_f64(self) -> f64;
+    fn infinity() -> Self;
+    fn nan() -> Self;
 }
 
-impl Scalar for f32 {
+impl Real for f32 {
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32
@@ -37,9 +35,15 @@ impl Scalar for f32 {
     fn as_f64(self) -> f64 {
         self as f64
     }
+    fn infinity() -> Self {
+        f32::INFINITY
+    }
+    fn nan() -> Self {
+        f32::NAN
+    }
 }
 
-impl Scalar for f64 {
+impl Real for f64 {
     #[inline(always)]
     fn of(x: f64) -> Self {
         x
@@ -47,5 +51,11 @@ impl Scalar for f64 {
     #[inline(always)]
     fn as_f64(self) -> f64 {
         self
+    }
+    fn infinity() -> Self {
+        f64::INFINITY
+    }
+    fn nan() -> Self {
+        f64::NAN
     }
 }

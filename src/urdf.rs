@@ -11,7 +11,7 @@ use std::path::Path;
 use crate::error::ModelError;
 use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
 use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
-use crate::spatial::{Mat3, RigidInertia, Transform, Vec3};
+use crate::spatial::{Mat3, Mat3Ext, RigidInertia, Transform, Vec3, Vec3Ext};
 
 /// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
 pub const HYQ2MAX_URDF: &str = include_str!("../models/hyq2max.urdf");
@@ -137,7 +137,7 @@ fn link_inertia(link: &urdf_rs::Link) -> RigidInertia<f64> {
     let x_link_from_inertial = pose_transform(&i.origin);
     RigidInertia {
         mass: i.mass.value,
-        com: Vec3::zero(),
+        com: Vec3::zeros(),
         inertia_com: Mat3::symmetric(t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz),
     }
     .transformed(&x_link_from_inertial)
@@ -386,7 +386,7 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
             body_name: vec![roots[0].to_string()],
             body_parent: vec![0],
             body_x_parent_from_joint: vec![Transform::identity()],
-            body_axis: vec![Vec3::zero()],
+            body_axis: vec![Vec3::zeros()],
             body_inertia: vec![RigidInertia::zero()],
             body_inertia_origin: vec![],
             joints: vec![],

@@ -39,7 +39,7 @@ fn run(dt: f64) -> Drift {
     let model = free_model();
     let cfg = SimConfig {
         dt,
-        gravity: Vec3::zero(),
+        gravity: Vec3::zeros(),
         terrain: Terrain {
             ground: false,
             boxes: vec![],

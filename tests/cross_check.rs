@@ -5,7 +5,9 @@ use hyq_gpu::State;
 use hyq_gpu::dynamics::aba::aba;
 use hyq_gpu::dynamics::crba::crba;
 use hyq_gpu::dynamics::rnea::rnea;
-use hyq_gpu::spatial::{Force, Mat3, Motion, Quat, RigidInertia, Transform, Vec3};
+use hyq_gpu::spatial::{
+    Force, Mat3, Mat3Ext, Motion, Quat, QuatExt, RigidInertia, Transform, Vec3, Vec3Ext,
+};
 use hyq_gpu::urdf::load_from_file;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -23,13 +25,13 @@ fn rv(rng: &mut StdRng, s: f64) -> Vec3<f64> {
 fn random_state(model: &Model<f64>, rng: &mut StdRng) -> State<f64> {
     let mut s = State::new(model, 1);
     s.base_pos = rv(rng, 1.0);
-    s.base_quat = Quat::from_xyzw([
+    s.base_quat = Quat::from_xyzw_f64([
         rng.random_range(-1.0..1.0),
         rng.random_range(-1.0..1.0),
         rng.random_range(-1.0..1.0),
         rng.random_range(-1.0..1.0),
     ])
-    .normalized();
+    .renormalized();
     s.base_vel = Motion::new(rv(rng, 2.0), rv(rng, 2.0));
     for j in 0..model.nq() {
         s.q[j] = rng.random_range(-3.0..3.0);
@@ -168,7 +170,7 @@ fn articulated_inertia_transform_equals_moving_the_rigid_body() {
         let body = RigidInertia {
             mass: rng.random_range(0.1..10.0),
             com: rv(&mut rng, 0.5),
-            inertia_com: Mat3::diagonal(0.3, 0.2, 0.25),
+            inertia_com: Mat3::from_diagonal(&Vec3::new(0.3, 0.2, 0.25)),
         };
         let rpy = rv(&mut rng, 3.0);
         let x = Transform::new(Mat3::from_rpy(rpy.x, rpy.y, rpy.z), rv(&mut rng, 1.0));

@@ -18,7 +18,7 @@ use hyq_gpu::gpu::layout::{
     ShaderSizes,
 };
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend, shaders};
-use hyq_gpu::spatial::{Quat, Vec3};
+use hyq_gpu::spatial::{Quat, QuatExt, Vec3};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::{eval_policy, joint_weights_f32, rollout_steps};
@@ -299,9 +299,8 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
                     x.iter()
                         .flat_map(|t| {
                             t.rot
-                                .m
+                                .transpose()
                                 .iter()
-                                .flatten()
                                 .copied()
                                 .chain([t.pos.x, t.pos.y, t.pos.z])
                                 .collect::<Vec<_>>()
@@ -356,15 +355,8 @@ fn cpu_state_after(p: &Problem, params: &[f64], k: usize) -> State<f32> {
 }
 
 fn state_vector(s: &State<f32>) -> Vec<f32> {
-    let mut v = vec![
-        s.base_pos.x,
-        s.base_pos.y,
-        s.base_pos.z,
-        s.base_quat.x,
-        s.base_quat.y,
-        s.base_quat.z,
-        s.base_quat.w,
-    ];
+    let mut v = vec![s.base_pos.x, s.base_pos.y, s.base_pos.z];
+    v.extend(s.base_quat.xyzw());
     v.extend([
         s.base_vel.ang.x,
         s.base_vel.ang.y,

@@ -3,7 +3,9 @@
 //! nalgebra). Runs on an adapter (lavapipe in CI); skips without one unless one is required.
 
 use hyq_gpu::gpu::shaders::{SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
-use hyq_gpu::spatial::{Force, Mat3, Motion, Quat, RigidInertia, SpatialMat, Transform, Vec3};
+use hyq_gpu::spatial::{
+    Force, Mat3, Mat3Ext, Motion, Quat, QuatExt, RigidInertia, SpatialMat, Transform, Vec3, Vec3Ext,
+};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -29,30 +31,20 @@ struct Case {
 
 fn unit_quat(rng: &mut StdRng) -> Quat<f32> {
     let mut u = || rng.random::<f32>() * 2.0 - 1.0;
-    Quat {
-        x: u(),
-        y: u(),
-        z: u(),
-        w: u(),
-    }
-    .normalized()
+    Quat::from_xyzw(u(), u(), u(), u()).renormalized()
 }
 
 fn random_case(rng: &mut StdRng) -> Case {
     let mut u = |scale: f32| (rng.random::<f32>() * 2.0 - 1.0) * scale;
     let v = [0; 4].map(|_| Vec3::new(u(2.0), u(2.0), u(2.0)));
     let (s, t) = (u(3.0), u(1.0));
-    let m = Mat3 {
-        m: [0; 3].map(|_| [0; 3].map(|_| u(2.0))),
-    };
+    let m = Mat3::from_fn(|_, _| u(2.0));
     // Symmetric positive definite: A A^T + I, its eigenvalues at least 1.
     let a6: Vec<Vec<f32>> = (0..6).map(|_| (0..6).map(|_| u(1.0)).collect()).collect();
     let spd = |i: usize, j: usize| {
         (0..6).map(|k| a6[i][k] * a6[j][k]).sum::<f32>() + if i == j { 1.0 } else { 0.0 }
     };
-    let block = |r0: usize, c0: usize| Mat3 {
-        m: [0, 1, 2].map(|i| [0, 1, 2].map(|j| spd(r0 + i, c0 + j))),
-    };
+    let block = |r0: usize, c0: usize| Mat3::from_fn(|i, j| spd(r0 + i, c0 + j));
     let sm = SpatialMat {
         a: block(0, 0),
         b: block(0, 3),
@@ -80,7 +72,7 @@ fn random_case(rng: &mut StdRng) -> Case {
 }
 
 fn mat_floats(m: &Mat3<f32>) -> Vec<f32> {
-    m.m.iter().flatten().copied().collect()
+    m.transpose().iter().copied().collect()
 }
 
 fn inputs(c: &Case) -> Vec<f32> {
@@ -89,7 +81,7 @@ fn inputs(c: &Case) -> Vec<f32> {
         x.extend([v.x, v.y, v.z]);
     }
     for q in [c.qa, c.qb] {
-        x.extend([q.x, q.y, q.z, q.w]);
+        x.extend(q.xyzw());
     }
     x.extend([c.s, c.t]);
     x.extend(mat_floats(&c.r));
@@ -106,7 +98,7 @@ fn inputs(c: &Case) -> Vec<f32> {
 fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
     let [a, b, cv, d] = c.v;
     let v3 = |v: Vec3<f32>| vec![v.x, v.y, v.z];
-    let q4 = |q: Quat<f32>| vec![q.x, q.y, q.z, q.w];
+    let q4 = |q: Quat<f32>| q.xyzw().to_vec();
     let mo = |m: Motion<f32>| [v3(m.ang), v3(m.lin)].concat();
     let fo = |f: Force<f32>| [v3(f.ang), v3(f.lin)].concat();
     let sp = |s: SpatialMat<f32>| [mat_floats(&s.a), mat_floats(&s.b), mat_floats(&s.c)].concat();
@@ -116,7 +108,7 @@ fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
     let body = RigidInertia {
         mass: c.s.abs() + 0.1,
         com: d,
-        inertia_com: Mat3::zero(),
+        inertia_com: Mat3::zeros(),
     };
     let mut added = c.sm;
     added.add_assign(&SpatialMat {
@@ -134,7 +126,7 @@ fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
             mat_floats(&Mat3::axis_angle(b.scale(1.0 / b.norm()), c.s)),
         ),
         ("quat_to_mat3", mat_floats(&c.qa.to_mat3())),
-        ("quat_mul", q4(Quat::mul(c.qa, c.qb))),
+        ("quat_mul", q4(c.qa.hamilton(&c.qb))),
         ("quat_integrate_local", q4(c.qa.integrate_local(cv, c.t))),
         ("compose", [mat_floats(&xc.rot), v3(xc.pos)].concat()),
         ("transform_point", v3(x.point(cv))),

@@ -3,6 +3,7 @@
 use hyq_gpu::Model;
 use hyq_gpu::dynamics::kinematics::fwd_position;
 use hyq_gpu::sim::nominal_pose;
+use hyq_gpu::spatial::{Mat3Ext, Vec3Ext};
 use hyq_gpu::urdf::load_from_file;
 use hyq_gpu::{Data, State};
 

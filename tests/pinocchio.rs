@@ -1,7 +1,7 @@
 //! Forward dynamics against Pinocchio 4.1.0 (`pin.aba`) on the reference HyQ2Max URDF.
 
 use hyq_gpu::dynamics::aba::aba;
-use hyq_gpu::spatial::{Motion, Quat, Scalar, Vec3};
+use hyq_gpu::spatial::{Motion, Quat, QuatExt, Real, Vec3, Vec3Ext};
 use hyq_gpu::urdf::load_from_file;
 use hyq_gpu::{Model, State};
 
@@ -9,7 +9,7 @@ use crate::common::{oracle, reference_urdf, rel_err, vec3};
 
 /// Runs every oracle case in scalar `T`; returns the worst relative error of the acceleration
 /// vector `[base angular; base linear; qdd]`.
-fn worst_case_error<T: Scalar>() -> f64 {
+fn worst_case_error<T: Real>() -> f64 {
     let cases = oracle("hyq2max_aba_cases.json");
     let model: Model<T> = load_from_file(reference_urdf()).unwrap().cast();
     let g = Vec3::from_f64(vec3(&cases["gravity"]));
@@ -20,7 +20,7 @@ fn worst_case_error<T: Scalar>() -> f64 {
         let mut state = State::new(&model, 1);
         state.base_pos = Vec3::from_f64(vec3(&case["base_position"]));
         let qa = case["base_quaternion_xyzw"].as_array().unwrap();
-        state.base_quat = Quat::from_xyzw([
+        state.base_quat = Quat::from_xyzw_f64([
             qa[0].as_f64().unwrap(),
             qa[1].as_f64().unwrap(),
             qa[2].as_f64().unwrap(),

@@ -7,11 +7,11 @@ use crate::dynamics::config::SimConfig;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::{Force, Motion, Scalar, SpatialMat, Vec3};
+use crate::spatial::{Force, Mat3Ext, Motion, Real, SpatialMat, Vec3};
 
 /// Spatial inertia of body `i` about its frame origin.
 #[inline(always)]
-pub fn body_spatial_inertia<T: Scalar>(model: &Model<T>, i: usize) -> SpatialMat<T> {
+pub fn body_spatial_inertia<T: Real>(model: &Model<T>, i: usize) -> SpatialMat<T> {
     let b = &model.body_inertia[i];
     SpatialMat {
         a: model.body_inertia_origin[i],
@@ -22,7 +22,7 @@ pub fn body_spatial_inertia<T: Scalar>(model: &Model<T>, i: usize) -> SpatialMat
 
 /// Passes 1 and 2: articulated inertias `ia` and bias forces `pa`, from the leaves to the base.
 #[inline(always)]
-fn articulated_backward<T: Scalar>(model: &Model<T>, data: &mut Data<T>) {
+fn articulated_backward<T: Real>(model: &Model<T>, data: &mut Data<T>) {
     let nb = model.nbody();
     for i in 0..nb {
         let inertia = &model.body_inertia[i];
@@ -35,9 +35,9 @@ fn articulated_backward<T: Scalar>(model: &Model<T>, data: &mut Data<T>) {
     for i in (1..nb).rev() {
         let s = model.body_axis[i];
         let u_force = data.ia[i].mul_angular(s); // U = I^A S
-        let d = s.dot(u_force.ang); // D = S^T U
+        let d = s.dot(&u_force.ang); // D = S^T U
         let d_inv = T::one() / d;
-        let u = data.tau[i - 1] - s.dot(data.pa[i].ang); // u = tau - S^T p^A
+        let u = data.tau[i - 1] - s.dot(&data.pa[i].ang); // u = tau - S^T p^A
         data.u_force[i] = u_force;
         data.d_inv[i] = d_inv;
         data.u[i] = u;
@@ -57,7 +57,7 @@ fn articulated_backward<T: Scalar>(model: &Model<T>, data: &mut Data<T>) {
 /// accelerations (`data.qdd`) from the joint torques `data.tau` and external forces
 /// `data.body_ext_force`. Needs the outputs of `fwd_position` and `fwd_velocity`.
 /// Returns false if the base's articulated inertia is singular (a non-finite state).
-pub fn fwd_acceleration<T: Scalar>(
+pub fn fwd_acceleration<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &State<T>,
@@ -66,7 +66,7 @@ pub fn fwd_acceleration<T: Scalar>(
     articulated_backward(model, data);
     // Pass 3: I^A_0 a'_0 + p^A_0 = 0 for the free base.
     let Some(a0) = data.ia[0].solve(Force::zero() - data.pa[0]) else {
-        data.base_acc = Motion::new(Vec3::zero(), Vec3::new(T::nan(), T::nan(), T::nan()));
+        data.base_acc = Motion::new(Vec3::zeros(), Vec3::new(T::nan(), T::nan(), T::nan()));
         return false;
     };
     data.acc[0] = a0;
@@ -76,7 +76,7 @@ pub fn fwd_acceleration<T: Scalar>(
         let a =
             data.x_parent_from_body[i].motion_to_child(data.acc[parent]) + data.body_bias_acc[i];
         let uf = data.u_force[i];
-        let qdd = (data.u[i] - (uf.ang.dot(a.ang) + uf.lin.dot(a.lin))) * data.d_inv[i];
+        let qdd = (data.u[i] - (uf.ang.dot(&a.ang) + uf.lin.dot(&a.lin))) * data.d_inv[i];
         data.qdd[i - 1] = qdd;
         data.acc[i] = Motion::new(a.ang + model.body_axis[i].scale(qdd), a.lin);
     }
@@ -88,7 +88,7 @@ pub fn fwd_acceleration<T: Scalar>(
 
 /// Forward dynamics for given joint torques and body-frame external forces (no contact, no
 /// actuation model): returns (base acceleration in the base frame, joint accelerations).
-pub fn aba<T: Scalar>(
+pub fn aba<T: Real>(
     model: &Model<T>,
     gravity: Vec3<T>,
     state: &State<T>,

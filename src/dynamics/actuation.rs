@@ -3,13 +3,13 @@
 use crate::dynamics::config::SimConfig;
 use crate::dynamics::state::{Control, Data, State};
 use crate::model::Model;
-use crate::spatial::Scalar;
+use crate::spatial::Real;
 
 /// Stage `fwd_actuation`:
 /// `tau_j = clamp(Kp (q*_j - q_j) - Kd qd_j, -tau_max_j, tau_max_j) - b_j qd_j + tau_stop_j`,
 /// with `b_j` the joint damping and `tau_stop_j` a one-sided spring-damper beyond the limits
 /// (it pushes back, never pulls).
-pub fn fwd_actuation<T: Scalar>(
+pub fn fwd_actuation<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &State<T>,

@@ -1,10 +1,10 @@
 //! Simulation settings: time step, gravity, contact and joint-stop parameters, terrain.
 
-use crate::spatial::{Scalar, Vec3};
+use crate::spatial::{Real, Vec3, Vec3Ext};
 
 /// Penalty contact between collision spheres and the terrain.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ContactParams<T> {
+pub struct ContactParams<T: Real> {
     /// Normal spring stiffness in N/m.
     pub stiffness: T,
     /// Normal damping in N s/m.
@@ -19,7 +19,7 @@ pub struct ContactParams<T> {
 
 /// One-sided spring-damper that stops a joint at its position limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointStopParams<T> {
+pub struct JointStopParams<T: Real> {
     /// N m/rad beyond the limit.
     pub stiffness: T,
     /// N m s/rad while beyond the limit.
@@ -28,19 +28,19 @@ pub struct JointStopParams<T> {
 
 /// A static axis-aligned box (a step in the ground, an obstacle).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TerrainBox<T> {
+pub struct TerrainBox<T: Real> {
     pub center: Vec3<T>,
     pub half_extents: Vec3<T>,
 }
 
 /// What the robot can touch: the ground plane z = 0 (if `ground`) and static boxes.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Terrain<T> {
+pub struct Terrain<T: Real> {
     pub ground: bool,
     pub boxes: Vec<TerrainBox<T>>,
 }
 
-impl<T: Scalar> Terrain<T> {
+impl<T: Real> Terrain<T> {
     pub fn flat() -> Self {
         Self {
             ground: true,
@@ -55,7 +55,7 @@ impl<T: Scalar> Terrain<T> {
 
 /// Everything a step needs besides the model, the state and the control.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SimConfig<T> {
+pub struct SimConfig<T: Real> {
     /// Control step in s (policies and PD targets change at this rate).
     pub dt: T,
     /// Physics substeps per control step.
@@ -67,7 +67,7 @@ pub struct SimConfig<T> {
     pub terrain: Terrain<T>,
 }
 
-impl<T: Scalar> Default for ContactParams<T> {
+impl<T: Real> Default for ContactParams<T> {
     /// Normal: the authors' ODE values (method.md), 1e5 N/m, 1e3 N s/m, friction 0.9.
     /// Tangential: the same stiffness, 1e5 N/m, and 300 N s/m of damping: 1e3 N s/m makes a standing
     /// foot chatter at a 1 ms step (explicit damping on the foot's ~1 kg effective mass needs
@@ -83,7 +83,7 @@ impl<T: Scalar> Default for ContactParams<T> {
     }
 }
 
-impl<T: Scalar> Default for JointStopParams<T> {
+impl<T: Real> Default for JointStopParams<T> {
     fn default() -> Self {
         Self {
             stiffness: T::of(1e4),
@@ -92,7 +92,7 @@ impl<T: Scalar> Default for JointStopParams<T> {
     }
 }
 
-impl<T: Scalar> Default for SimConfig<T> {
+impl<T: Real> Default for SimConfig<T> {
     /// 1 ms control step, one physics substep, standard gravity, flat ground.
     fn default() -> Self {
         Self {
@@ -106,17 +106,17 @@ impl<T: Scalar> Default for SimConfig<T> {
     }
 }
 
-impl<T: Scalar> SimConfig<T> {
+impl<T: Real> SimConfig<T> {
     /// Physics time step: `dt / substeps`.
     pub fn physics_dt(&self) -> T {
         self.dt / T::of(self.substeps.max(1) as f64)
     }
-    pub fn cast<U: Scalar>(&self) -> SimConfig<U> {
+    pub fn cast<U: Real>(&self) -> SimConfig<U> {
         let c = |v: T| U::of(v.as_f64());
         SimConfig {
             dt: c(self.dt),
             substeps: self.substeps,
-            gravity: self.gravity.cast(),
+            gravity: self.gravity.cast_to(),
             contact: ContactParams {
                 stiffness: c(self.contact.stiffness),
                 damping: c(self.contact.damping),
@@ -135,8 +135,8 @@ impl<T: Scalar> SimConfig<T> {
                     .boxes
                     .iter()
                     .map(|b| TerrainBox {
-                        center: b.center.cast(),
-                        half_extents: b.half_extents.cast(),
+                        center: b.center.cast_to(),
+                        half_extents: b.half_extents.cast_to(),
                     })
                     .collect(),
             },

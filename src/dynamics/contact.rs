@@ -9,11 +9,11 @@
 use crate::dynamics::config::{SimConfig, TerrainBox};
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::{Force, Scalar, Vec3};
+use crate::spatial::{Force, Mat3Ext, Real, Vec3};
 
 /// Closest-surface query of a sphere centre against one terrain geometry.
 #[derive(Clone, Copy, Debug)]
-pub struct SurfaceHit<T> {
+pub struct SurfaceHit<T: Real> {
     /// Outward surface normal (world).
     pub normal: Vec3<T>,
     /// Signed distance from the centre to the surface (negative inside).
@@ -22,7 +22,7 @@ pub struct SurfaceHit<T> {
 
 /// The ground plane z = 0.
 #[inline(always)]
-pub fn ground_hit<T: Scalar>(p: Vec3<T>) -> SurfaceHit<T> {
+pub fn ground_hit<T: Real>(p: Vec3<T>) -> SurfaceHit<T> {
     SurfaceHit {
         normal: Vec3::new(T::zero(), T::zero(), T::one()),
         distance: p.z,
@@ -31,7 +31,7 @@ pub fn ground_hit<T: Scalar>(p: Vec3<T>) -> SurfaceHit<T> {
 
 /// An axis-aligned box: the closest point outside, or the nearest face inside.
 #[inline(always)]
-pub fn box_hit<T: Scalar>(b: &TerrainBox<T>, p: Vec3<T>) -> SurfaceHit<T> {
+pub fn box_hit<T: Real>(b: &TerrainBox<T>, p: Vec3<T>) -> SurfaceHit<T> {
     let l = p - b.center;
     let h = b.half_extents;
     let clamped = Vec3::new(
@@ -71,7 +71,7 @@ pub fn box_hit<T: Scalar>(b: &TerrainBox<T>, p: Vec3<T>) -> SurfaceHit<T> {
 
 /// Stage `fwd_contact`: contact forces of every (sphere, geometry) pair, accumulated as body-frame
 /// external forces; updates the stiction anchors in `state`.
-pub fn fwd_contact<T: Scalar>(
+pub fn fwd_contact<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &mut State<T>,
@@ -91,7 +91,7 @@ pub fn fwd_contact<T: Scalar>(
             let hit = if g == 0 {
                 if !cfg.terrain.ground {
                     data.contact_depth[slot] = T::zero();
-                    data.contact_force[slot] = Vec3::zero();
+                    data.contact_force[slot] = Vec3::zeros();
                     state.anchors[slot].active = false;
                     continue;
                 }
@@ -102,7 +102,7 @@ pub fn fwd_contact<T: Scalar>(
             let depth = sphere.radius - hit.distance;
             data.contact_depth[slot] = depth;
             if depth <= T::zero() {
-                data.contact_force[slot] = Vec3::zero();
+                data.contact_force[slot] = Vec3::zeros();
                 state.anchors[slot].active = false;
                 continue;
             }
@@ -112,8 +112,8 @@ pub fn fwd_contact<T: Scalar>(
             // Velocity of the body's material point there: v_o + omega x (p - o), in the world.
             let v = data.body_vel[sphere.body];
             let omega_w = x.rot.mul_vec(v.ang);
-            let vel = x.rot.mul_vec(v.lin) + omega_w.cross(point - x.pos);
-            let vn = vel.dot(n);
+            let vel = x.rot.mul_vec(v.lin) + omega_w.cross(&(point - x.pos));
+            let vn = vel.dot(&n);
             let fn_mag = (p.stiffness * depth - p.damping * vn).max(T::zero());
             let anchor = &mut state.anchors[slot];
             if !anchor.active {
@@ -121,7 +121,7 @@ pub fn fwd_contact<T: Scalar>(
                 anchor.point = point;
             }
             let delta = point - anchor.point;
-            let delta_t = delta - n.scale(delta.dot(n));
+            let delta_t = delta - n.scale(delta.dot(&n));
             let vel_t = vel - n.scale(vn);
             let mut ft =
                 -(delta_t.scale(p.tangential_stiffness) + vel_t.scale(p.tangential_damping));
@@ -132,7 +132,7 @@ pub fn fwd_contact<T: Scalar>(
                 ft = if ft_norm > T::zero() {
                     ft.scale(limit / ft_norm)
                 } else {
-                    Vec3::zero()
+                    Vec3::zeros()
                 };
                 anchor.point = point + ft.scale(T::one() / p.tangential_stiffness);
             }

@@ -4,11 +4,11 @@ use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::Scalar;
+use crate::spatial::Real;
 
 /// Mass matrix `H(q)` of size `6 + nq`, coordinates `[base omega; base v; q]` (base twist in the
 /// base frame), row-major.
-pub fn crba<T: Scalar>(model: &Model<T>, state: &State<T>) -> Vec<Vec<T>> {
+pub fn crba<T: Real>(model: &Model<T>, state: &State<T>) -> Vec<Vec<T>> {
     let nb = model.nbody();
     let n = 6 + model.nq();
     let mut data = Data::new(model, 1);
@@ -26,7 +26,7 @@ pub fn crba<T: Scalar>(model: &Model<T>, state: &State<T>) -> Vec<Vec<T>> {
     for i in 1..nb {
         let di = 5 + i;
         let mut f = ic[i].mul_angular(model.body_axis[i]);
-        h[di][di] = model.body_axis[i].dot(f.ang);
+        h[di][di] = model.body_axis[i].dot(&f.ang);
         let mut j = i;
         loop {
             f = data.x_parent_from_body[j].force_to_parent(f);
@@ -40,7 +40,7 @@ pub fn crba<T: Scalar>(model: &Model<T>, state: &State<T>) -> Vec<Vec<T>> {
                 break;
             }
             let dj = 5 + j;
-            let v = model.body_axis[j].dot(f.ang);
+            let v = model.body_axis[j].dot(&f.ang);
             h[dj][di] = v;
             h[di][dj] = v;
         }

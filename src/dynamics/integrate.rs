@@ -1,11 +1,12 @@
 //! Stage 6: semi-implicit (symplectic) Euler integration.
 
 use crate::dynamics::state::{Data, State};
-use crate::spatial::Scalar;
+use crate::spatial::Real;
+use crate::spatial::{Mat3Ext, QuatExt};
 
 /// Stage `integrate`: velocities first, then positions with the new velocities:
 /// `v += h a`, `p += h R v`, `quat = quat exp(h omega / 2)`, `qd += h qdd`, `q += h qd`.
-pub fn integrate<T: Scalar>(state: &mut State<T>, data: &Data<T>, h: T) {
+pub fn integrate<T: Real>(state: &mut State<T>, data: &Data<T>, h: T) {
     state.base_vel = state.base_vel + data.base_acc.scale(h);
     for (qd, qdd) in state.qd.iter_mut().zip(&data.qdd) {
         *qd += *qdd * h;

@@ -2,11 +2,11 @@
 
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::{Mat3, Motion, Scalar, Transform};
+use crate::spatial::{Mat3, Mat3Ext, Motion, Real, Transform};
 
 /// Stage `fwd_position`: `x_parent_from_body[i] = x_parent_from_joint[i] * Rot(axis_i, q_i)` and
 /// `x_world_from_body` down the tree.
-pub fn fwd_position<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
+pub fn fwd_position<T: Real>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
     let base = Transform::new(state.base_rot(), state.base_pos);
     data.x_parent_from_body[0] = base;
     data.x_world_from_body[0] = base;
@@ -21,13 +21,13 @@ pub fn fwd_position<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Da
 
 /// Stage `fwd_velocity`: body twists in body frames, `v_i = X_i^-1 v_parent + S_i qd_i`, and the
 /// velocity-product accelerations `c_i = v_i x (S_i qd_i)`.
-pub fn fwd_velocity<T: Scalar>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
+pub fn fwd_velocity<T: Real>(model: &Model<T>, state: &State<T>, data: &mut Data<T>) {
     data.body_vel[0] = state.base_vel;
     data.body_bias_acc[0] = Motion::zero();
     for i in 1..model.nbody() {
         let vj = Motion::new(
             model.body_axis[i].scale(state.qd[i - 1]),
-            crate::spatial::Vec3::zero(),
+            crate::spatial::Vec3::zeros(),
         );
         let v =
             data.x_parent_from_body[i].motion_to_child(data.body_vel[model.body_parent[i]]) + vj;

@@ -4,11 +4,11 @@ use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::{Force, Motion, Scalar, Vec3};
+use crate::spatial::{Force, Mat3Ext, Motion, Real, Vec3};
 
 /// The forces needed for the given accelerations: returns (the wrench on the base in its frame,
 /// which is zero for a free-floating robot's true motion, and the joint torques).
-pub fn rnea<T: Scalar>(
+pub fn rnea<T: Real>(
     model: &Model<T>,
     gravity: Vec3<T>,
     state: &State<T>,
@@ -29,7 +29,7 @@ pub fn rnea<T: Scalar>(
         let s = model.body_axis[i];
         acc[i] = data.x_parent_from_body[i].motion_to_child(acc[model.body_parent[i]])
             + data.body_bias_acc[i]
-            + Motion::new(s.scale(qdd[i - 1]), Vec3::zero());
+            + Motion::new(s.scale(qdd[i - 1]), Vec3::zeros());
     }
     for i in 0..nb {
         let inertia = body_spatial_inertia(model, i);
@@ -42,7 +42,7 @@ pub fn rnea<T: Scalar>(
     }
     let mut tau = vec![T::zero(); model.nq()];
     for i in (1..nb).rev() {
-        tau[i - 1] = model.body_axis[i].dot(f[i].ang);
+        tau[i - 1] = model.body_axis[i].dot(&f[i].ang);
         let fp = data.x_parent_from_body[i].force_to_parent(f[i]);
         f[model.body_parent[i]] += fp;
     }

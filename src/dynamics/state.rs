@@ -1,18 +1,20 @@
 //! Per-rollout state, control input and scratch data.
 
 use crate::model::Model;
-use crate::spatial::{Force, Mat3, Motion, Quat, Scalar, SpatialMat, Transform, Vec3};
+use crate::spatial::{
+    Force, Mat3, Mat3Ext, Motion, Quat, QuatExt, Real, SpatialMat, Transform, Vec3, Vec3Ext,
+};
 
 /// Anchor of a contact's tangential (stiction) spring, in world coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Anchor<T> {
+pub struct Anchor<T: Real> {
     pub point: Vec3<T>,
     pub active: bool,
 }
 
 /// The state of one rollout.
 #[derive(Clone, Debug, PartialEq)]
-pub struct State<T> {
+pub struct State<T: Real> {
     /// Simulated time in s.
     pub time: f64,
     /// Position of the base frame's origin in the world.
@@ -29,7 +31,7 @@ pub struct State<T> {
     pub anchors: Vec<Anchor<T>>,
 }
 
-impl<T: Scalar> State<T> {
+impl<T: Real> State<T> {
     /// The model at rest: base at the origin, level, every joint at 0 (clamped into its limits).
     pub fn new(model: &Model<T>, ngeom: usize) -> Self {
         let q = model
@@ -39,7 +41,7 @@ impl<T: Scalar> State<T> {
             .collect();
         Self {
             time: 0.0,
-            base_pos: Vec3::zero(),
+            base_pos: Vec3::zeros(),
             base_quat: Quat::identity(),
             base_vel: Motion::zero(),
             q,
@@ -81,14 +83,14 @@ impl<T: Scalar> State<T> {
 
 /// An external force on the base: `force` (world frame, N) applied at the world point `point`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Push<T> {
+pub struct Push<T: Real> {
     pub force: Vec3<T>,
     pub point: Vec3<T>,
 }
 
 /// Joint-space PD targets and gains for one control step.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Control<T> {
+pub struct Control<T: Real> {
     /// Desired joint angles. `[nq]`
     pub q_target: Vec<T>,
     /// Proportional gains in N m/rad. `[nq]`
@@ -99,7 +101,7 @@ pub struct Control<T> {
     pub push: Option<Push<T>>,
 }
 
-impl<T: Scalar> Control<T> {
+impl<T: Real> Control<T> {
     /// PD towards `q_target` with the same gains on every joint.
     pub fn pd(q_target: Vec<T>, kp: T, kd: T) -> Self {
         let n = q_target.len();
@@ -118,7 +120,7 @@ impl<T: Scalar> Control<T> {
 
 /// Scratch data of one step (Pinocchio's `Data`), reused between steps.
 #[derive(Clone, Debug)]
-pub struct Data<T> {
+pub struct Data<T: Real> {
     /// `[nbody]`
     pub x_parent_from_body: Vec<Transform<T>>,
     /// `[nbody]`
@@ -154,7 +156,7 @@ pub struct Data<T> {
     pub(crate) acc: Vec<Motion<T>>,
 }
 
-impl<T: Scalar> Data<T> {
+impl<T: Real> Data<T> {
     pub fn new(model: &Model<T>, ngeom: usize) -> Self {
         let nb = model.nbody();
         let nq = model.nq();
@@ -170,7 +172,7 @@ impl<T: Scalar> Data<T> {
             tau: vec![T::zero(); nq],
             qdd: vec![T::zero(); nq],
             base_acc: Motion::zero(),
-            contact_force: vec![Vec3::zero(); npair],
+            contact_force: vec![Vec3::zeros(); npair],
             contact_depth: vec![T::zero(); npair],
             total_normal_force: T::zero(),
             ia: vec![SpatialMat::zero(); nb],

@@ -10,12 +10,13 @@ use crate::dynamics::integrate::integrate;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Control, Data, State};
 use crate::model::Model;
-use crate::spatial::{Force, Scalar};
+use crate::spatial::Mat3Ext;
+use crate::spatial::{Force, Real};
 
 /// Advances `state` by one control step `cfg.dt` (`cfg.substeps` physics steps), holding the
 /// control's targets. `data` is scratch space (its contents afterwards describe the last substep).
 /// Returns false if the step produced a non-finite state.
-pub fn step<T: Scalar>(
+pub fn step<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     state: &mut State<T>,
@@ -42,7 +43,7 @@ pub fn step<T: Scalar>(
 
 /// Steps a batch of rollouts, each with its own control, on every core. Each rollout is independent,
 /// so results do not depend on the number of threads. Returns, per rollout, whether it stayed finite.
-pub fn step_batch<T: Scalar>(
+pub fn step_batch<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
     states: &mut [State<T>],

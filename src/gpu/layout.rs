@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::dynamics::{Anchor, SimConfig, State};
-use crate::spatial::{Mat3, Quat, Vec3};
+use crate::spatial::{Mat3, Quat, QuatExt, Vec3};
 use crate::task::rollout::RunningCost;
 use crate::task::system::System;
 
@@ -13,7 +13,7 @@ pub type GpuMat3 = [[f32; 4]; 3];
 
 /// A CPU `Mat3` (row-major `m[row][col]`) as WGSL columns.
 pub fn gpu_mat3(m: &Mat3<f32>) -> GpuMat3 {
-    let c = |j: usize| [m.m[0][j], m.m[1][j], m.m[2][j], 0.0];
+    let c = |j: usize| [m[(0, j)], m[(1, j)], m[(2, j)], 0.0];
     [c(0), c(1), c(2)]
 }
 
@@ -286,7 +286,7 @@ pub fn base_state(s: &State<f32>) -> GpuBaseState {
     GpuBaseState {
         pos: v3(s.base_pos),
         _pad0: 0.0,
-        quat: [s.base_quat.x, s.base_quat.y, s.base_quat.z, s.base_quat.w],
+        quat: s.base_quat.xyzw(),
         ang: v3(s.base_vel.ang),
         _pad1: 0.0,
         lin: v3(s.base_vel.lin),
@@ -322,12 +322,7 @@ pub fn unpack_state(
     let mut s = start.clone();
     s.time = start.time + elapsed;
     s.base_pos = Vec3::new(base.pos[0], base.pos[1], base.pos[2]);
-    s.base_quat = Quat {
-        x: base.quat[0],
-        y: base.quat[1],
-        z: base.quat[2],
-        w: base.quat[3],
-    };
+    s.base_quat = Quat::from_xyzw(base.quat[0], base.quat[1], base.quat[2], base.quat[3]);
     s.base_vel.ang = Vec3::new(base.ang[0], base.ang[1], base.ang[2]);
     s.base_vel.lin = Vec3::new(base.lin[0], base.lin[1], base.lin[2]);
     s.q.copy_from_slice(&joints[..nq]);

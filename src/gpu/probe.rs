@@ -82,9 +82,7 @@ impl GpuBackend {
                     .map(|_| {
                         let v = take(12);
                         Transform::new(
-                            Mat3 {
-                                m: [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]],
-                            },
+                            Mat3::new(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]),
                             Vec3::new(v[9], v[10], v[11]),
                         )
                     })

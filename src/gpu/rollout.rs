@@ -8,7 +8,7 @@ use crate::gpu::layout::{
 };
 use crate::gpu::{GpuBackend, GpuError, shaders};
 use crate::sim::{Sample, sphere_force};
-use crate::spatial::Quat;
+use crate::spatial::{Mat3Ext, Quat, QuatExt, Vec3Ext};
 use crate::task::rollout::RunningCost;
 use crate::task::system::System;
 
@@ -70,12 +70,7 @@ impl GpuBackend {
             .enumerate()
             .map(|(k, t)| {
                 let f = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
-                let quat = Quat {
-                    x: t[3],
-                    y: t[4],
-                    z: t[5],
-                    w: t[6],
-                };
+                let quat = Quat::from_xyzw(t[3], t[4], t[5], t[6]);
                 let j = &t[7..7 + 4 * nq];
                 let pairs = &t[7 + 4 * nq..7 + 4 * nq + 4 * npair];
                 let slot_force = |i: usize| {

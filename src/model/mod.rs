@@ -7,7 +7,7 @@
 
 pub mod shapes;
 
-use crate::spatial::{Mat3, RigidInertia, Scalar, Transform, Vec3};
+use crate::spatial::{Mat3, Mat3Ext, Real, RigidInertia, Transform, Vec3, Vec3Ext};
 
 pub use shapes::{CollisionSphere, Shape, VisualShape};
 
@@ -36,7 +36,7 @@ pub struct JointInfo {
 
 /// A named frame rigidly attached to a body (every URDF link, merged ones included).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Frame<T> {
+pub struct Frame<T: Real> {
     pub name: String,
     pub body: usize,
     pub x_body_from_frame: Transform<T>,
@@ -44,7 +44,7 @@ pub struct Frame<T> {
 
 /// The robot: kinematic tree, inertias, joint data and shapes.
 #[derive(Clone, Debug)]
-pub struct Model<T> {
+pub struct Model<T: Real> {
     pub name: String,
     /// Name of the URDF link each body was built from. `[nbody]`
     pub body_name: Vec<String>,
@@ -70,7 +70,7 @@ pub struct Model<T> {
     pub warnings: Vec<String>,
 }
 
-impl<T: Scalar> Model<T> {
+impl<T: Real> Model<T> {
     /// Number of bodies, the floating base included.
     pub fn nbody(&self) -> usize {
         self.body_parent.len()
@@ -94,7 +94,7 @@ impl<T: Scalar> Model<T> {
         self.frames.iter().find(|f| f.name == name)
     }
     /// The same model in another scalar type.
-    pub fn cast<U: Scalar>(&self) -> Model<U> {
+    pub fn cast<U: Real>(&self) -> Model<U> {
         Model {
             name: self.name.clone(),
             body_name: self.body_name.clone(),
@@ -104,9 +104,13 @@ impl<T: Scalar> Model<T> {
                 .iter()
                 .map(|x| x.cast())
                 .collect(),
-            body_axis: self.body_axis.iter().map(|a| a.cast()).collect(),
+            body_axis: self.body_axis.iter().map(|a| a.cast_to()).collect(),
             body_inertia: self.body_inertia.iter().map(|i| i.cast()).collect(),
-            body_inertia_origin: self.body_inertia_origin.iter().map(|i| i.cast()).collect(),
+            body_inertia_origin: self
+                .body_inertia_origin
+                .iter()
+                .map(|i| i.cast_to())
+                .collect(),
             joints: self.joints.clone(),
             frames: self
                 .frames

@@ -12,7 +12,7 @@
 //! - `capsule`: spheres of its radius along the axis from one cap centre to the other;
 //! - `mesh`: skipped with a warning (the replay draws nothing for it either).
 
-use crate::spatial::{Scalar, Transform, Vec3};
+use crate::spatial::{Real, Transform, Vec3, Vec3Ext};
 
 /// The most spheres a box or cylinder gets along one axis.
 pub const MAX_PER_AXIS: usize = 6;
@@ -31,7 +31,7 @@ fn axis_centres(span: f64, spacing: f64) -> Vec<f64> {
 
 /// A contact sphere rigidly attached to a body.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CollisionSphere<T> {
+pub struct CollisionSphere<T: Real> {
     pub body: usize,
     /// Centre in the body frame.
     pub center: Vec3<T>,
@@ -42,11 +42,11 @@ pub struct CollisionSphere<T> {
     pub is_foot: bool,
 }
 
-impl<T: Scalar> CollisionSphere<T> {
-    pub fn cast<U: Scalar>(&self) -> CollisionSphere<U> {
+impl<T: Real> CollisionSphere<T> {
+    pub fn cast<U: Real>(&self) -> CollisionSphere<U> {
         CollisionSphere {
             body: self.body,
-            center: self.center.cast(),
+            center: self.center.cast_to(),
             radius: U::of(self.radius.as_f64()),
             link: self.link.clone(),
             is_foot: self.is_foot,
@@ -78,7 +78,7 @@ pub struct VisualShape {
 /// Sphere centres (in the shape's frame) and radius that stand in for a shape; `None` for meshes.
 pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
     match shape {
-        Shape::Sphere { radius } => Some((vec![Vec3::zero()], *radius)),
+        Shape::Sphere { radius } => Some((vec![Vec3::zeros()], *radius)),
         Shape::Box { size } => {
             let r = 0.5 * size.iter().cloned().fold(f64::INFINITY, f64::min);
             let along = |k: usize| axis_centres(size[k] - 2.0 * r, r);

@@ -10,7 +10,7 @@ use crate::dynamics::{Data, State};
 use crate::model::{Model, Shape};
 use crate::report::{ReportError, Table};
 use crate::run::{load_run_task, write_atomic};
-use crate::spatial::{Mat3, Quat, Transform, Vec3};
+use crate::spatial::{Mat3, Mat3Ext, Quat, QuatExt, Transform, Vec3};
 use crate::task::problem::Problem;
 
 const TEMPLATE: &str = include_str!("view.html");
@@ -77,7 +77,7 @@ struct ViewJson {
 }
 
 fn flat(x: &Transform<f64>) -> [f64; 12] {
-    let r = x.rot.m;
+    let r = x.rot.to_f64();
     [
         r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2], x.pos.x,
         x.pos.y, x.pos.z,

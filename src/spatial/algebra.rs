@@ -3,35 +3,35 @@
 
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
-use crate::spatial::{Mat3, Scalar, Vec3};
+use crate::spatial::{Mat3, Mat3Ext, Real, Vec3, Vec3Ext};
 
 /// A rigid transform `x_a_from_b`: `p_a = rot * p_b + pos`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Transform<T> {
+pub struct Transform<T: Real> {
     pub rot: Mat3<T>,
     pub pos: Vec3<T>,
 }
 
-impl<T: Scalar> Default for Transform<T> {
+impl<T: Real> Default for Transform<T> {
     fn default() -> Self {
         Self::identity()
     }
 }
 
-impl<T: Scalar> Transform<T> {
+impl<T: Real> Transform<T> {
     pub fn identity() -> Self {
         Self {
             rot: Mat3::identity(),
-            pos: Vec3::zero(),
+            pos: Vec3::zeros(),
         }
     }
     pub fn new(rot: Mat3<T>, pos: Vec3<T>) -> Self {
         Self { rot, pos }
     }
-    pub fn cast<U: Scalar>(self) -> Transform<U> {
+    pub fn cast<U: Real>(self) -> Transform<U> {
         Transform {
-            rot: self.rot.cast(),
-            pos: self.pos.cast(),
+            rot: self.rot.cast_to(),
+            pos: self.pos.cast_to(),
         }
     }
     /// `x_a_from_c = x_a_from_b * x_b_from_c`.
@@ -59,7 +59,7 @@ impl<T: Scalar> Transform<T> {
         let ang = self.rot.mul_vec(m.ang);
         Motion {
             ang,
-            lin: self.rot.mul_vec(m.lin) + self.pos.cross(ang),
+            lin: self.rot.mul_vec(m.lin) + self.pos.cross(&ang),
         }
     }
     /// Motion vector from frame a to frame b: `omega_b = R^T omega_a`, `v_b = R^T (v_a - p x omega_a)`.
@@ -67,7 +67,7 @@ impl<T: Scalar> Transform<T> {
     pub fn motion_to_child(&self, m: Motion<T>) -> Motion<T> {
         Motion {
             ang: self.rot.tr_mul_vec(m.ang),
-            lin: self.rot.tr_mul_vec(m.lin - self.pos.cross(m.ang)),
+            lin: self.rot.tr_mul_vec(m.lin - self.pos.cross(&m.ang)),
         }
     }
     /// Force vector from frame b to frame a: `f_a = R f_b`, `n_a = R n_b + p x f_a`.
@@ -75,7 +75,7 @@ impl<T: Scalar> Transform<T> {
     pub fn force_to_parent(&self, f: Force<T>) -> Force<T> {
         let lin = self.rot.mul_vec(f.lin);
         Force {
-            ang: self.rot.mul_vec(f.ang) + self.pos.cross(lin),
+            ang: self.rot.mul_vec(f.ang) + self.pos.cross(&lin),
             lin,
         }
     }
@@ -83,7 +83,7 @@ impl<T: Scalar> Transform<T> {
     #[inline(always)]
     pub fn force_to_child(&self, f: Force<T>) -> Force<T> {
         Force {
-            ang: self.rot.tr_mul_vec(f.ang - self.pos.cross(f.lin)),
+            ang: self.rot.tr_mul_vec(f.ang - self.pos.cross(&f.lin)),
             lin: self.rot.tr_mul_vec(f.lin),
         }
     }
@@ -91,23 +91,23 @@ impl<T: Scalar> Transform<T> {
 
 /// A spatial motion vector `[omega; v]` (velocity or acceleration).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Motion<T> {
+pub struct Motion<T: Real> {
     pub ang: Vec3<T>,
     pub lin: Vec3<T>,
 }
 
 /// A spatial force vector `[n; f]` (moment about the frame origin, force).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Force<T> {
+pub struct Force<T: Real> {
     pub ang: Vec3<T>,
     pub lin: Vec3<T>,
 }
 
-impl<T: Scalar> Motion<T> {
+impl<T: Real> Motion<T> {
     pub fn zero() -> Self {
         Self {
-            ang: Vec3::zero(),
-            lin: Vec3::zero(),
+            ang: Vec3::zeros(),
+            lin: Vec3::zeros(),
         }
     }
     pub fn new(ang: Vec3<T>, lin: Vec3<T>) -> Self {
@@ -117,21 +117,21 @@ impl<T: Scalar> Motion<T> {
     #[inline(always)]
     pub fn cross_motion(&self, m: Motion<T>) -> Motion<T> {
         Motion {
-            ang: self.ang.cross(m.ang),
-            lin: self.ang.cross(m.lin) + self.lin.cross(m.ang),
+            ang: self.ang.cross(&m.ang),
+            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
         }
     }
     /// Force cross product `self x_f f = [w x n + v x f; w x f]`.
     #[inline(always)]
     pub fn cross_force(&self, f: Force<T>) -> Force<T> {
         Force {
-            ang: self.ang.cross(f.ang) + self.lin.cross(f.lin),
-            lin: self.ang.cross(f.lin),
+            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
+            lin: self.ang.cross(&f.lin),
         }
     }
     #[inline(always)]
     pub fn dot(&self, f: Force<T>) -> T {
-        self.ang.dot(f.ang) + self.lin.dot(f.lin)
+        self.ang.dot(&f.ang) + self.lin.dot(&f.lin)
     }
     pub fn scale(&self, s: T) -> Self {
         Self {
@@ -141,7 +141,7 @@ impl<T: Scalar> Motion<T> {
     }
 }
 
-impl<T: Scalar> Add for Motion<T> {
+impl<T: Real> Add for Motion<T> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -151,7 +151,7 @@ impl<T: Scalar> Add for Motion<T> {
         }
     }
 }
-impl<T: Scalar> Sub for Motion<T> {
+impl<T: Real> Sub for Motion<T> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -162,18 +162,18 @@ impl<T: Scalar> Sub for Motion<T> {
     }
 }
 
-impl<T: Scalar> Force<T> {
+impl<T: Real> Force<T> {
     pub fn zero() -> Self {
         Self {
-            ang: Vec3::zero(),
-            lin: Vec3::zero(),
+            ang: Vec3::zeros(),
+            lin: Vec3::zeros(),
         }
     }
     /// The force `f` applied at the point `p` (both in this frame), as a spatial force about the origin.
     #[inline(always)]
     pub fn at_point(f: Vec3<T>, p: Vec3<T>) -> Self {
         Self {
-            ang: p.cross(f),
+            ang: p.cross(&f),
             lin: f,
         }
     }
@@ -185,7 +185,7 @@ impl<T: Scalar> Force<T> {
     }
 }
 
-impl<T: Scalar> Add for Force<T> {
+impl<T: Real> Add for Force<T> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -195,7 +195,7 @@ impl<T: Scalar> Add for Force<T> {
         }
     }
 }
-impl<T: Scalar> Sub for Force<T> {
+impl<T: Real> Sub for Force<T> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -205,13 +205,13 @@ impl<T: Scalar> Sub for Force<T> {
         }
     }
 }
-impl<T: Scalar> AddAssign for Force<T> {
+impl<T: Real> AddAssign for Force<T> {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
-impl<T: Scalar> SubAssign for Force<T> {
+impl<T: Real> SubAssign for Force<T> {
     #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
         *self = *self - o;
@@ -221,25 +221,25 @@ impl<T: Scalar> SubAssign for Force<T> {
 /// Rigid-body inertia: mass, centre of mass `com` and rotational inertia `inertia_com` about the COM,
 /// both in the body frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RigidInertia<T> {
+pub struct RigidInertia<T: Real> {
     pub mass: T,
     pub com: Vec3<T>,
     pub inertia_com: Mat3<T>,
 }
 
-impl<T: Scalar> RigidInertia<T> {
+impl<T: Real> RigidInertia<T> {
     pub fn zero() -> Self {
         Self {
             mass: T::zero(),
-            com: Vec3::zero(),
-            inertia_com: Mat3::zero(),
+            com: Vec3::zeros(),
+            inertia_com: Mat3::zeros(),
         }
     }
-    pub fn cast<U: Scalar>(self) -> RigidInertia<U> {
+    pub fn cast<U: Real>(self) -> RigidInertia<U> {
         RigidInertia {
             mass: U::of(self.mass.as_f64()),
-            com: self.com.cast(),
-            inertia_com: self.inertia_com.cast(),
+            com: self.com.cast_to(),
+            inertia_com: self.inertia_com.cast_to(),
         }
     }
     /// Rotational inertia about the frame origin: `I_o = I_c + m (|c|^2 1 - c c^T)` (parallel axes).
@@ -252,8 +252,8 @@ impl<T: Scalar> RigidInertia<T> {
     pub fn mul_motion(&self, io: &Mat3<T>, v: Motion<T>) -> Force<T> {
         let mc = self.com.scale(self.mass);
         Force {
-            ang: io.mul_vec(v.ang) + mc.cross(v.lin),
-            lin: v.lin.scale(self.mass) - mc.cross(v.ang),
+            ang: io.mul_vec(v.ang) + mc.cross(&v.lin),
+            lin: v.lin.scale(self.mass) - mc.cross(&v.ang),
         }
     }
     /// The same inertia seen from the frame `x_a_from_b` maps into (this inertia given in frame b).
@@ -271,7 +271,7 @@ impl<T: Scalar> RigidInertia<T> {
         if m <= T::zero() {
             return Self {
                 mass: T::zero(),
-                com: Vec3::zero(),
+                com: Vec3::zeros(),
                 inertia_com: self.inertia_com + o.inertia_com,
             };
         }
@@ -300,18 +300,18 @@ impl<T: Scalar> RigidInertia<T> {
 /// A symmetric 6x6 spatial matrix (a spatial or articulated-body inertia) in 3x3 blocks
 /// `[[a, b], [b^T, c]]`, angular rows and columns first.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SpatialMat<T> {
+pub struct SpatialMat<T: Real> {
     pub a: Mat3<T>,
     pub b: Mat3<T>,
     pub c: Mat3<T>,
 }
 
-impl<T: Scalar> SpatialMat<T> {
+impl<T: Real> SpatialMat<T> {
     pub fn zero() -> Self {
         Self {
-            a: Mat3::zero(),
-            b: Mat3::zero(),
-            c: Mat3::zero(),
+            a: Mat3::zeros(),
+            b: Mat3::zeros(),
+            c: Mat3::zeros(),
         }
     }
     /// `M m` for a motion vector, giving a force vector.
@@ -362,19 +362,19 @@ impl<T: Scalar> SpatialMat<T> {
     }
     #[inline(always)]
     pub fn add_assign(&mut self, o: &Self) {
-        self.a = self.a + o.a;
-        self.b = self.b + o.b;
-        self.c = self.c + o.c;
+        self.a += o.a;
+        self.b += o.b;
+        self.c += o.c;
     }
     /// Dense 6x6 copy, `[angular; linear]` order.
     pub fn to_dense(&self) -> [[T; 6]; 6] {
         let mut d = [[T::zero(); 6]; 6];
         for i in 0..3 {
             for j in 0..3 {
-                d[i][j] = self.a.m[i][j];
-                d[i][j + 3] = self.b.m[i][j];
-                d[i + 3][j] = self.b.m[j][i];
-                d[i + 3][j + 3] = self.c.m[i][j];
+                d[i][j] = self.a[(i, j)];
+                d[i][j + 3] = self.b[(i, j)];
+                d[i + 3][j] = self.b[(j, i)];
+                d[i + 3][j + 3] = self.c[(i, j)];
             }
         }
         d
@@ -389,7 +389,7 @@ impl<T: Scalar> SpatialMat<T> {
             for k in 0..j {
                 d -= l[j][k] * l[j][k];
             }
-            if d.is_nan() || d <= T::zero() {
+            if d.partial_cmp(&T::zero()) != Some(std::cmp::Ordering::Greater) {
                 return None;
             }
             let d = d.sqrt();

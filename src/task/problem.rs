@@ -5,7 +5,7 @@ use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step
 use crate::model::Model;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
-use crate::spatial::{Quat, Vec3};
+use crate::spatial::{Quat, QuatExt, Vec3, Vec3Ext};
 use crate::task::system::{System, trunk_spheres};
 use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
 

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{Control, Data, State, step};
 use crate::sim::{Sample, Trajectory};
+use crate::spatial::Vec3Ext;
 use crate::task::problem::Problem;
 use crate::task::system::System;
 

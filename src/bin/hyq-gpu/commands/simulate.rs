@@ -6,7 +6,7 @@ use hyq_gpu::backend::Backend;
 use hyq_gpu::dynamics::ContactParams;
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::sim::{Scenario, initial_state, simulate_pd};
-use hyq_gpu::spatial::Scalar;
+use hyq_gpu::spatial::Real;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::{Model, SimConfig};
 
@@ -65,7 +65,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
 }
 
 /// The simulation's settings, start state and held pose, from the command line.
-fn simulate_setup<T: Scalar>(
+fn simulate_setup<T: Real>(
     model: &Model<T>,
     args: &SimulateArgs,
 ) -> (SimConfig<T>, hyq_gpu::State<T>, Vec<T>) {
@@ -112,7 +112,7 @@ fn simulate_gpu(problem: &Problem, args: &SimulateArgs, gpu: &mut GpuBackend) ->
     )
 }
 
-fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
+fn simulate_in<T: Real>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
     let (cfg, mut state, pose) = simulate_setup(model, args);
     let start = std::time::Instant::now();
     let traj = simulate_pd(
@@ -127,7 +127,7 @@ fn simulate_in<T: Scalar>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
     report_simulation(model, args, &traj, start.elapsed().as_secs_f64())
 }
 
-fn report_simulation<T: Scalar>(
+fn report_simulation<T: Real>(
     model: &Model<T>,
     args: &SimulateArgs,
     traj: &hyq_gpu::sim::Trajectory,
