@@ -12,6 +12,24 @@ fn failure_of(cmd: &mut Command) -> (i32, String) {
     )
 }
 
+/// Regression: `hyq-gpu tasks | head -1` panicked in `println!` ("failed printing to stdout:
+/// Broken pipe") once the reader had gone.
+#[test]
+fn output_into_a_closed_pipe_ends_without_a_panic() {
+    for args in [vec!["model"], vec!["tasks"]] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn model_prints_the_embedded_robot() {
     let out = stdout_of(hyq().arg("model"));

@@ -37,6 +37,13 @@ fn bad_input(e: impl Into<anyhow::Error>) -> anyhow::Error {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe (`hyq-gpu model | head`) ends the program quietly, as it does `cat`, instead
+    // of a panic in `println!`: Rust ignores SIGPIPE by default.
+    #[cfg(unix)]
+    // SAFETY: called before any thread starts; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
