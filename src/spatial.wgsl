@@ -1,4 +1,4 @@
-// Spatial algebra, [angular; linear] order, mirroring src/spatial.rs (f32).
+// Spatial algebra, [angular; linear] order, mirroring src/spatial/ (vectors.rs, algebra.rs; f32).
 // WGSL matrices are column-major: `m * v` is the CPU's `mul_vec`, `transpose(m) * v` its `tr_mul_vec`.
 
 struct Motion {

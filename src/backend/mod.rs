@@ -1,4 +1,6 @@
-//! Backends evaluate a whole population of candidates into costs and summaries.
+//! Backends evaluate a whole population of candidates into costs and summaries: [`cpu`] on every
+//! core with rayon, [`gpu`] with the WGSL backend of `crate::gpu`. The arrow runs one way: this
+//! module uses `gpu`, never the other way round.
 
 pub mod cpu;
 pub mod gpu;

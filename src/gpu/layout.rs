@@ -1,5 +1,5 @@
-//! `#[repr(C)]` twins of the WGSL structs in `shaders/types.wgsl`, and the packing of a system
-//! and of states into them. Sizes are asserted here and compared with naga's layout in a test.
+//! `#[repr(C)]` twins of the WGSL structs in `src/gpu/layout.wgsl` (beside this file), and the
+//! packing of a system and of states into them. Sizes are asserted here and compared with naga's layout in a test.
 
 use bytemuck::{Pod, Zeroable};
 

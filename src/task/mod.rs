@@ -1,6 +1,10 @@
 //! Tasks as data: a TOML file names the model, the scenario (initial pose, phases before the
 //! policy, terrain), the policy layout and map, the cost weights and goal, the success thresholds
 //! and the search settings. Built-in tasks live in `src/task/builtin/*.toml`.
+//!
+//! A task compiles into a [`problem::Problem`]: the [`system::System`] every backend simulates,
+//! plus what scoring needs; [`rollout`] simulates and scores one candidate on the CPU (its WGSL
+//! twin is `rollout.wgsl` beside it), [`success`] judges a rollout against the thresholds.
 
 pub mod problem;
 pub mod rollout;
