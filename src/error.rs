@@ -14,6 +14,14 @@ pub enum ModelError {
     Xml(String),
     #[error("the URDF has no links; a robot needs at least one <link>")]
     NoLinks,
+    #[error(
+        "{element} has the name \"{name}\", which is not allowed: {why}; give it a printable name"
+    )]
+    BadName {
+        element: String,
+        name: String,
+        why: &'static str,
+    },
     #[error("link name '{0}' is used by more than one <link>; link names must be unique")]
     DuplicateLink(String),
     #[error("joint name '{0}' is used by more than one <joint>; joint names must be unique")]

@@ -1,6 +1,5 @@
 //! Scenarios on top of the step: standing, dropping, lying on the side; trajectory recording.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::dynamics::kinematics::fwd_position;
@@ -232,7 +231,8 @@ impl Trajectory {
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
         let tmp = path.with_extension("csv.tmp");
         {
-            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+            // RFC 4180 quoting: joint and link names may hold commas, quotes or spaces.
+            let mut w = csv::Writer::from_path(&tmp)?;
             let mut header = vec![
                 "time".to_string(),
                 "base_x".into(),
@@ -267,7 +267,7 @@ impl Trajectory {
                     header.push(format!("force_{name}_{axis}"));
                 }
             }
-            writeln!(w, "{}", header.join(","))?;
+            w.write_record(&header)?;
             for s in &self.samples {
                 let mut row: Vec<String> = vec![format!("{:.4}", s.time)];
                 row.extend(s.base_pos.iter().map(|v| format!("{v:.6}")));
@@ -283,7 +283,7 @@ impl Trajectory {
                 for f in &s.foot_forces {
                     row.extend(f.iter().map(|v| format!("{v:.3}")));
                 }
-                writeln!(w, "{}", row.join(","))?;
+                w.write_record(&row)?;
             }
             w.flush()?;
         }

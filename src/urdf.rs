@@ -278,9 +278,36 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// A name must be printable: not empty, no control characters (newlines, tabs, escapes). Anything
+/// else is accepted and written safely wherever names go (CSV quoting, HTML as text).
+fn check_name(element: &str, name: &str) -> Result<(), ModelError> {
+    if name.is_empty() {
+        return Err(ModelError::BadName {
+            element: element.to_string(),
+            name: name.to_string(),
+            why: "it is empty",
+        });
+    }
+    if name.chars().any(char::is_control) {
+        return Err(ModelError::BadName {
+            element: element.to_string(),
+            name: name.escape_debug().to_string(),
+            why: "it has a control character (a newline, tab or escape)",
+        });
+    }
+    Ok(())
+}
+
 fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
     if robot.links.is_empty() {
         return Err(ModelError::NoLinks);
+    }
+    check_name("<robot>", &robot.name)?;
+    for (k, l) in robot.links.iter().enumerate() {
+        check_name(&format!("<link> #{}", k + 1), &l.name)?;
+    }
+    for (k, j) in robot.joints.iter().enumerate() {
+        check_name(&format!("<joint> #{}", k + 1), &j.name)?;
     }
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {

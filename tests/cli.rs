@@ -426,7 +426,7 @@ fn plot_writes_figures_of_a_run_and_of_a_simulation() {
 }
 
 /// Debian's Chromium, if installed; `.ci/run` installs it and sets HYQ_GPU_REQUIRE_BROWSER=1.
-fn chromium() -> Option<std::path::PathBuf> {
+pub fn chromium() -> Option<std::path::PathBuf> {
     let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
         .iter()
         .map(std::path::PathBuf::from)
@@ -441,7 +441,7 @@ fn chromium() -> Option<std::path::PathBuf> {
 }
 
 /// Runs headless Chromium on `url` with extra arguments; returns (stdout, stderr).
-fn headless(browser: &std::path::Path, url: &str, args: &[&str]) -> (String, String) {
+pub fn headless(browser: &std::path::Path, url: &str, args: &[&str]) -> (String, String) {
     let profile = tmpdir(&format!("chrome-{}", args.len()));
     let out = std::process::Command::new(browser)
         .args([

@@ -13,4 +13,5 @@ mod house;
 mod model_file;
 mod optimize;
 mod pinocchio;
+mod safe_files;
 mod urdf_errors;

@@ -199,3 +199,24 @@ fn other_robots_load_without_edits() {
         assert!(m.total_mass() > 1.0, "{}", path.display());
     }
 }
+
+#[test]
+fn empty_names_and_names_with_control_characters_are_refused_naming_the_element() {
+    let err = error_of(&valid().replace(r#"name="j1""#, r#"name="""#));
+    assert!(err.contains("<joint> #1") && err.contains("empty"), "{err}");
+    let err = error_of(&valid().replace(r#"name="arm""#, r#"name="a&#10;rm""#));
+    assert!(
+        err.contains("<link> #2") && err.contains("control character"),
+        "{err}"
+    );
+    let err = error_of(&valid().replace(r#"robot name="test""#, r#"robot name="t&#9;""#));
+    assert!(err.contains("<robot>"), "{err}");
+    // Everything printable is accepted as it is.
+    let odd = valid().replace(r#"name="arm""#, r#"name="a, &quot;r&quot; m &lt;ö&gt;""#);
+    let odd = odd.replace(
+        r#"child link="arm""#,
+        r#"child link="a, &quot;r&quot; m &lt;ö&gt;""#,
+    );
+    let m = load_from_str(&odd).unwrap();
+    assert_eq!(m.body_name[1], "a, \"r\" m <ö>");
+}

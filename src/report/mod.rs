@@ -32,32 +32,43 @@ pub struct Table {
 }
 
 impl Table {
+    /// Reads a CSV with a header row (RFC 4180 quoting, names kept exactly) and numeric rows.
     pub fn read(path: &Path) -> Result<Self, ReportError> {
         let bad = |message: String| ReportError::BadCsv {
             path: path.to_path_buf(),
             message,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-        let mut lines = text.lines();
-        let header = lines.next().ok_or_else(|| bad("it is empty".into()))?;
-        let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(true)
+            .from_path(path)
+            .map_err(|e| bad(e.to_string()))?;
+        let names: Vec<String> = reader
+            .headers()
+            .map_err(|e| bad(e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if names.is_empty() || names.iter().all(|n| n.is_empty()) {
+            return Err(bad("it is empty".into()));
+        }
         let index = names
             .iter()
             .enumerate()
             .map(|(i, n)| (n.clone(), i))
             .collect();
         let mut rows = vec![];
-        for (k, line) in lines.enumerate() {
-            if line.trim().is_empty() {
+        for record in reader.records() {
+            let record = record.map_err(|e| bad(e.to_string()))?;
+            let line = record.position().map_or(0, |p| p.line());
+            if record.iter().all(|v| v.trim().is_empty()) {
                 continue;
             }
-            let row: Result<Vec<f64>, _> =
-                line.split(',').map(|v| v.trim().parse::<f64>()).collect();
-            let row = row.map_err(|e| bad(format!("line {}: {e}", k + 2)))?;
+            let row: Result<Vec<f64>, _> = record.iter().map(|v| v.trim().parse::<f64>()).collect();
+            let row = row.map_err(|e| bad(format!("line {line}: {e}")))?;
             if row.len() != names.len() {
                 return Err(bad(format!(
-                    "line {} has {} fields, the header {}",
-                    k + 2,
+                    "line {line} has {} fields, the header {}",
                     row.len(),
                     names.len()
                 )));

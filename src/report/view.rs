@@ -14,6 +14,57 @@ use crate::spatial::{Mat3, Mat3Ext, Quat, QuatExt, Transform, Vec3};
 use crate::task::problem::Problem;
 
 const TEMPLATE: &str = include_str!("view.html");
+
+/// JSON made safe inside an HTML element: `<`, `>`, `&`, U+2028 and U+2029 as `\u` escapes (JSON
+/// reads them back unchanged), so no name in the data can end the element or open markup.
+pub fn json_for_html(json: &str) -> String {
+    let mut out = String::with_capacity(json.len());
+    for c in json.chars() {
+        match c {
+            '<' => out.push_str("\\u003c"),
+            '>' => out.push_str("\\u003e"),
+            '&' => out.push_str("\\u0026"),
+            '\u{2028}' => out.push_str("\\u2028"),
+            '\u{2029}' => out.push_str("\\u2029"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// The text between `open` and the next `close` in the template.
+fn element_text<'a>(html: &'a str, open: &str, close: &str) -> &'a str {
+    let start = html.find(open).expect("the template has the element") + open.len();
+    let len = html[start..].find(close).expect("the element is closed");
+    &html[start..start + len]
+}
+
+/// `'sha256-...'` of a script or style element's text (a Content-Security-Policy source).
+fn csp_hash(text: &str) -> String {
+    use base64::Engine;
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(text.as_bytes());
+    format!(
+        "'sha256-{}'",
+        base64::engine::general_purpose::STANDARD.encode(digest)
+    )
+}
+
+/// The replay page for `json` (the view data): the data in a JSON element read with JSON.parse,
+/// and a Content-Security-Policy that runs only the page's own script and style (by hash) and
+/// allows no network at all.
+pub fn page(json: &str) -> String {
+    let script = element_text(TEMPLATE, "<script>", "</script>");
+    let style = element_text(TEMPLATE, "<style>", "</style>");
+    let csp = format!(
+        "default-src 'none'; script-src {}; style-src {}; base-uri 'none'; form-action 'none'",
+        csp_hash(script),
+        csp_hash(style)
+    );
+    TEMPLATE
+        .replacen("/*CSP*/", &csp, 1)
+        .replacen("/*DATA*/", &json_for_html(json), 1)
+}
 /// Frames per second of the replay.
 const FPS: f64 = 50.0;
 
@@ -266,7 +317,7 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
         plot,
     })
     .expect("view data serialises");
-    let html = TEMPLATE.replace("/*DATA*/null", &json);
+    let html = page(&json);
     let out = out.unwrap_or_else(|| {
         if path.is_dir() {
             path.join("view.html")

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::run::files::csv_bytes;
 use crate::run::{RunError, load_best, load_run_task, replay_params, write_atomic};
 use crate::task::problem::Problem;
 
@@ -96,25 +97,17 @@ pub fn export(
     });
     let text = match format {
         Format::Csv => {
-            let mut s = String::from("time");
-            for n in &best.joint_names {
-                s += &format!(",q_ref_{n}");
-            }
-            for n in &best.joint_names {
-                s += &format!(",tau_ref_{n}");
-            }
-            s.push('\n');
-            for k in 0..r.time.len() {
-                s += &format!("{:.6}", r.time[k]);
-                for v in &r.position[k] {
-                    s += &format!(",{v:.6}");
-                }
-                for v in &r.torque[k] {
-                    s += &format!(",{v:.4}");
-                }
-                s.push('\n');
-            }
-            s
+            // RFC 4180 quoting: joint names may hold commas, quotes or spaces.
+            let mut header = vec!["time".to_string()];
+            header.extend(best.joint_names.iter().map(|n| format!("q_ref_{n}")));
+            header.extend(best.joint_names.iter().map(|n| format!("tau_ref_{n}")));
+            let rows = (0..r.time.len()).map(|k| {
+                let mut row = vec![format!("{:.6}", r.time[k])];
+                row.extend(r.position[k].iter().map(|v| format!("{v:.6}")));
+                row.extend(r.torque[k].iter().map(|v| format!("{v:.4}")));
+                row
+            });
+            csv_bytes(std::iter::once(header).chain(rows))
         }
         Format::Json => serde_json::to_string_pretty(&JsonExport {
             task: &best.task,
@@ -127,8 +120,9 @@ pub fn export(
             position: r.position,
             torque: r.torque,
         })
-        .unwrap(),
+        .unwrap()
+        .into_bytes(),
     };
-    write_atomic(&path, text.as_bytes())?;
+    write_atomic(&path, &text)?;
     Ok(path)
 }

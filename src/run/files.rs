@@ -129,26 +129,51 @@ pub struct GenerationRow {
     pub population: usize,
 }
 
-const GENERATIONS_HEADER: &str = "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds,non_finite,success,restart,population";
+const GENERATIONS_HEADER: [&str; 12] = [
+    "generation",
+    "rollouts",
+    "best",
+    "median",
+    "best_so_far",
+    "sigma",
+    "axis_ratio",
+    "wall_seconds",
+    "non_finite",
+    "success",
+    "restart",
+    "population",
+];
 
 impl GenerationRow {
-    fn csv(&self) -> String {
-        format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6e},{:.4},{:.3},{},{},{},{}",
-            self.generation,
-            self.rollouts,
-            self.best,
-            self.median,
-            self.best_so_far,
-            self.sigma,
-            self.axis_ratio,
-            self.wall_seconds,
-            self.non_finite,
-            self.success as u8,
-            self.restart,
-            self.population
-        )
+    fn csv_fields(&self) -> Vec<String> {
+        vec![
+            self.generation.to_string(),
+            self.rollouts.to_string(),
+            format!("{:.6}", self.best),
+            format!("{:.6}", self.median),
+            format!("{:.6}", self.best_so_far),
+            format!("{:.6e}", self.sigma),
+            format!("{:.4}", self.axis_ratio),
+            format!("{:.3}", self.wall_seconds),
+            self.non_finite.to_string(),
+            (self.success as u8).to_string(),
+            self.restart.to_string(),
+            self.population.to_string(),
+        ]
     }
+}
+
+/// Records as CSV text (RFC 4180 quoting, through the csv crate).
+pub fn csv_bytes<R, F>(records: impl IntoIterator<Item = R>) -> Vec<u8>
+where
+    R: IntoIterator<Item = F>,
+    F: AsRef<[u8]>,
+{
+    let mut w = csv::Writer::from_writer(vec![]);
+    for r in records {
+        w.write_record(r).expect("CSV into memory cannot fail");
+    }
+    w.into_inner().expect("CSV into memory cannot fail")
 }
 
 /// The candidate a run keeps.
@@ -209,14 +234,9 @@ pub struct BestFile {
 }
 
 pub(crate) fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError> {
-    let mut csv = String::with_capacity(c.rows.len() * 80 + 100);
-    csv.push_str(GENERATIONS_HEADER);
-    csv.push('\n');
-    for r in &c.rows {
-        csv.push_str(&r.csv());
-        csv.push('\n');
-    }
-    write_atomic(&dir.join("generations.csv"), csv.as_bytes())?;
+    let header = GENERATIONS_HEADER.map(String::from).to_vec();
+    let csv = csv_bytes(std::iter::once(header).chain(c.rows.iter().map(|r| r.csv_fields())));
+    write_atomic(&dir.join("generations.csv"), &csv)?;
     write_atomic(
         &dir.join("checkpoint.json"),
         serde_json::to_string(c).unwrap().as_bytes(),
