@@ -14,4 +14,5 @@ mod model_file;
 mod optimize;
 mod pinocchio;
 mod safe_files;
+mod task_sim;
 mod urdf_errors;

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::{ContactParams, JointStopParams, SimConfig};
 use crate::model::Model;
 use crate::policy::MapKind;
 use crate::urdf::load_from_file;
@@ -240,6 +241,73 @@ fn default_stall() -> usize {
     2000
 }
 
+/// Simulation settings of a task (`[sim]`): what optimize, replay, export and the success checks
+/// simulate with. Every field left out takes the engine's default (`SimConfig::default`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSpec {
+    /// Control step, s (the policy and PD targets change once per step).
+    pub dt: f64,
+    /// Physics substeps per control step.
+    pub substeps: usize,
+    /// Contact normal stiffness, N/m.
+    pub contact_stiffness: f64,
+    /// Contact normal damping, N s/m.
+    pub contact_damping: f64,
+    /// Stiction spring stiffness, N/m.
+    pub tangential_stiffness: f64,
+    /// Stiction spring damping, N s/m.
+    pub tangential_damping: f64,
+    /// Coulomb friction coefficient.
+    pub friction: f64,
+    /// Joint-limit stop stiffness, N m/rad.
+    pub joint_stop_stiffness: f64,
+    /// Joint-limit stop damping, N m s/rad.
+    pub joint_stop_damping: f64,
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        let d = SimConfig::<f64>::default();
+        Self {
+            dt: d.dt,
+            substeps: d.substeps,
+            contact_stiffness: d.contact.stiffness,
+            contact_damping: d.contact.damping,
+            tangential_stiffness: d.contact.tangential_stiffness,
+            tangential_damping: d.contact.tangential_damping,
+            friction: d.contact.friction,
+            joint_stop_stiffness: d.joint_stop.stiffness,
+            joint_stop_damping: d.joint_stop.damping,
+        }
+    }
+}
+
+/// The most physics substeps a control step may take (more is a typo, not a setting).
+pub const MAX_SUBSTEPS: usize = 1000;
+
+impl SimSpec {
+    /// The settings on flat ground (the task adds its boxes).
+    pub fn config(&self) -> SimConfig<f64> {
+        SimConfig {
+            dt: self.dt,
+            substeps: self.substeps,
+            contact: ContactParams {
+                stiffness: self.contact_stiffness,
+                damping: self.contact_damping,
+                friction: self.friction,
+                tangential_stiffness: self.tangential_stiffness,
+                tangential_damping: self.tangential_damping,
+            },
+            joint_stop: JointStopParams {
+                stiffness: self.joint_stop_stiffness,
+                damping: self.joint_stop_damping,
+            },
+            ..SimConfig::default()
+        }
+    }
+}
+
 /// A task file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -248,6 +316,9 @@ pub struct Task {
     pub description: String,
     /// `"hyq2max"` (embedded) or a URDF path (relative to the task file).
     pub model: String,
+    /// Simulation settings (`[sim]`; defaults where left out).
+    #[serde(default)]
+    pub sim: SimSpec,
     pub scenario: ScenarioSpec,
     pub policy: PolicySpec,
     pub goal: GoalSpec,
@@ -348,6 +419,27 @@ impl Task {
         };
         if self.policy.kernels < 1 {
             return Err(self.invalid("policy.kernels must be at least 1"));
+        }
+        let sim = &self.sim;
+        positive("sim.dt", sim.dt)?;
+        if !(1..=MAX_SUBSTEPS).contains(&sim.substeps) {
+            return Err(self.invalid(format!(
+                "sim.substeps must be between 1 and {MAX_SUBSTEPS}, got {}",
+                sim.substeps
+            )));
+        }
+        positive("sim.contact_stiffness", sim.contact_stiffness)?;
+        non_negative("sim.contact_damping", sim.contact_damping)?;
+        non_negative("sim.tangential_stiffness", sim.tangential_stiffness)?;
+        non_negative("sim.tangential_damping", sim.tangential_damping)?;
+        non_negative("sim.friction", sim.friction)?;
+        non_negative("sim.joint_stop_stiffness", sim.joint_stop_stiffness)?;
+        non_negative("sim.joint_stop_damping", sim.joint_stop_damping)?;
+        if sim.dt > self.policy.horizon {
+            return Err(self.invalid(format!(
+                "sim.dt ({} s) is longer than policy.horizon ({} s)",
+                sim.dt, self.policy.horizon
+            )));
         }
         positive("policy.sigma", self.policy.sigma)?;
         positive("policy.horizon", self.policy.horizon)?;

@@ -38,7 +38,7 @@ impl Problem {
     pub fn new(task: &Task) -> Result<Self, TaskError> {
         let model: Model<f32> = task.load_model()?.cast();
         let cfg = SimConfig::<f32> {
-            terrain: Terrain {
+            terrain: Terrain::<f32> {
                 ground: true,
                 boxes: task
                     .scenario
@@ -54,7 +54,7 @@ impl Problem {
                     })
                     .collect(),
             },
-            ..SimConfig::default()
+            ..task.sim.config().cast()
         };
         // Initial pose: nominal, with the task's joint angles on top.
         let mut pose = nominal_pose(&model);

@@ -1,0 +1,134 @@
+//! `[sim]` in a task file: the simulation settings optimize, replay and the success checks use.
+
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::{SimSpec, Task};
+
+use crate::common::{hyq, stdout_of, tmpdir};
+
+fn failure_of(cmd: &mut assert_cmd::Command) -> (i32, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn sim_defaults_are_the_engine_defaults_and_a_task_without_sim_is_unchanged() {
+    let rear = Task::load("rear").unwrap();
+    assert_eq!(rear.sim, SimSpec::default());
+    let p = Problem::new(&rear).unwrap();
+    let d = hyq_gpu::SimConfig::<f32>::default();
+    assert_eq!(p.system.cfg.dt, d.dt);
+    assert_eq!(p.system.cfg.substeps, d.substeps);
+    assert_eq!(p.system.cfg.contact, d.contact);
+    assert_eq!(p.system.cfg.joint_stop, d.joint_stop);
+}
+
+#[test]
+fn sim_settings_reach_the_rollouts_and_the_stored_task() {
+    let mut task = Task::load("rear").unwrap();
+    task.sim.friction = 0.3;
+    task.sim.substeps = 2;
+    task.sim.contact_stiffness = 2e5;
+    let p = Problem::new(&task).unwrap();
+    assert_eq!(p.system.cfg.substeps, 2);
+    assert_eq!(p.system.cfg.contact.friction, 0.3f32);
+    assert_eq!(p.system.cfg.contact.stiffness, 2e5f32);
+    // Another world gives another rollout from the same parameters.
+    let nominal = Problem::new(&Task::load("rear").unwrap()).unwrap();
+    let params = vec![nominal.spread_candidates(1, 0.2).remove(0)];
+    let mut cpu = CpuBackend::new(1).unwrap();
+    let a = cpu.evaluate(&nominal, &params).unwrap();
+    let b = cpu.evaluate(&p, &params).unwrap();
+    assert_ne!(a[0].cost, b[0].cost);
+    // The run directory stores the settings; replay simulates with them and gets the kept cost.
+    let d = tmpdir("task-sim");
+    let file = d.join("task.toml");
+    std::fs::write(&file, task.to_toml()).unwrap();
+    let run = d.join("run");
+    stdout_of(
+        hyq()
+            .args([
+                "optimize",
+                "--pop",
+                "4",
+                "--max-evals",
+                "8",
+                "--no-progress-bar",
+            ])
+            .args(["--backend", "cpu", "--task"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&run),
+    );
+    let stored = std::fs::read_to_string(run.join("task.toml")).unwrap();
+    assert!(
+        stored.contains("[sim]") && stored.contains("substeps = 2"),
+        "{stored}"
+    );
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("best.json")).unwrap()).unwrap();
+    let out = stdout_of(
+        hyq()
+            .arg("replay")
+            .arg(&run)
+            .args(["--backend", "cpu", "--balance", "0"]),
+    );
+    let kept = best["cost"].as_f64().unwrap();
+    assert!(out.contains(&format!("cost {kept:.4}")), "{out}");
+    let replayed = Problem::new(&hyq_gpu::run::load_run_task(&run).unwrap()).unwrap();
+    let params: Vec<f64> = best["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let again = cpu.evaluate(&replayed, &[params]).unwrap();
+    assert_eq!(again[0].cost, kept);
+}
+
+#[test]
+fn bad_sim_settings_are_refused_naming_the_field() {
+    let d = tmpdir("task-sim-bad");
+    let rear = Task::load("rear").unwrap().to_toml();
+    for (sim, field) in [
+        ("dt = 0.0", "sim.dt"),
+        ("substeps = 0", "sim.substeps"),
+        ("substeps = 100000", "sim.substeps"),
+        ("friction = -0.1", "sim.friction"),
+        ("contact_stiffness = nan", "sim.contact_stiffness"),
+        ("dt = 10.0", "sim.dt"),
+        ("frction = 0.5", "frction"),
+    ] {
+        let text = if rear.contains("[sim]") {
+            rear.replacen("[sim]", &format!("[sim]\n{sim}"), 1)
+        } else {
+            format!("{rear}\n[sim]\n{sim}\n")
+        };
+        // A field given twice is a TOML error too: keep only the line under test.
+        let file = d.join("bad.toml");
+        std::fs::write(&file, dedupe_sim(&text, sim)).unwrap();
+        let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&file));
+        assert_eq!(code, 2, "{sim}: {err}");
+        assert!(err.contains(field), "{sim}: {err}");
+    }
+}
+
+/// The task text with every `[sim]` key that `line` sets removed except `line` itself.
+fn dedupe_sim(text: &str, line: &str) -> String {
+    let key = line.split('=').next().unwrap().trim();
+    let mut in_sim = false;
+    let mut out = vec![];
+    for l in text.lines() {
+        if l.starts_with('[') {
+            in_sim = l.trim() == "[sim]";
+        }
+        if in_sim && l.trim() != line && l.split('=').next().unwrap().trim() == key {
+            continue;
+        }
+        out.push(l);
+    }
+    out.join("\n")
+}
