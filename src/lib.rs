@@ -7,6 +7,7 @@ pub mod cmaes;
 pub mod dynamics;
 pub mod error;
 pub mod gpu;
+pub mod lossless;
 pub mod model;
 pub mod policy;
 pub mod report;

@@ -202,6 +202,23 @@ fn no_import_cycle_between_modules() {
 }
 
 #[test]
+fn library_modules_import_through_crate_paths_only() {
+    // The cycle check reads `crate::` paths: `super::` (other than a test module's `use
+    // super::*`) would hide an arrow from it.
+    let mut files = vec![];
+    rust_files(&src_dir(), &mut files);
+    for f in files
+        .iter()
+        .filter(|f| !f.starts_with(src_dir().join("bin")))
+    {
+        let code = code_of(&std::fs::read_to_string(f).unwrap());
+        for line in code.lines().filter(|l| l.contains("super::")) {
+            assert_eq!(line.trim(), "use super::*;", "{}: {line}", f.display());
+        }
+    }
+}
+
+#[test]
 fn the_cycle_check_finds_a_cycle() {
     let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     g.entry("a".into()).or_default().insert("b".into());

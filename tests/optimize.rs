@@ -260,3 +260,138 @@ fn a_start_map_searches_mirrored_policies_first_then_every_joint() {
     assert_eq!(out.checkpoint.cma.mean.len(), 192);
     assert_eq!(out.checkpoint.chosen.unwrap().params.len(), 192);
 }
+
+/// A backend that fails its first `fails` evaluations (a kill or a lost device mid-generation),
+/// then evaluates on the CPU.
+struct FailingBackend {
+    fails: usize,
+    cpu: CpuBackend,
+}
+
+impl Backend for FailingBackend {
+    fn name(&self) -> String {
+        self.cpu.name()
+    }
+    fn evaluate_with_states(
+        &mut self,
+        problem: &Problem,
+        candidates: &[Vec<f64>],
+    ) -> Result<
+        Vec<(hyq_gpu::task::rollout::RolloutSummary, hyq_gpu::State<f32>)>,
+        hyq_gpu::backend::BackendError,
+    > {
+        if self.fails > 0 {
+            self.fails -= 1;
+            return Err(hyq_gpu::backend::BackendError::Threads {
+                threads: 0,
+                message: "killed".into(),
+            });
+        }
+        self.cpu.evaluate_with_states(problem, candidates)
+    }
+}
+
+/// Regression: a run stopped during its first generation could never be resumed: the first
+/// checkpoint stores `best_cost = inf`, JSON wrote it as `null`, and resume failed with
+/// "invalid type: null, expected f64".
+#[test]
+fn a_run_stopped_in_its_first_generation_resumes_to_the_uninterrupted_result() {
+    let task = small_task("rear", 6, 30);
+    let opts = |out| OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: 4,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    };
+    let mut cpu = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(&opts(tmp("first-straight")), &mut cpu, &mut |_, _| true).unwrap();
+    let dir = tmp("first-killed");
+    let mut failing = FailingBackend {
+        fails: 1,
+        cpu: CpuBackend::new(2).unwrap(),
+    };
+    assert!(run::optimize(&opts(dir.clone()), &mut failing, &mut |_, _| true).is_err());
+    let text = std::fs::read_to_string(dir.join("checkpoint.json")).unwrap();
+    assert!(
+        text.contains("\"best_cost\":\"inf\""),
+        "{}",
+        &text[..text.len().min(400)]
+    );
+    let done = run::resume(&dir, &mut cpu, &mut |_, _| true).unwrap();
+    assert_eq!(done.checkpoint.cma, straight.checkpoint.cma);
+    assert_eq!(
+        run::load_best(&dir).unwrap().params,
+        run::load_best(&straight.dir).unwrap().params
+    );
+}
+
+/// Regression: a non-finite cost anywhere in a checkpoint or best.json (a median of blown-up
+/// rollouts, a kept candidate that went non-finite) made the file unreadable; they round-trip.
+#[test]
+fn non_finite_numbers_round_trip_through_checkpoints_and_best_json() {
+    let task = small_task("rear", 4, 8);
+    let problem = Problem::new(&task).unwrap();
+    let mut violent = problem.initial_params();
+    for (i, p) in violent.iter_mut().enumerate() {
+        *p += if i % 2 == 0 { 3.0 } else { -3.0 };
+    }
+    let mut unstable = problem.clone();
+    unstable.system.cfg.dt = 0.02;
+    let summary = CpuBackend::new(1)
+        .unwrap()
+        .evaluate(&unstable, &[violent])
+        .unwrap()[0]
+        .clone();
+    assert!(summary.non_finite && summary.cost.is_infinite());
+    #[derive(serde::Serialize, serde::Deserialize)]
+    struct Holder {
+        summary: hyq_gpu::task::rollout::RolloutSummary,
+    }
+    let text = serde_json::to_string(&Holder {
+        summary: summary.clone(),
+    })
+    .unwrap();
+    assert!(!text.contains("null"), "{text}");
+    let back: Holder = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.summary.cost, f64::INFINITY);
+    for (a, b) in [
+        (back.summary.final_position, summary.final_position),
+        (back.summary.final_rpy, summary.final_rpy),
+    ] {
+        for k in 0..3 {
+            assert_eq!(a[k].to_bits(), b[k].to_bits());
+        }
+    }
+}
+
+/// Regression: a kill after the final checkpoint but before best.json was permanent (resume said
+/// the run had finished, replay that best.json was missing); resume now writes the results.
+#[test]
+fn a_finished_run_without_its_results_gets_them_on_resume() {
+    let task = small_task("rear", 6, 24);
+    let opts = OptimizeOptions {
+        task,
+        out: tmp("finished-no-best"),
+        seed: 2,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    };
+    let mut cpu = CpuBackend::new(2).unwrap();
+    let done = run::optimize(&opts, &mut cpu, &mut |_, _| true).unwrap();
+    assert!(done.checkpoint.stop_reason.is_some());
+    let best = std::fs::read(done.dir.join("best.json")).unwrap();
+    let traj = std::fs::read(done.dir.join("best_trajectory.csv")).unwrap();
+    std::fs::remove_file(done.dir.join("best.json")).unwrap();
+    std::fs::remove_file(done.dir.join("best_trajectory.csv")).unwrap();
+    run::resume(&done.dir, &mut cpu, &mut |_, _| true).unwrap();
+    assert_eq!(std::fs::read(done.dir.join("best.json")).unwrap(), best);
+    assert_eq!(
+        std::fs::read(done.dir.join("best_trajectory.csv")).unwrap(),
+        traj
+    );
+    // With its results in place, a finished run is still not run again.
+    assert!(run::resume(&done.dir, &mut cpu, &mut |_, _| true).is_err());
+}

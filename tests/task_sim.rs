@@ -132,3 +132,36 @@ fn dedupe_sim(text: &str, line: &str) -> String {
     }
     out.join("\n")
 }
+
+/// Regression: `success.balance_seconds = inf` (TOML takes it) was never checked, and `replay`
+/// then held the balancing controller for usize::MAX steps; NaN silently skipped the hold.
+#[test]
+fn non_finite_success_thresholds_are_refused_naming_the_field() {
+    let d = tmpdir("task-success-bad");
+    for (set, field) in [
+        (
+            (|t: &mut Task| t.success.balance_seconds = Some(f64::INFINITY)) as fn(&mut Task),
+            "success.balance_seconds",
+        ),
+        (
+            |t: &mut Task| t.success.balance_tilt_deg = Some(f64::NAN),
+            "success.balance_tilt_deg",
+        ),
+        (
+            |t: &mut Task| t.success.height_tolerance = Some(-1.0),
+            "success.height_tolerance",
+        ),
+        (
+            |t: &mut Task| t.search.target_cost = Some(f64::NAN),
+            "search.target_cost",
+        ),
+    ] {
+        let mut task = Task::load("recover").unwrap();
+        set(&mut task);
+        let file = d.join("bad.toml");
+        std::fs::write(&file, task.to_toml()).unwrap();
+        let (code, err) = failure_of(hyq().args(["optimize", "--task"]).arg(&file));
+        assert_eq!(code, 2, "{field}: {err}");
+        assert!(err.contains(field), "{field}: {err}");
+    }
+}

@@ -57,6 +57,7 @@ impl Default for StopCriteria {
 }
 
 /// Everything needed to continue a run exactly (serialisable for checkpoints).
+#[serde_with::serde_as]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CmaState {
     pub seed: u64,
@@ -74,9 +75,11 @@ pub struct CmaState {
     pub path_c: Vec<f64>,
     pub path_sigma: Vec<f64>,
     /// Best cost of each generation so far.
+    #[serde_as(as = "Vec<crate::lossless::Lossless>")]
     pub best_history: Vec<f64>,
     /// Best candidate and cost seen so far.
     pub best_x: Vec<f64>,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub best_cost: f64,
 }
 

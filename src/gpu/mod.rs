@@ -43,7 +43,8 @@ pub(crate) struct Prepared {
     basis: Vec<f32>,
     rollout: wgpu::ComputePipeline,
     probe: wgpu::ComputePipeline,
-    spatial_probe: wgpu::ComputePipeline,
+    /// The module, for pipelines made on demand (`probe_spatial`, a test entry point).
+    module: wgpu::ShaderModule,
     model_buf: wgpu::Buffer,
     basis_buf: wgpu::Buffer,
     population: Option<PopulationBuffers>,
@@ -124,7 +125,6 @@ impl GpuBackend {
         };
         let rollout = pipeline(shaders::ROLLOUT_ENTRY);
         let probe = pipeline(shaders::PROBE_ENTRY);
-        let spatial_probe = pipeline(shaders::SPATIAL_PROBE_ENTRY);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader {
                 adapter: self.ctx.info.name.clone(),
@@ -159,7 +159,7 @@ impl GpuBackend {
             basis: system.basis.clone(),
             rollout,
             probe,
-            spatial_probe,
+            module,
             model_buf,
             basis_buf,
             population: None,

@@ -3,7 +3,7 @@
 
 use crate::dynamics::{Anchor, State};
 use crate::gpu::layout::{GpuAnchor, sim_params};
-use crate::gpu::shaders::{SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
+use crate::gpu::shaders::{self, SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use crate::gpu::{GpuBackend, GpuError};
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
 use crate::task::system::System;
@@ -143,8 +143,20 @@ impl GpuBackend {
             mapped_at_creation: false,
         });
         let p = self.prepared.as_ref().expect("prepared");
-        let group = self.bind_group(&p.spatial_probe, &[(10, &input), (11, &output)]);
-        self.dispatch(&p.spatial_probe, &group, n);
+        // Made here, not in `prepare`: a test entry point never holds up a real run.
+        let pipeline = self
+            .ctx
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(shaders::SPATIAL_PROBE_ENTRY),
+                layout: None,
+                module: &p.module,
+                entry_point: Some(shaders::SPATIAL_PROBE_ENTRY),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        let group = self.bind_group(&pipeline, &[(10, &input), (11, &output)]);
+        self.dispatch(&pipeline, &group, n);
         self.read_buffer(&output, out_bytes)
     }
 }

@@ -52,15 +52,26 @@ impl Table {
         if names.is_empty() || names.iter().all(|n| n.is_empty()) {
             return Err(bad("it is empty".into()));
         }
-        let index = names
+        // Names as written; a hand-written header with spaces after its commas (`time, base_x`)
+        // is also found by the trimmed names where they do not clash with another column.
+        let mut index: HashMap<String, usize> = names
             .iter()
             .enumerate()
             .map(|(i, n)| (n.clone(), i))
             .collect();
+        for (i, n) in names.iter().enumerate() {
+            index.entry(n.trim().to_string()).or_insert(i);
+        }
         let mut rows = vec![];
-        for record in reader.records() {
-            let record = record.map_err(|e| bad(e.to_string()))?;
-            let line = record.position().map_or(0, |p| p.line());
+        let mut record = csv::StringRecord::new();
+        loop {
+            match reader.read_record(&mut record) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(e) => return Err(bad(e.to_string())),
+            }
+            // The reader stands after the record's line (records hold no newline here).
+            let line = reader.position().line().saturating_sub(1).max(2);
             if record.iter().all(|v| v.trim().is_empty()) {
                 continue;
             }

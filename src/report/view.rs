@@ -54,14 +54,16 @@ fn csp_hash(text: &str) -> String {
 /// and a Content-Security-Policy that runs only the page's own script and style (by hash) and
 /// allows no network at all.
 pub fn page(json: &str) -> String {
-    let script = element_text(TEMPLATE, "<script>", "</script>");
-    let style = element_text(TEMPLATE, "<style>", "</style>");
+    // Browsers hash the text with LF line ends; a CRLF checkout of the template must not differ.
+    let template = TEMPLATE.replace("\r\n", "\n");
+    let script = element_text(&template, "<script>", "</script>");
+    let style = element_text(&template, "<style>", "</style>");
     let csp = format!(
         "default-src 'none'; script-src {}; style-src {}; base-uri 'none'; form-action 'none'",
         csp_hash(script),
         csp_hash(style)
     );
-    TEMPLATE
+    template
         .replacen("/*CSP*/", &csp, 1)
         .replacen("/*DATA*/", &json_for_html(json), 1)
 }

@@ -112,15 +112,22 @@ pub struct RunMeta {
 }
 
 /// One line of `generations.csv`.
+#[serde_with::serde_as]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GenerationRow {
     pub generation: usize,
     pub rollouts: usize,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub best: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub median: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub best_so_far: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub sigma: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub axis_ratio: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub wall_seconds: f64,
     pub non_finite: usize,
     pub success: bool,
@@ -177,9 +184,11 @@ where
 }
 
 /// The candidate a run keeps.
+#[serde_with::serde_as]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Chosen {
     pub params: Vec<f64>,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub cost: f64,
     pub rollouts: usize,
     pub generation: usize,
@@ -188,6 +197,7 @@ pub struct Chosen {
 }
 
 /// Everything to continue a run exactly.
+#[serde_with::serde_as]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoint {
     pub cma: CmaState,
@@ -197,8 +207,10 @@ pub struct Checkpoint {
     pub chosen: Option<Chosen>,
     /// Rollouts when the goal was first reached.
     pub first_success_rollouts: Option<usize>,
+    #[serde_as(as = "Option<crate::lossless::Lossless>")]
     pub first_success_seconds: Option<f64>,
     /// Wall time spent so far, s.
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub wall_seconds: f64,
     /// Set when the run has ended.
     pub stop_reason: Option<String>,
@@ -210,9 +222,11 @@ pub struct Checkpoint {
 }
 
 /// What `best.json` holds.
+#[serde_with::serde_as]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BestFile {
     pub task: String,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub cost: f64,
     pub success: bool,
     pub rollouts: usize,

@@ -134,7 +134,21 @@ pub fn resume(
     let meta: RunMeta = read_json(dir, "run.json")?;
     let checkpoint = load_checkpoint(dir)?;
     if let Some(reason) = &checkpoint.stop_reason {
-        return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));
+        // The results derive from the checkpoint: a run killed (or out of disk) after its final
+        // checkpoint but before them is completed here instead of being refused.
+        let complete = ["best.json", "best_trajectory.csv"]
+            .iter()
+            .all(|f| dir.join(f).is_file());
+        if complete || checkpoint.chosen.is_none() {
+            return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));
+        }
+        let problem = Problem::new(&task)?;
+        let report = write_best(dir, &problem, &checkpoint, backend)?;
+        return Ok(RunOutcome {
+            dir: dir.to_path_buf(),
+            checkpoint,
+            report,
+        });
     }
     let problem = Problem::new(&task)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)

@@ -10,22 +10,38 @@ use crate::task::problem::Problem;
 use crate::task::system::System;
 
 /// Each cost term's contribution (already weighted).
+#[serde_with::serde_as]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CostTerms {
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub effort: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub torque_excess: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub limit_violation: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub roll: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub pitch: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub yaw: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub height_below: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub height: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub linear_velocity: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub angular_velocity: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub feet_height: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub feet_off_ground: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub other_contacts: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub trunk_contact: f64,
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub settle: f64,
 }
 
@@ -50,23 +66,32 @@ impl CostTerms {
 }
 
 /// What a rollout reports besides its cost.
+#[serde_with::serde_as]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RolloutSummary {
     /// Total cost (infinite if the rollout went non-finite).
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub cost: f64,
     pub terms: CostTerms,
     /// Trunk position at T, m.
+    #[serde_as(as = "[crate::lossless::Lossless; 3]")]
     pub final_position: [f64; 3],
     /// Trunk roll, pitch, yaw at T, rad.
+    #[serde_as(as = "[crate::lossless::Lossless; 3]")]
     pub final_rpy: [f64; 3],
     /// Trunk linear and angular velocity at T, world frame.
+    #[serde_as(as = "[crate::lossless::Lossless; 3]")]
     pub final_linear_velocity: [f64; 3],
+    #[serde_as(as = "[crate::lossless::Lossless; 3]")]
     pub final_angular_velocity: [f64; 3],
     /// Largest |demanded torque| / limit over the rollout.
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub peak_torque_ratio: f64,
     /// Seconds beyond a joint limit, summed over joints.
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub limit_violation_seconds: f64,
     /// Seconds with the trunk touching.
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub trunk_contact_seconds: f64,
     /// Whether each collision sphere touches at T.
     pub touching: Vec<bool>,

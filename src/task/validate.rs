@@ -1,0 +1,153 @@
+//! The checks on a task's values that TOML's types cannot make: finite, positive, in range.
+
+use crate::task::{Height, MAX_SUBSTEPS, Pose, Task, TaskError};
+
+impl Task {
+    /// Checks values that TOML's types cannot: finite, positive where needed.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        let finite = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a finite number, got {v}")))
+            }
+        };
+        let positive = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a positive number, got {v}")))
+            }
+        };
+        let non_negative = |what: &str, v: f64| -> Result<(), TaskError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(format!("{what} must be a number >= 0, got {v}")))
+            }
+        };
+        if self.policy.kernels < 1 {
+            return Err(self.invalid("policy.kernels must be at least 1"));
+        }
+        let sim = &self.sim;
+        positive("sim.dt", sim.dt)?;
+        if !(1..=MAX_SUBSTEPS).contains(&sim.substeps) {
+            return Err(self.invalid(format!(
+                "sim.substeps must be between 1 and {MAX_SUBSTEPS}, got {}",
+                sim.substeps
+            )));
+        }
+        positive("sim.contact_stiffness", sim.contact_stiffness)?;
+        non_negative("sim.contact_damping", sim.contact_damping)?;
+        non_negative("sim.tangential_stiffness", sim.tangential_stiffness)?;
+        non_negative("sim.tangential_damping", sim.tangential_damping)?;
+        non_negative("sim.friction", sim.friction)?;
+        non_negative("sim.joint_stop_stiffness", sim.joint_stop_stiffness)?;
+        non_negative("sim.joint_stop_damping", sim.joint_stop_damping)?;
+        if sim.dt > self.policy.horizon {
+            return Err(self.invalid(format!(
+                "sim.dt ({} s) is longer than policy.horizon ({} s)",
+                sim.dt, self.policy.horizon
+            )));
+        }
+        positive("policy.sigma", self.policy.sigma)?;
+        positive("policy.horizon", self.policy.horizon)?;
+        non_negative("policy.kp", self.policy.kp)?;
+        non_negative("policy.kd", self.policy.kd)?;
+        non_negative("balance.kp", self.balance.kp)?;
+        non_negative("balance.kd", self.balance.kd)?;
+        positive("search.sigma0", self.search.sigma0)?;
+        if let Some(t) = self.search.target_cost {
+            finite("search.target_cost", t)?;
+        }
+        let sc = &self.success;
+        for (what, v) in [
+            ("success.roll_tolerance_deg", sc.roll_tolerance_deg),
+            ("success.pitch_tolerance_deg", sc.pitch_tolerance_deg),
+            ("success.height_tolerance", sc.height_tolerance),
+            ("success.max_linear_velocity", sc.max_linear_velocity),
+            ("success.max_angular_velocity", sc.max_angular_velocity),
+            ("success.balance_seconds", sc.balance_seconds),
+            ("success.balance_tilt_deg", sc.balance_tilt_deg),
+        ] {
+            if let Some(v) = v {
+                non_negative(what, v)?;
+            }
+        }
+        if let Some(h) = sc.height_min {
+            finite("success.height_min", h)?;
+        }
+        if self.search.population < 2 {
+            return Err(self.invalid("search.population must be at least 2"));
+        }
+        if self.search.max_evals < 1 {
+            return Err(self.invalid("search.max_evals must be at least 1"));
+        }
+        for (i, p) in self.scenario.phases.iter().enumerate() {
+            non_negative(&format!("scenario.phases[{i}].duration"), p.duration)?;
+            non_negative(&format!("scenario.phases[{i}].kp"), p.kp)?;
+            non_negative(&format!("scenario.phases[{i}].kd"), p.kd)?;
+        }
+        for (i, b) in self.scenario.boxes.iter().enumerate() {
+            for k in 0..3 {
+                finite(&format!("scenario.boxes[{i}].center"), b.center[k])?;
+                positive(&format!("scenario.boxes[{i}].size"), b.size[k])?;
+            }
+        }
+        for v in self.scenario.rpy_deg {
+            finite("scenario.rpy_deg", v)?;
+        }
+        match &self.scenario.height {
+            Height::Metres(h) => finite("scenario.height", *h)?,
+            Height::Keyword(k) if k == "stand" => {}
+            Height::Keyword(k) => {
+                return Err(self.invalid(format!(
+                    "scenario.height must be \"stand\" or a number of metres, got \"{k}\""
+                )));
+            }
+        }
+        match &self.scenario.pose {
+            Pose::Keyword(k) if k == "nominal" => {}
+            Pose::Keyword(k) => {
+                return Err(self.invalid(format!(
+                    "scenario.pose must be \"nominal\" or a table of joint angles, got \"{k}\""
+                )));
+            }
+            Pose::Joints(j) => {
+                for (name, v) in j {
+                    finite(&format!("scenario.pose.{name}"), *v)?;
+                }
+            }
+        }
+        for (what, v) in [
+            ("goal.roll_deg", self.goal.roll_deg),
+            ("goal.pitch_deg", self.goal.pitch_deg),
+            ("goal.yaw_deg", self.goal.yaw_deg),
+            ("goal.height", self.goal.height),
+        ] {
+            finite(what, v)?;
+        }
+        let c = &self.cost;
+        for (what, v) in [
+            ("cost.effort", c.effort),
+            ("cost.torque_excess", c.torque_excess),
+            ("cost.limit_violation", c.limit_violation),
+            ("cost.roll", c.roll),
+            ("cost.pitch", c.pitch),
+            ("cost.yaw", c.yaw),
+            ("cost.height_below", c.height_below),
+            ("cost.height", c.height),
+            ("cost.linear_velocity", c.linear_velocity),
+            ("cost.angular_velocity", c.angular_velocity),
+            ("cost.feet_height", c.feet_height),
+            ("cost.feet_off_ground", c.feet_off_ground),
+            ("cost.other_contacts", c.other_contacts),
+            ("cost.trunk_contact", c.trunk_contact),
+            ("cost.settle", c.settle),
+            ("cost.settle_window", c.settle_window),
+        ] {
+            non_negative(what, v)?;
+        }
+        Ok(())
+    }
+}
