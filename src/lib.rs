@@ -4,6 +4,7 @@
 
 pub mod backend;
 pub mod cmaes;
+pub mod durable;
 pub mod dynamics;
 pub mod error;
 pub mod gpu;

@@ -226,13 +226,12 @@ pub fn simulate_with<T: Real>(
 
 impl Trajectory {
     /// Writes the trajectory as CSV: time, base position, roll/pitch/yaw, q, qd, tau per joint,
-    /// total normal contact force, deepest penetration. Written to a temporary file first and
-    /// renamed, so an existing file is never left half-written.
+    /// total normal contact force, deepest penetration. Written atomically and durably
+    /// ([`crate::durable`]), so an existing file is never left half-written.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let tmp = path.with_extension("csv.tmp");
-        {
+        crate::durable::write_with(path, |_, file| {
             // RFC 4180 quoting: joint and link names may hold commas, quotes or spaces.
-            let mut w = csv::Writer::from_path(&tmp)?;
+            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
             let mut header = vec![
                 "time".to_string(),
                 "base_x".into(),
@@ -285,8 +284,7 @@ impl Trajectory {
                 }
                 w.write_record(&row)?;
             }
-            w.flush()?;
-        }
-        std::fs::rename(&tmp, path)
+            w.flush()
+        })
     }
 }

@@ -102,22 +102,26 @@ pub(crate) trait Figure {
 }
 
 fn render(fig: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    let err = |path: &Path, message: String| ReportError::Draw {
+    let err = |path: &Path, e: std::io::Error| ReportError::Draw {
         path: path.to_path_buf(),
-        message,
+        message: e.to_string(),
     };
+    let drawn = |r: Result<(), String>| r.map_err(std::io::Error::other);
+    // Each figure is drawn into a temporary file and renamed: a half-drawn one never stands.
     let png = stem.with_extension("png");
-    {
-        let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|m| err(&png, m))?;
-        root.present().map_err(|e| err(&png, e.to_string()))?;
-    }
+    crate::durable::write_with(&png, |tmp, _| {
+        let root = BitMapBackend::new(tmp, fig.size()).into_drawing_area();
+        drawn(fig.draw(&root))?;
+        drawn(root.present().map_err(|e| e.to_string()))
+    })
+    .map_err(|e| err(&png, e))?;
     let svg = stem.with_extension("svg");
-    {
-        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|m| err(&svg, m))?;
-        root.present().map_err(|e| err(&svg, e.to_string()))?;
-    }
+    crate::durable::write_with(&svg, |tmp, _| {
+        let root = SVGBackend::new(tmp, fig.size()).into_drawing_area();
+        drawn(fig.draw(&root))?;
+        drawn(root.present().map_err(|e| e.to_string()))
+    })
+    .map_err(|e| err(&svg, e))?;
     Ok(vec![png, svg])
 }
 

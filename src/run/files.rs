@@ -31,22 +31,20 @@ pub enum RunError {
     Task(#[from] TaskError),
     #[error(transparent)]
     Backend(#[from] BackendError),
+    #[error(
+        "{dir} is in use by another hyq-gpu process (pid {holder}); wait for it to finish or stop it"
+    )]
+    Locked { dir: PathBuf, holder: String },
     #[error("the run in {0} already finished ({1}); start a new one with --force")]
     Finished(PathBuf, String),
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` atomically and durably ([`crate::durable::write`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    let wrap = |source| RunError::Write {
+    crate::durable::write(path, bytes).map_err(|source| RunError::Write {
         path: path.to_path_buf(),
         source,
-    };
-    std::fs::write(&tmp, bytes).map_err(wrap)?;
-    std::fs::rename(&tmp, path).map_err(wrap)
+    })
 }
 
 pub(crate) fn read_json<T: for<'de> Deserialize<'de>>(

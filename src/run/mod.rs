@@ -12,6 +12,7 @@
 
 pub mod export;
 pub mod files;
+pub mod lock;
 pub mod replay;
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,7 @@ pub use files::{
     BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, load_best, load_checkpoint,
     load_meta, load_run_task, write_atomic,
 };
+pub use lock::RunLock;
 pub use replay::{Replay, replay_params};
 
 use files::{read_json, save_checkpoint};
@@ -41,6 +43,21 @@ pub struct OptimizeOptions {
     pub stop_on_success: bool,
     pub active_cma: bool,
 }
+
+/// The files a run directory may hold (besides `plots/`): what `optimize` writes, and what
+/// `replay`, `export` and `view` add. `--force` removes them all.
+pub const RUN_FILES: [&str; 10] = [
+    "checkpoint.json",
+    "generations.csv",
+    "best.json",
+    "best_trajectory.csv",
+    "run.json",
+    "task.toml",
+    "replay.csv",
+    "references.csv",
+    "references.json",
+    "view.html",
+];
 
 /// What a finished (or interrupted) run reports.
 #[derive(Clone, Debug)]
@@ -61,30 +78,29 @@ pub fn optimize(
     on_generation: &mut OnGeneration,
 ) -> Result<RunOutcome, RunError> {
     let dir = &opts.out;
-    if dir.exists() {
-        let non_empty = std::fs::read_dir(dir)
-            .map(|mut d| d.next().is_some())
+    let non_empty = dir.exists()
+        && std::fs::read_dir(dir)
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .any(|e| e.file_name() != lock::LOCK_FILE)
+            })
             .unwrap_or(true);
-        if non_empty && !opts.force {
-            return Err(RunError::Exists(dir.clone()));
-        }
-        if non_empty {
-            for name in [
-                "checkpoint.json",
-                "generations.csv",
-                "best.json",
-                "best_trajectory.csv",
-                "run.json",
-                "task.toml",
-            ] {
-                let _ = std::fs::remove_file(dir.join(name));
-            }
-        }
+    if non_empty && !opts.force {
+        return Err(RunError::Exists(dir.clone()));
     }
     std::fs::create_dir_all(dir).map_err(|source| RunError::Write {
         path: dir.clone(),
         source,
     })?;
+    // One writer at a time; held until this run returns.
+    let _lock = RunLock::acquire(dir)?;
+    if non_empty {
+        // Every file an earlier run and its commands wrote, so none is left beside the new run.
+        for name in RUN_FILES {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        let _ = std::fs::remove_dir_all(dir.join("plots"));
+    }
     let problem = Problem::new(&opts.task)?;
     let meta = RunMeta {
         seed: opts.seed,
@@ -131,6 +147,7 @@ pub fn resume(
     on_generation: &mut OnGeneration,
 ) -> Result<RunOutcome, RunError> {
     let task = load_run_task(dir)?;
+    let _lock = RunLock::acquire(dir)?;
     let meta: RunMeta = read_json(dir, "run.json")?;
     let checkpoint = load_checkpoint(dir)?;
     if let Some(reason) = &checkpoint.stop_reason {

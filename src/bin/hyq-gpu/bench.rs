@@ -239,7 +239,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             throughput: rows,
             optimize: optimize_rows,
         };
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+        hyq_gpu::durable::write(path, serde_json::to_string_pretty(&report)?.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());
     }

@@ -43,6 +43,7 @@ pub fn classify_run_error(e: RunError) -> anyhow::Error {
         | RunError::NotARun { .. }
         | RunError::Corrupt { .. }
         | RunError::Finished(..)
+        | RunError::Locked { .. }
         | RunError::Task(_) => bad_input(e),
         other => other.into(),
     }

@@ -1,0 +1,147 @@
+//! Run directories that survive: one writer at a time, durable writes that leave no temporary
+//! file, `--force` that leaves nothing of the old run behind.
+
+use std::time::{Duration, Instant};
+
+use crate::common::{hyq, stdout_of, tmpdir};
+
+fn failure_of(cmd: &mut assert_cmd::Command) -> (i32, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+/// Regression: two `optimize --force` on one directory interleaved their files, and `--resume`
+/// was accepted while the first process still ran.
+#[test]
+fn a_second_writer_on_a_run_directory_exits_2_naming_the_holder() {
+    let d = tmpdir("two-writers");
+    let run = d.join("run");
+    let mut first = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+        .args([
+            "optimize",
+            "--task",
+            "rear",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+        ])
+        .args(["--max-evals", "100000", "--no-progress-bar", "--out"])
+        .arg(&run)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = first.id().to_string();
+    // Wait for its first generation.
+    let start = Instant::now();
+    while !std::fs::read_to_string(run.join("generations.csv")).is_ok_and(|t| t.lines().count() > 1)
+    {
+        assert!(start.elapsed() < Duration::from_secs(60), "no generation");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let (code, err) = failure_of(
+        hyq()
+            .args(["optimize", "--force", "--max-evals", "8", "--out"])
+            .arg(&run),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("in use") && err.contains(&pid), "{err}");
+    let (code, err) = failure_of(hyq().args(["optimize", "--resume"]).arg(&run));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(&pid), "{err}");
+    // Its files are its own: the refused writers changed nothing.
+    let meta = std::fs::read_to_string(run.join("run.json")).unwrap();
+    assert!(meta.contains("\"seed\": 1"), "{meta}");
+    // A lock left by a killed process is taken over.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    stdout_of(
+        hyq()
+            .args(["optimize", "--force", "--pop", "4", "--max-evals", "8"])
+            .args(["--seed", "5", "--no-progress-bar", "--out"])
+            .arg(&run),
+    );
+    let meta = std::fs::read_to_string(run.join("run.json")).unwrap();
+    assert!(meta.contains("\"seed\": 5"), "{meta}");
+}
+
+/// Regression: `--force` left the old run's references.csv, replay.csv, view.html and plots/
+/// beside the new files; and temporary files had fixed names and could stay behind.
+#[test]
+fn force_leaves_nothing_of_the_old_run_and_no_temporary_file_stays() {
+    let d = tmpdir("force-clean");
+    let run = d.join("run");
+    let optimize = |seed: &str| {
+        stdout_of(
+            hyq()
+                .args([
+                    "optimize",
+                    "--pop",
+                    "4",
+                    "--max-evals",
+                    "8",
+                    "--no-progress-bar",
+                ])
+                .args(["--seed", seed, "--force", "--out"])
+                .arg(&run),
+        )
+    };
+    optimize("1");
+    stdout_of(hyq().arg("replay").arg(&run).args(["--balance", "0.2"]));
+    stdout_of(hyq().arg("export").arg(&run));
+    stdout_of(hyq().arg("export").arg(&run).args(["--format", "json"]));
+    stdout_of(hyq().arg("view").arg(&run));
+    stdout_of(hyq().arg("plot").arg(&run));
+    for f in [
+        "replay.csv",
+        "references.csv",
+        "references.json",
+        "view.html",
+        "plots",
+    ] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    optimize("2");
+    let mut names: Vec<String> = std::fs::read_dir(&run)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            ".lock",
+            "best.json",
+            "best_trajectory.csv",
+            "checkpoint.json",
+            "generations.csv",
+            "run.json",
+            "task.toml"
+        ],
+        "only the new run's files, and no temporary file"
+    );
+}
+
+/// A write that fails half-way leaves the earlier file as it was and no temporary file.
+#[test]
+fn a_failed_write_keeps_the_old_file_and_leaves_no_temporary_file() {
+    let d = tmpdir("durable");
+    let path = d.join("best.json");
+    hyq_gpu::durable::write(&path, b"good").unwrap();
+    let err = hyq_gpu::durable::write_with(&path, |_, file| {
+        std::io::Write::write_all(file, b"half")?;
+        Err(std::io::Error::other("disk full"))
+    })
+    .unwrap_err();
+    assert_eq!(err.to_string(), "disk full");
+    assert_eq!(std::fs::read(&path).unwrap(), b"good");
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["best.json"]);
+}
