@@ -145,3 +145,66 @@ fn a_failed_write_keeps_the_old_file_and_leaves_no_temporary_file() {
         .collect();
     assert_eq!(names, ["best.json"]);
 }
+
+/// Waits until the run in `dir` has logged more than `rows` generations.
+fn wait_for_generations(dir: &std::path::Path, rows: usize) {
+    let start = Instant::now();
+    while !std::fs::read_to_string(dir.join("generations.csv"))
+        .is_ok_and(|t| t.lines().count() > rows + 1)
+    {
+        assert!(start.elapsed() < Duration::from_secs(60), "no generation");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn signal(child: &std::process::Child, sig: i32) {
+    // SAFETY: sending a signal to our own child process.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+}
+
+/// Regression: Ctrl-C and SIGTERM had no handler, and nothing of the best so far was written.
+#[test]
+fn ctrl_c_and_sigterm_write_the_best_so_far_and_exit_130_and_143() {
+    let d = tmpdir("signals");
+    let run = d.join("run");
+    let spawn = |args: &[&str]| {
+        std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+            .args(args)
+            .arg(&run)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let first = spawn(&[
+        "optimize",
+        "--backend",
+        "cpu",
+        "--max-evals",
+        "100000",
+        "--no-progress-bar",
+        "--out",
+    ]);
+    wait_for_generations(&run, 1);
+    signal(&first, libc::SIGINT);
+    let out = first.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted by Ctrl-C") && err.contains("--resume"),
+        "{err}"
+    );
+    let best = hyq_gpu::run::load_best(&run).unwrap();
+    assert!(best.stop_reason.is_none(), "marked as not finished");
+    let done = hyq_gpu::run::load_checkpoint(&run).unwrap().rows.len();
+    // The run resumes where it stopped; SIGTERM stops it the same way.
+    let second = spawn(&["optimize", "--no-progress-bar", "--resume"]);
+    wait_for_generations(&run, done + 1);
+    signal(&second, libc::SIGTERM);
+    let out = second.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(143), "{err}");
+    assert!(err.contains("interrupted by SIGTERM"), "{err}");
+    let ck = hyq_gpu::run::load_checkpoint(&run).unwrap();
+    assert!(ck.rows.len() > done && ck.stop_reason.is_none());
+}

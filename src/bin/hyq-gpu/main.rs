@@ -31,6 +31,22 @@ impl std::error::Error for BadInput {
     }
 }
 
+/// A run stopped by a signal after writing its checkpoint: exits with `code` (130 for Ctrl-C, 143
+/// for SIGTERM) and prints `message`, not as an error.
+#[derive(Debug)]
+struct Interrupted {
+    code: u8,
+    message: String,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
 /// Marks an error as the user's (exit code 2).
 fn bad_input(e: impl Into<anyhow::Error>) -> anyhow::Error {
     anyhow::Error::new(BadInput(e.into()))
@@ -47,6 +63,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            let i = e.downcast_ref::<Interrupted>().expect("checked");
+            eprintln!("{i}");
+            ExitCode::from(i.code)
+        }
         Err(e) => {
             let mut chain = e.chain();
             if let Some(first) = chain.next() {

@@ -1,6 +1,11 @@
 //! `hyq-gpu optimize`: a new run, or `--resume` of one, with a progress bar or plain lines.
 
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use anyhow::Result;
+use signal_hook::consts::{SIGINT, SIGTERM};
 
 use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions};
 use hyq_gpu::task::Task;
@@ -8,7 +13,53 @@ use hyq_gpu::task::problem::Problem;
 
 use super::{classify_run_error, make_backend};
 use crate::args::{BackendArg, OptimizeArgs};
-use crate::bad_input;
+use crate::{Interrupted, bad_input};
+
+/// Ctrl-C (SIGINT) and SIGTERM: the generation in flight finishes, its checkpoint and the best so
+/// far are written, and the command exits 130 or 143. A second signal of the same kind exits at
+/// once; the run directory stays resumable (every file is written atomically).
+struct Interrupts {
+    int: Arc<AtomicBool>,
+    term: Arc<AtomicBool>,
+}
+
+impl Interrupts {
+    fn install() -> Result<Self> {
+        let int = Arc::new(AtomicBool::new(false));
+        let term = Arc::new(AtomicBool::new(false));
+        for (signal, flag, code) in [(SIGINT, &int, 130), (SIGTERM, &term, 143)] {
+            // The exit is checked before the flag is set, so it only fires on the second signal.
+            signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(flag))?;
+            signal_hook::flag::register(signal, Arc::clone(flag))?;
+        }
+        Ok(Self { int, term })
+    }
+
+    /// The signal caught so far, as (name, exit code).
+    fn caught(&self) -> Option<(&'static str, u8)> {
+        if self.int.load(Ordering::SeqCst) {
+            Some(("Ctrl-C", 130))
+        } else if self.term.load(Ordering::SeqCst) {
+            Some(("SIGTERM", 143))
+        } else {
+            None
+        }
+    }
+
+    /// After a run: an error that exits with the signal's code and says how to go on.
+    fn check(&self, dir: &Path) -> Result<()> {
+        match self.caught() {
+            None => Ok(()),
+            Some((name, code)) => Err(anyhow::Error::new(Interrupted {
+                code,
+                message: format!(
+                    "interrupted by {name}: the checkpoint and the best candidate so far are written; continue with `hyq-gpu optimize --resume {}`",
+                    dir.display()
+                ),
+            })),
+        }
+    }
+}
 
 /// Progress: a bar on a terminal, otherwise a plain line at most every second.
 struct Progress {
@@ -139,13 +190,14 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         let done = ck.rows.last().map_or(0, |r| r.rollouts);
         let mut progress = Progress::new(ck.max_evals, args.no_progress_bar, done);
         eprintln!("resuming {} at {} rollouts", dir.display(), done);
+        let interrupts = Interrupts::install()?;
         let outcome = run::resume(dir, backend.as_mut(), &mut |row, ck| {
-            progress.update(row, ck)
+            progress.update(row, ck) && interrupts.caught().is_none()
         })
         .map_err(classify_run_error)?;
         progress.finish();
         print_outcome(&outcome);
-        return Ok(());
+        return interrupts.check(dir);
     }
     let mut task = Task::load(&args.task).map_err(bad_input)?;
     if let Some(p) = args.pop {
@@ -189,11 +241,12 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         active_cma: true,
     };
     let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
+    let interrupts = Interrupts::install()?;
     let outcome = run::optimize(&opts, backend.as_mut(), &mut |row, ck| {
-        progress.update(row, ck)
+        progress.update(row, ck) && interrupts.caught().is_none()
     })
     .map_err(classify_run_error)?;
     progress.finish();
     print_outcome(&outcome);
-    Ok(())
+    interrupts.check(&outcome.dir)
 }
