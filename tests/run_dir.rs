@@ -208,3 +208,111 @@ fn ctrl_c_and_sigterm_write_the_best_so_far_and_exit_130_and_143() {
     let ck = hyq_gpu::run::load_checkpoint(&run).unwrap();
     assert!(ck.rows.len() > done && ck.stop_reason.is_none());
 }
+
+/// An edit of a loaded JSON file.
+type JsonEdit = fn(&mut serde_json::Value);
+
+fn short_run(name: &str) -> std::path::PathBuf {
+    let run = tmpdir(name).join("run");
+    stdout_of(
+        hyq()
+            .args([
+                "optimize",
+                "--pop",
+                "4",
+                "--max-evals",
+                "8",
+                "--no-progress-bar",
+            ])
+            .args(["--backend", "cpu", "--out"])
+            .arg(&run),
+    );
+    run
+}
+
+/// Regression: a task.toml edited to disagree with the checkpoint was used silently (16 kernels
+/// to 8: resume and export exited 0 with wrong-sized parameters; 16 to 32: a panic).
+#[test]
+fn an_edited_task_toml_is_refused_naming_the_file() {
+    let run = short_run("edited-task");
+    let path = run.join("task.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("kernels = 16"), "{text}");
+    std::fs::write(&path, text.replace("kernels = 16", "kernels = 8")).unwrap();
+    for args in [
+        vec!["optimize", "--resume"],
+        vec!["export"],
+        vec!["replay"],
+        vec!["plot"],
+    ] {
+        let (code, err) = failure_of(hyq().args(&args).arg(&run));
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains("task.toml") && err.contains("edited"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// Regression: a checkpoint with a mean of the wrong length, a population of 0 or 1e9, or a
+/// negative sigma panicked, aborted or ran with NaN instead of being refused.
+#[test]
+fn a_checkpoint_that_does_not_fit_the_task_is_refused_naming_the_field() {
+    let run = short_run("bad-checkpoint");
+    let path = run.join("checkpoint.json");
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let edits: [(&str, JsonEdit); 4] = [
+        ("cma.mean", |c| {
+            c["cma"]["mean"].as_array_mut().unwrap().truncate(3);
+        }),
+        ("population", |c| c["population"] = 0.into()),
+        ("population", |c| c["population"] = 1_000_000_000u64.into()),
+        ("cma.sigma", |c| c["cma"]["sigma"] = (-1.0).into()),
+    ];
+    for (field, edit) in edits {
+        let mut ck = good.clone();
+        ck["stop_reason"] = serde_json::Value::Null;
+        edit(&mut ck);
+        std::fs::write(&path, ck.to_string()).unwrap();
+        let (code, err) = failure_of(hyq().args(["optimize", "--resume"]).arg(&run));
+        assert_eq!(code, 2, "{field}: {err}");
+        assert!(
+            err.contains("checkpoint.json") && err.contains(field),
+            "{field}: {err}"
+        );
+    }
+}
+
+/// Regression: best.json with 3 parameters or an extra joint name panicked in export and plot.
+#[test]
+fn a_best_json_that_does_not_fit_the_task_is_refused_naming_the_field() {
+    let run = short_run("bad-best");
+    let path = run.join("best.json");
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let edits: [(&str, JsonEdit); 2] = [
+        ("params", |b| {
+            b["params"] = serde_json::json!([0.1, 0.2, 0.3])
+        }),
+        ("joint_names", |b| {
+            b["joint_names"]
+                .as_array_mut()
+                .unwrap()
+                .push("extra".into());
+        }),
+    ];
+    for (field, edit) in edits {
+        let mut best = good.clone();
+        edit(&mut best);
+        std::fs::write(&path, best.to_string()).unwrap();
+        for cmd in ["export", "plot", "replay"] {
+            let (code, err) = failure_of(hyq().arg(cmd).arg(&run));
+            assert_eq!(code, 2, "{cmd} {field}: {err}");
+            assert!(
+                err.contains("best.json") && err.contains(field),
+                "{cmd} {field}: {err}"
+            );
+        }
+    }
+}

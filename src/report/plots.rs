@@ -17,7 +17,7 @@ use figures::{Contacts, Convergence, Grid, GridKind, Trunk};
 
 use crate::model::Model;
 use crate::report::{ReportError, Table};
-use crate::run::{BestFile, load_best, load_run_task};
+use crate::run::{BestFile, load_run_task};
 use crate::task::GoalSpec;
 
 /// What the figures are drawn from.
@@ -42,10 +42,11 @@ impl PlotData {
         }
         if path.is_dir() {
             let task = load_run_task(path)?;
-            let best = load_best(path)?;
+            let problem = crate::task::problem::Problem::new(&task)?;
+            let best = crate::run::load_best_checked(path, &problem)?;
             let trajectory = Table::read(&path.join("best_trajectory.csv"))?;
             let generations = Table::read(&path.join("generations.csv")).ok();
-            let model = crate::task::problem::Problem::new(&task)?.system.model;
+            let model = problem.system.model;
             let policy_start = task.scenario.phases.iter().map(|p| p.duration).sum();
             Ok(Self {
                 title: format!("{} (cost {:.3})", task.name, best.cost),

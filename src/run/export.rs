@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::run::files::csv_bytes;
-use crate::run::{RunError, load_best, load_run_task, replay_params, write_atomic};
+use crate::run::{RunError, load_run_task, replay_params, write_atomic};
 use crate::task::problem::Problem;
 
 /// Output format.
@@ -41,8 +41,8 @@ pub struct References {
 /// Samples the best policy of `dir` at `rate` Hz over its horizon.
 pub fn references(dir: &Path, rate: f64) -> Result<(References, crate::run::BestFile), RunError> {
     let task = load_run_task(dir)?;
-    let best = load_best(dir)?;
     let problem = Problem::new(&task)?;
+    let best = crate::run::load_best_checked(dir, &problem)?;
     // The references are the policy itself, sampled from a CPU re-simulation.
     let mut cpu = crate::backend::CpuBackend::new(1)?;
     let replay = replay_params(&mut cpu, &problem, &best.params, 0.0)?;

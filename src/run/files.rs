@@ -93,6 +93,16 @@ pub fn load_run_task(dir: &Path) -> Result<Task, RunError> {
     })?;
     let mut task = Task::from_toml(&text, &path.display().to_string())?;
     let meta: RunMeta = read_json(dir, "run.json")?;
+    if let Some(hash) = &meta.task_hash
+        && *hash != text_hash(&text)
+    {
+        return Err(RunError::Corrupt {
+            path,
+            message: "it was edited after the run started (its SHA-256 differs from run.json's \
+                      task_hash): restore it, or start a new run from the edited task with --force"
+                .into(),
+        });
+    }
     task.base_dir = meta.task_dir.map(PathBuf::from);
     Ok(task)
 }
@@ -107,6 +117,19 @@ pub struct RunMeta {
     /// Where the task file was (for model paths relative to it).
     pub task_dir: Option<String>,
     pub version: String,
+    /// SHA-256 of the run's task.toml as written: an edited task is refused, not used silently.
+    /// (None in runs from before it was recorded.)
+    #[serde(default)]
+    pub task_hash: Option<String>,
+}
+
+/// Hex SHA-256 of a file's text.
+pub fn text_hash(text: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// One line of `generations.csv`.
@@ -253,6 +276,112 @@ pub(crate) fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError
         &dir.join("checkpoint.json"),
         serde_json::to_string(c).unwrap().as_bytes(),
     )
+}
+
+/// A field of a loaded file that does not fit the run's task: which file, which field, why.
+fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
+    RunError::Corrupt {
+        path: dir.join(file),
+        message,
+    }
+}
+
+/// Checks a checkpoint against the task it continues: the CMA-ES state's dimensions (`dims`
+/// parameters), the population IPOP gives after its restarts (`initial` doubled each time), a
+/// finite positive step size.
+pub fn check_checkpoint(
+    dir: &Path,
+    ck: &Checkpoint,
+    dims: usize,
+    initial: usize,
+) -> Result<(), RunError> {
+    let bad = |m: String| Err(mismatch(dir, "checkpoint.json", m));
+    let c = &ck.cma;
+    for (field, len, want) in [
+        ("cma.mean", c.mean.len(), dims),
+        ("cma.cov", c.cov.len(), dims * dims),
+        ("cma.eig_vectors", c.eig_vectors.len(), dims * dims),
+        ("cma.eig_sqrt", c.eig_sqrt.len(), dims),
+        ("cma.path_c", c.path_c.len(), dims),
+        ("cma.path_sigma", c.path_sigma.len(), dims),
+    ] {
+        if len != want {
+            return bad(format!(
+                "{field} has {len} values, the task's search needs {want}"
+            ));
+        }
+    }
+    if !c.best_x.is_empty() && c.best_x.len() != dims {
+        return bad(format!(
+            "cma.best_x has {} values, the task's search needs {dims}",
+            c.best_x.len()
+        ));
+    }
+    let expected = u32::try_from(ck.restarts)
+        .ok()
+        .and_then(|r| 1usize.checked_shl(r))
+        .and_then(|f| initial.checked_mul(f));
+    if expected != Some(ck.population) {
+        return bad(format!(
+            "population is {}, but the task's {initial} after {} IPOP restarts gives {}",
+            ck.population,
+            ck.restarts,
+            expected.map_or("more than fits".to_string(), |p| p.to_string())
+        ));
+    }
+    if !(c.sigma.is_finite() && c.sigma > 0.0) {
+        return bad(format!(
+            "cma.sigma is {}, it must be a positive finite number",
+            c.sigma
+        ));
+    }
+    Ok(())
+}
+
+/// Checks best.json against the run's task and model: its parameter count and joint names.
+pub fn check_best(
+    dir: &Path,
+    best: &BestFile,
+    nparams: usize,
+    joints: &[String],
+) -> Result<(), RunError> {
+    if best.params.len() != nparams {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "params has {} values, the task needs {nparams}",
+                best.params.len()
+            ),
+        ));
+    }
+    if best.joint_names != joints {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "joint_names {:?} are not the model's joints {joints:?}",
+                best.joint_names
+            ),
+        ));
+    }
+    if best.joint_weights.len() != joints.len()
+        || best
+            .joint_weights
+            .iter()
+            .any(|w| w.len() != best.policy.kernels)
+    {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "joint_weights must be {} joints x {} kernels",
+                joints.len(),
+                best.policy.kernels
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Reads `best.json` of a run directory.

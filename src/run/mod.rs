@@ -25,8 +25,8 @@ use crate::task::problem::Problem;
 use crate::task::success::{SuccessReport, judge, judge_with_balance};
 
 pub use files::{
-    BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, load_best, load_checkpoint,
-    load_meta, load_run_task, write_atomic,
+    BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, check_best, check_checkpoint,
+    load_best, load_checkpoint, load_meta, load_run_task, write_atomic,
 };
 pub use lock::RunLock;
 pub use replay::{Replay, replay_params};
@@ -42,6 +42,13 @@ pub struct OptimizeOptions {
     pub force: bool,
     pub stop_on_success: bool,
     pub active_cma: bool,
+}
+
+/// Reads `best.json` and checks it against the run's problem (parameter count, joint names).
+pub fn load_best_checked(dir: &Path, problem: &Problem) -> Result<BestFile, RunError> {
+    let best = load_best(dir)?;
+    check_best(dir, &best, problem.nparams(), &problem.prelude.joint_names)?;
+    Ok(best)
 }
 
 /// The files a run directory may hold (besides `plots/`): what `optimize` writes, and what
@@ -109,6 +116,7 @@ pub fn optimize(
         active_cma: opts.active_cma,
         task_dir: opts.task.base_dir.as_ref().map(|d| d.display().to_string()),
         version: env!("CARGO_PKG_VERSION").to_string(),
+        task_hash: Some(files::text_hash(&opts.task.to_toml())),
     };
     write_atomic(&dir.join("task.toml"), opts.task.to_toml().as_bytes())?;
     write_atomic(
@@ -168,6 +176,12 @@ pub fn resume(
         });
     }
     let problem = Problem::new(&task)?;
+    // The first CMA-ES run may search the start map's smaller space.
+    let dims = match (&problem.start_map, checkpoint.restarts) {
+        (Some(m), 0) => m.nparams(),
+        _ => problem.nparams(),
+    };
+    files::check_checkpoint(dir, &checkpoint, dims, task.search.population)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
 }
 

@@ -11,16 +11,9 @@ use crate::bad_input;
 
 pub fn run(args: ReplayArgs) -> Result<()> {
     let task = run::load_run_task(&args.dir).map_err(classify_run_error)?;
-    let best = run::load_best(&args.dir).map_err(classify_run_error)?;
     let seconds = args.balance.or(task.success.balance_seconds).unwrap_or(2.0);
     let problem = Problem::new(&task).map_err(bad_input)?;
-    if best.params.len() != problem.nparams() {
-        return Err(bad_input(anyhow::anyhow!(
-            "best.json has {} parameters but the task needs {}",
-            best.params.len(),
-            problem.nparams()
-        )));
-    }
+    let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
     let mut backend = make_backend(args.backend, args.threads, &problem, 1)?;
     let replay = run::replay_params(backend.as_mut(), &problem, &best.params, seconds)?;
     let out = args.out.unwrap_or_else(|| args.dir.join("replay.csv"));
