@@ -59,6 +59,14 @@ pub enum ModelError {
     )]
     InertiaNotPositiveDefinite { link: String, moments: [f64; 3] },
     #[error(
+        "joint '{joint}' has {what} limit {value}: a revolute joint needs a positive <limit {what}=\"...\"> (a missing or zero limit would let its actuator do anything), and no limit is negative"
+    )]
+    BadLimit {
+        joint: String,
+        what: &'static str,
+        value: f64,
+    },
+    #[error(
         "joint '{joint}' moves link '{link}' and its descendants, which have no mass or inertia about the joint axis; give the link an <inertial> or make the joint fixed"
     )]
     MasslessSubtree { joint: String, link: String },

@@ -100,7 +100,12 @@ fn shape_of(g: &urdf_rs::Geometry, element: &str) -> Result<Shape, ModelError> {
 }
 
 /// Checks a link's inertial: finite, non-negative mass, physically valid inertia.
-fn check_inertial(link: &urdf_rs::Link) -> Result<(), ModelError> {
+/// Checks a link's inertial; returns a warning when its principal moments break the triangle
+/// inequality (I1 + I2 >= I3). No rigid body has such an inertia and MuJoCo's compiler refuses
+/// it, but shipped URDFs carry them (ANYmal C's front depth camera by 6.9e-4 kg m^2, ANYmal B's
+/// base placeholder by 3e-6): refusing would turn those robots away, so the loader says which link
+/// and by how much, and keeps it.
+fn check_inertial(link: &urdf_rs::Link) -> Result<Option<String>, ModelError> {
     let el = format!("link '{}' <inertial>", link.name);
     let i = &link.inertial;
     check_finite(&el, "origin", &pose_values(&i.origin))?;
@@ -128,7 +133,16 @@ fn check_inertial(link: &urdf_rs::Link) -> Result<(), ModelError> {
             moments: e,
         });
     }
-    Ok(())
+    // A rigid body's principal moments obey the triangle inequality (I1 + I2 >= I3): MuJoCo's
+    // compiler refuses inertias that do not, and no mass distribution has them.
+    let violation = e[2] - (e[0] + e[1]);
+    if violation > tol {
+        return Ok(Some(format!(
+            "link '{}' has principal moments of inertia {e:?} that break the triangle inequality by {violation:.1e} kg m^2 (no rigid body has them; MuJoCo's compiler refuses them): check its ixx, iyy, izz",
+            link.name
+        )));
+    }
+    Ok(None)
 }
 
 fn link_inertia(link: &urdf_rs::Link) -> RigidInertia<f64> {
@@ -243,6 +257,17 @@ impl<'a> Builder<'a> {
                     self.model.body_inertia.push(RigidInertia::zero());
                     let continuous = joint.joint_type == urdf_rs::JointType::Continuous;
                     let l = &joint.limit;
+                    // A revolute joint must carry `<limit effort velocity>` (URDF); a continuous
+                    // one may leave it out, and 0 then means no limit. Negative is never valid.
+                    for (what, v) in [("effort", l.effort), ("velocity", l.velocity)] {
+                        if v < 0.0 || (!continuous && v <= 0.0) {
+                            return Err(ModelError::BadLimit {
+                                joint: joint.name.clone(),
+                                what,
+                                value: v,
+                            });
+                        }
+                    }
                     let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
                     let (lower, upper) = if continuous {
                         (f64::NEG_INFINITY, f64::INFINITY)
@@ -400,8 +425,9 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
             check_finite(&el, "dynamics", &[d.damping, d.friction])?;
         }
     }
+    let mut inertia_warnings = vec![];
     for link in &robot.links {
-        check_inertial(link)?;
+        inertia_warnings.extend(check_inertial(link)?);
     }
 
     let mut b = Builder {
@@ -420,7 +446,7 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
             frames: vec![],
             spheres: vec![],
             visuals: vec![],
-            warnings: vec![],
+            warnings: inertia_warnings,
         },
     };
     b.visit(roots[0], 0, Transform::identity())?;

@@ -165,3 +165,67 @@ fn non_finite_success_thresholds_are_refused_naming_the_field() {
         assert!(err.contains(field), "{field}: {err}");
     }
 }
+
+/// An edit of a task.
+type TaskEdit = fn(&mut Task);
+
+/// Regression: sizes and durations without an upper bound hung with no end or aborted (kernels
+/// 100000, a horizon, phase or balancing hold of 1e9 s, a population of 1e7 on a budget of 8,
+/// `--max-evals 18446744073709551615`, `--threads 100000`, `simulate --duration 1e9` or
+/// `--dt 1e-300`, `replay --balance 1e9`, `export --rate 1e9`, `--substeps 1e9`).
+#[test]
+fn sizes_and_durations_past_their_limits_exit_2_at_once() {
+    let d = tmpdir("limits");
+    let edits: [(&str, TaskEdit); 5] = [
+        ("policy.kernels", |t| t.policy.kernels = 100_000),
+        ("policy.horizon", |t| t.policy.horizon = 1e9),
+        ("scenario.phases[0].duration", |t| {
+            t.scenario.phases[0].duration = 1e9
+        }),
+        ("success.balance_seconds", |t| {
+            t.success.balance_seconds = Some(1e9)
+        }),
+        ("search.population", |t| {
+            t.search.population = 10_000_000;
+            t.search.max_evals = 8;
+        }),
+    ];
+    for (field, edit) in edits {
+        let mut task = Task::load("rear").unwrap();
+        edit(&mut task);
+        let file = d.join("big.toml");
+        std::fs::write(&file, task.to_toml()).unwrap();
+        let (code, err) = failure_of(
+            hyq()
+                .args(["optimize", "--task"])
+                .arg(&file)
+                .timeout(std::time::Duration::from_secs(20)),
+        );
+        assert_eq!(code, 2, "{field}: {err}");
+        assert!(
+            err.contains(field) && err.contains("at most"),
+            "{field}: {err}"
+        );
+    }
+    for args in [
+        vec!["optimize", "--max-evals", "18446744073709551615"],
+        vec!["optimize", "--threads", "100000"],
+        vec!["optimize", "--pop", "10000000"],
+        vec!["simulate", "--duration", "1e9"],
+        vec!["simulate", "--dt", "1e-300"],
+        vec!["simulate", "--substeps", "1000000000"],
+        vec!["replay", "somewhere", "--balance", "1e9"],
+        vec!["export", "somewhere", "--rate", "1e9"],
+    ] {
+        let (code, err) = failure_of(
+            hyq()
+                .args(&args)
+                .timeout(std::time::Duration::from_secs(20)),
+        );
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains("at most") || err.contains("between"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -220,3 +220,37 @@ fn empty_names_and_names_with_control_characters_are_refused_naming_the_element(
     let m = load_from_str(&odd).unwrap();
     assert_eq!(m.body_name[1], "a, \"r\" m <ö>");
 }
+
+/// Regression: `effort="0"` or `"-5"` was taken as an unlimited torque, and an inertia that no
+/// rigid body has (ixx 1, iyy 0.1, izz 0.1; MuJoCo's compiler refuses it) was accepted silently:
+/// it is now a warning naming the link (shipped URDFs such as ANYmal C's carry such inertias).
+#[test]
+fn impossible_limits_are_refused_and_impossible_inertias_named() {
+    for (from, to, what) in [
+        (r#"effort="10""#, r#"effort="0""#, "effort"),
+        (r#"effort="10""#, r#"effort="-5""#, "effort"),
+        (r#"velocity="5""#, r#"velocity="-1""#, "velocity"),
+    ] {
+        let err = error_of(&valid().replace(from, to));
+        assert!(err.contains("joint 'j1'") && err.contains(what), "{err}");
+    }
+    // A continuous joint may leave its limits out (0 there means none); negative is still refused.
+    let continuous = valid().replace("\"revolute\"", "\"continuous\"");
+    load_from_str(&continuous.replace(r#"effort="10""#, r#"effort="0""#)).unwrap();
+    let err = error_of(&continuous.replace(r#"effort="10""#, r#"effort="-5""#));
+    assert!(err.contains("joint 'j1'"), "{err}");
+    let m = load_from_str(&valid().replacen(
+        r#"ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
+        r#"ixx="1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1""#,
+        1,
+    ))
+    .unwrap();
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("link 'base'") && w.contains("triangle")),
+        "{:?}",
+        m.warnings
+    );
+    assert!(load_from_str(&valid()).unwrap().warnings.is_empty());
+}

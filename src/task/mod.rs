@@ -12,6 +12,8 @@ pub mod success;
 pub mod system;
 mod validate;
 
+pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION};
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

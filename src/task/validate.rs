@@ -2,6 +2,18 @@
 
 use crate::task::{Height, MAX_SUBSTEPS, Pose, Task, TaskError};
 
+/// The most control steps one stretch of simulation may take (the policy's horizon, a phase, the
+/// balancing hold): 1000 s at 1 ms. Past it, a typo costs hours and gigabytes.
+pub const MAX_CONTROL_STEPS: f64 = 1e6;
+/// The most kernels per policy (the paper uses 16): CMA-ES's covariance grows with the square of
+/// the parameter count, its eigendecomposition with the cube.
+pub const MAX_KERNELS: usize = 256;
+/// The largest CMA-ES population a task may ask for (five million candidates of 192 parameters
+/// are 7.7 GB of samples).
+pub const MAX_POPULATION: usize = 5_000_000;
+/// The largest rollout budget a task may ask for.
+pub const MAX_EVALS: usize = 1_000_000_000;
+
 impl Task {
     /// Checks values that TOML's types cannot: finite, positive where needed.
     pub fn validate(&self) -> Result<(), TaskError> {
@@ -147,6 +159,44 @@ impl Task {
             ("cost.settle_window", c.settle_window),
         ] {
             non_negative(what, v)?;
+        }
+        // Upper bounds on what costs memory or time.
+        if self.policy.kernels > MAX_KERNELS {
+            return Err(self.invalid(format!(
+                "policy.kernels is {}, at most {MAX_KERNELS}",
+                self.policy.kernels
+            )));
+        }
+        if self.search.population > MAX_POPULATION {
+            return Err(self.invalid(format!(
+                "search.population is {}, at most {MAX_POPULATION}",
+                self.search.population
+            )));
+        }
+        if self.search.max_evals > MAX_EVALS {
+            return Err(self.invalid(format!(
+                "search.max_evals is {}, at most {MAX_EVALS}",
+                self.search.max_evals
+            )));
+        }
+        let mut stretches = vec![
+            ("policy.horizon".to_string(), self.policy.horizon),
+            (
+                "success.balance_seconds".to_string(),
+                self.success.balance_seconds.unwrap_or(0.0),
+            ),
+        ];
+        for (i, p) in self.scenario.phases.iter().enumerate() {
+            stretches.push((format!("scenario.phases[{i}].duration"), p.duration));
+        }
+        for (what, seconds) in stretches {
+            let steps = seconds / self.sim.dt;
+            if steps > MAX_CONTROL_STEPS {
+                return Err(self.invalid(format!(
+                    "{what} is {seconds} s, {steps:.0} control steps of sim.dt = {} s; at most {MAX_CONTROL_STEPS:.0} steps",
+                    self.sim.dt
+                )));
+            }
         }
         Ok(())
     }

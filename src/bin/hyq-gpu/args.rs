@@ -38,10 +38,65 @@ fn at_least_one(s: &str) -> Result<usize, String> {
 /// A CMA-ES population: at least two candidates to rank.
 fn population(s: &str) -> Result<usize, String> {
     let v: usize = s.parse().map_err(|e| format!("{e}"))?;
-    if v >= 2 {
+    if v < 2 {
+        Err(format!("--pop must be at least 2, got {v}"))
+    } else if v > hyq_gpu::task::MAX_POPULATION {
+        Err(format!(
+            "--pop must be at most {}, got {v}",
+            hyq_gpu::task::MAX_POPULATION
+        ))
+    } else {
+        Ok(v)
+    }
+}
+
+/// A whole number in `[lo, hi]`.
+fn bounded(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
+    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
+    if (lo..=hi).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("--pop must be at least 2, got {v}"))
+        Err(format!("must be between {lo} and {hi}, got {v}"))
+    }
+}
+
+/// A rollout budget.
+fn budget(s: &str) -> Result<usize, String> {
+    bounded(s, 1, hyq_gpu::task::MAX_EVALS)
+}
+
+/// Worker threads (0: every core).
+fn threads(s: &str) -> Result<usize, String> {
+    bounded(s, 0, 1024)
+}
+
+/// Physics substeps per control step.
+fn substeps(s: &str) -> Result<usize, String> {
+    bounded(s, 1, hyq_gpu::task::MAX_SUBSTEPS)
+}
+
+/// A finite number in `(0, hi]`.
+fn positive_at_most(s: &str, hi: f64) -> Result<f64, String> {
+    let v = positive(s)?;
+    if v <= hi {
+        Ok(v)
+    } else {
+        Err(format!("must be at most {hi}, got {v}"))
+    }
+}
+
+/// An export rate in Hz (at most 1 MHz).
+fn rate(s: &str) -> Result<f64, String> {
+    positive_at_most(s, 1e6)
+}
+
+/// Seconds of the balancing hold (at most 1000 s).
+fn balance_seconds(s: &str) -> Result<f64, String> {
+    let v = non_negative(s)?;
+    if v <= 1000.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be at most 1000 s, got {v}"))
     }
 }
 
@@ -168,7 +223,7 @@ pub struct OptimizeArgs {
     #[arg(long, value_parser = positive)]
     pub sigma0: Option<f64>,
     /// Evaluation budget in rollouts (default: the task's).
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = budget)]
     pub max_evals: Option<usize>,
     /// Random seed; the same seed gives the same run.
     #[arg(long, default_value_t = 1)]
@@ -178,7 +233,7 @@ pub struct OptimizeArgs {
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
     /// Worker threads of the CPU backend (0: every core).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
     /// Run directory (default: runs/TASK-seedS).
     #[arg(long)]
@@ -202,7 +257,7 @@ pub struct ReplayArgs {
     /// Run directory written by `hyq-gpu optimize`.
     pub dir: PathBuf,
     /// Seconds of the balancing controller after the policy (default: the task's, else 2).
-    #[arg(long, value_parser = non_negative)]
+    #[arg(long, value_parser = balance_seconds)]
     pub balance: Option<f64>,
     /// Trajectory CSV to write (default: DIR/replay.csv).
     #[arg(long)]
@@ -211,7 +266,7 @@ pub struct ReplayArgs {
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
     /// Worker threads of the CPU backend (0: every core).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
 }
 
@@ -226,7 +281,7 @@ pub struct ExportArgs {
     /// Run directory written by `hyq-gpu optimize`.
     pub dir: PathBuf,
     /// Sample rate in Hz.
-    #[arg(long, default_value_t = 1000.0, value_parser = positive)]
+    #[arg(long, default_value_t = 1000.0, value_parser = rate)]
     pub rate: f64,
     #[arg(long, value_enum, default_value_t = FormatArg::Csv)]
     pub format: FormatArg,
@@ -283,7 +338,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 0.001, value_parser = positive)]
     pub dt: f64,
     /// Physics substeps per control step.
-    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 1, value_parser = substeps)]
     pub substeps: usize,
     /// Contact normal stiffness, N/m.
     #[arg(long, default_value_t = 1e5, value_parser = positive)]

@@ -15,6 +15,15 @@ use crate::args::{BackendArg, PrecisionArg, ScenarioArg, SimulateArgs};
 use crate::bad_input;
 
 pub fn run(args: SimulateArgs) -> Result<()> {
+    let steps = args.duration / args.dt;
+    if steps > hyq_gpu::task::MAX_CONTROL_STEPS {
+        return Err(bad_input(anyhow::anyhow!(
+            "--duration {} s at --dt {} s is {steps:.0} control steps; at most {:.0}",
+            args.duration,
+            args.dt,
+            hyq_gpu::task::MAX_CONTROL_STEPS
+        )));
+    }
     if args.out.exists() && !args.force {
         return Err(bad_input(anyhow::anyhow!(
             "{} exists; pass --force to overwrite it",
