@@ -1,16 +1,6 @@
 //! The `hyq-gpu` binary: output, files written, error messages and exit codes.
 
-use assert_cmd::Command;
-
-use crate::common::{hyq, stdout_of, tmpdir};
-
-fn failure_of(cmd: &mut Command) -> (i32, String) {
-    let out = cmd.output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+use crate::common::{failure_of, hyq, stdout_of, tmpdir};
 
 /// Regression: `hyq-gpu tasks | head -1` panicked in `println!` ("failed printing to stdout:
 /// Broken pipe") once the reader had gone.

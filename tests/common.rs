@@ -88,3 +88,27 @@ pub fn stdout_of(cmd: &mut assert_cmd::Command) -> String {
     );
     String::from_utf8(out.stdout).unwrap()
 }
+
+/// Runs the command, which must fail; returns its exit code and stderr.
+pub fn failure_of(cmd: &mut assert_cmd::Command) -> (i32, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+/// `hyq-gpu optimize` for a few generations (population 4, 8 rollouts, plain progress lines);
+/// the caller adds the task, the run directory and any other flag.
+pub fn brief_optimize() -> assert_cmd::Command {
+    let mut cmd = hyq();
+    cmd.args([
+        "optimize",
+        "--pop",
+        "4",
+        "--max-evals",
+        "8",
+        "--no-progress-bar",
+    ]);
+    cmd
+}

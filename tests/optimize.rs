@@ -13,6 +13,18 @@ fn small_task(name: &str, pop: usize, evals: usize) -> Task {
     t
 }
 
+/// A fresh run of `task` into `out` that keeps going after success (the pipeline tests' options).
+fn options(task: &Task, out: std::path::PathBuf, seed: u64) -> OptimizeOptions {
+    OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+    }
+}
+
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("hyq-gpu-opt-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -92,14 +104,7 @@ fn holding_the_pose_costs_what_the_terms_say() {
 #[test]
 fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
     let task = small_task("rear", 8, 160);
-    let opts = |out| OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed: 9,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-    };
+    let opts = |out| options(&task, out, 9);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(&opts(tmp("straight")), &mut be, &mut |_, _| true).unwrap();
     // Interrupt after 7 generations, then resume (twice, to cross a second checkpoint).
@@ -152,14 +157,7 @@ fn resumed_run_crosses_restarts_identically(
 ) {
     let mut task = small_task(name, 4, evals);
     task.search.sigma0 = sigma0;
-    let opts = |out| OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed: 4,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-    };
+    let opts = |out| options(&task, out, 4);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(
         &opts(tmp(&format!("restarts-straight-{name}-{stop_after}"))),
@@ -246,14 +244,7 @@ fn a_start_map_searches_mirrored_policies_first_then_every_joint() {
     // A run whose CMA-ES stops at once restarts (IPOP) in the full map.
     let mut t = small_task("recover", 4, 40);
     t.search.sigma0 = 1e-13;
-    let opts = OptimizeOptions {
-        task: t,
-        out: tmp("start-map"),
-        seed: 2,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-    };
+    let opts = options(&t, tmp("start-map"), 2);
     let mut be = CpuBackend::new(2).unwrap();
     let out = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
     assert!(out.checkpoint.restarts >= 1);
@@ -297,14 +288,7 @@ impl Backend for FailingBackend {
 #[test]
 fn a_run_stopped_in_its_first_generation_resumes_to_the_uninterrupted_result() {
     let task = small_task("rear", 6, 30);
-    let opts = |out| OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed: 4,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-    };
+    let opts = |out| options(&task, out, 4);
     let mut cpu = CpuBackend::new(2).unwrap();
     let straight = run::optimize(&opts(tmp("first-straight")), &mut cpu, &mut |_, _| true).unwrap();
     let dir = tmp("first-killed");
@@ -371,14 +355,7 @@ fn non_finite_numbers_round_trip_through_checkpoints_and_best_json() {
 #[test]
 fn a_finished_run_without_its_results_gets_them_on_resume() {
     let task = small_task("rear", 6, 24);
-    let opts = OptimizeOptions {
-        task,
-        out: tmp("finished-no-best"),
-        seed: 2,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-    };
+    let opts = options(&task, tmp("finished-no-best"), 2);
     let mut cpu = CpuBackend::new(2).unwrap();
     let done = run::optimize(&opts, &mut cpu, &mut |_, _| true).unwrap();
     assert!(done.checkpoint.stop_reason.is_some());

@@ -3,15 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use crate::common::{hyq, stdout_of, tmpdir};
-
-fn failure_of(cmd: &mut assert_cmd::Command) -> (i32, String) {
-    let out = cmd.output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
 
 /// Regression: two `optimize --force` on one directory interleaved their files, and `--resume`
 /// was accepted while the first process still ran.
@@ -77,15 +69,7 @@ fn force_leaves_nothing_of_the_old_run_and_no_temporary_file_stays() {
     let run = d.join("run");
     let optimize = |seed: &str| {
         stdout_of(
-            hyq()
-                .args([
-                    "optimize",
-                    "--pop",
-                    "4",
-                    "--max-evals",
-                    "8",
-                    "--no-progress-bar",
-                ])
+            brief_optimize()
                 .args(["--seed", seed, "--force", "--out"])
                 .arg(&run),
         )
@@ -215,15 +199,7 @@ type JsonEdit = fn(&mut serde_json::Value);
 fn short_run(name: &str) -> std::path::PathBuf {
     let run = tmpdir(name).join("run");
     stdout_of(
-        hyq()
-            .args([
-                "optimize",
-                "--pop",
-                "4",
-                "--max-evals",
-                "8",
-                "--no-progress-bar",
-            ])
+        brief_optimize()
             .args(["--backend", "cpu", "--out"])
             .arg(&run),
     );

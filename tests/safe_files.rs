@@ -7,7 +7,7 @@ use hyq_gpu::task::Task;
 use hyq_gpu::{Model, SimConfig};
 
 use crate::cli::{chromium, headless};
-use crate::common::{hyq, stdout_of, tmpdir};
+use crate::common::{brief_optimize, hyq, stdout_of, tmpdir};
 
 /// Sets `data-pwned` on the page's body if it ever runs, as a script or an event handler.
 const PAYLOAD: &str = r#"x</script><script>document.body.dataset.pwned="1"</script><img src=x onerror="document.body.dataset.pwned='2'">&amp;"#;
@@ -41,15 +41,7 @@ fn task_file(dir: &std::path::Path, urdf: &str, label: &str) -> std::path::PathB
 
 fn optimize_briefly(task: &std::path::Path, out: &std::path::Path) {
     stdout_of(
-        hyq()
-            .args([
-                "optimize",
-                "--pop",
-                "4",
-                "--max-evals",
-                "8",
-                "--no-progress-bar",
-            ])
+        brief_optimize()
             .arg("--task")
             .arg(task)
             .arg("--out")

@@ -4,15 +4,7 @@ use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::{SimSpec, Task};
 
-use crate::common::{hyq, stdout_of, tmpdir};
-
-fn failure_of(cmd: &mut assert_cmd::Command) -> (i32, String) {
-    let out = cmd.output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
 
 #[test]
 fn sim_defaults_are_the_engine_defaults_and_a_task_without_sim_is_unchanged() {
@@ -49,15 +41,7 @@ fn sim_settings_reach_the_rollouts_and_the_stored_task() {
     std::fs::write(&file, task.to_toml()).unwrap();
     let run = d.join("run");
     stdout_of(
-        hyq()
-            .args([
-                "optimize",
-                "--pop",
-                "4",
-                "--max-evals",
-                "8",
-                "--no-progress-bar",
-            ])
+        brief_optimize()
             .args(["--backend", "cpu", "--task"])
             .arg(&file)
             .arg("--out")

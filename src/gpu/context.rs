@@ -194,4 +194,21 @@ impl GpuContext {
         buffer.unmap();
         Ok(out)
     }
+
+    /// The compute pipeline of `entry` in `module`, its bind-group layout derived from the shader.
+    pub fn compute_pipeline(
+        &self,
+        module: &wgpu::ShaderModule,
+        entry: &str,
+    ) -> wgpu::ComputePipeline {
+        self.device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: None,
+                module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+    }
 }

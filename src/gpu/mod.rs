@@ -111,20 +111,8 @@ impl GpuBackend {
                 label: Some("hyq-gpu rollout"),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
-        let pipeline = |entry: &str| {
-            self.ctx
-                .device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
-        };
-        let rollout = pipeline(shaders::ROLLOUT_ENTRY);
-        let probe = pipeline(shaders::PROBE_ENTRY);
+        let rollout = self.ctx.compute_pipeline(&module, shaders::ROLLOUT_ENTRY);
+        let probe = self.ctx.compute_pipeline(&module, shaders::PROBE_ENTRY);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader {
                 adapter: self.ctx.info.name.clone(),

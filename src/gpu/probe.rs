@@ -146,15 +146,7 @@ impl GpuBackend {
         // Made here, not in `prepare`: a test entry point never holds up a real run.
         let pipeline = self
             .ctx
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(shaders::SPATIAL_PROBE_ENTRY),
-                layout: None,
-                module: &p.module,
-                entry_point: Some(shaders::SPATIAL_PROBE_ENTRY),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            .compute_pipeline(&p.module, shaders::SPATIAL_PROBE_ENTRY);
         let group = self.bind_group(&pipeline, &[(10, &input), (11, &output)]);
         self.dispatch(&pipeline, &group, n);
         self.read_buffer(&output, out_bytes)
