@@ -15,7 +15,7 @@ use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
 use hyq_gpu::dynamics::{Control, Data};
 use hyq_gpu::gpu::layout::{
     GpuAccum, GpuAnchor, GpuBaseState, GpuBody, GpuJoint, GpuSimParams, GpuSphere, GpuTerrainBox,
-    ShaderSizes,
+    GpuWorld, GpuWorldBody, ShaderSizes,
 };
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend, shaders};
 use hyq_gpu::spatial::{Quat, QuatExt, Vec3};
@@ -110,6 +110,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         assert_eq!(size_of_wgsl("BaseState"), size_of::<GpuBaseState>());
         assert_eq!(size_of_wgsl("Anchor"), size_of::<GpuAnchor>());
         assert_eq!(size_of_wgsl("Accum"), size_of::<GpuAccum>());
+        assert_eq!(size_of_wgsl("World"), size_of::<GpuWorld>());
+        assert_eq!(size_of_wgsl("WorldBody"), size_of::<GpuWorldBody>());
         // Member by member: naga's offsets equal the twins' (same names, same order).
         let offsets_of_wgsl = |name: &str| -> Vec<(String, u32)> {
             let (_, ty) = module
@@ -146,7 +148,7 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         );
         assert_eq!(
             strip(offsets_of_wgsl("Sphere")),
-            offsets!(GpuSphere, center, body, radius)
+            offsets!(GpuSphere, center, body, radius, role)
         );
         assert_eq!(
             strip(offsets_of_wgsl("TerrainBox")),
@@ -175,7 +177,10 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 stop_damping,
                 kp,
                 kd,
-                trace_candidate
+                trace_candidate,
+                worlds,
+                foot_force_limit,
+                limit_grace_steps
             )
         );
         assert_eq!(
@@ -203,8 +208,30 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 peak_ratio,
                 settle,
                 non_finite,
-                steps_done
+                steps_done,
+                foot_excess,
+                peak_foot_force,
+                support_off,
+                beyond_late,
+                support_lift
             )
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("World")),
+            offsets!(
+                GpuWorld,
+                friction,
+                contact_stiffness,
+                contact_damping,
+                kp,
+                kd,
+                effort_scale,
+                delay_steps
+            )
+        );
+        assert_eq!(
+            strip(offsets_of_wgsl("WorldBody")),
+            offsets!(GpuWorldBody, inertia_origin, com, mass)
         );
         // The model buffer the Rust side packs has exactly the WGSL ModelBuffer's size.
         assert_eq!(
@@ -439,6 +466,74 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
             );
         }
     });
+}
+
+#[test]
+fn rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend() {
+    with_gpu(
+        "rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend",
+        |gpu| {
+            let mut cpu = CpuBackend::new(0).unwrap();
+            for task in ["rear", "recover"] {
+                let p = problem(task);
+                // Every range of the built-in rear (masses, COM, contact, gains, delay, noise).
+                let ranges = Task::load("rear").unwrap().robust.unwrap();
+                let k = 8;
+                let worlds = hyq_gpu::run::draw_worlds(&p, &ranges, 21, k).unwrap();
+                assert!(worlds.iter().any(|w| w.delay_steps > 0));
+                let cands = candidates(&p, 16, 0.1, 8);
+                // States over the first 100 steps, every rollout against the CPU f32 step in its
+                // world (as the nominal parity test).
+                let n = cands.len() * k;
+                let mut worst_config = vec![0.0f64; n];
+                let mut worst_state = vec![0.0f64; n];
+                for steps in [1, 20, 100] {
+                    let gs = gpu.run_worlds(&p.system, &worlds, &cands, steps).unwrap();
+                    for (r, gr) in gs.iter().enumerate() {
+                        let (_, cs) = rollout_steps(&worlds[r % k], &cands[r / k], steps, None);
+                        worst_state[r] =
+                            worst_state[r].max(rel(&state_vector(&gr.state), &state_vector(&cs)));
+                        let config = |s: &State<f32>| -> Vec<f32> {
+                            let v = state_vector(s);
+                            v[..7].iter().chain(&s.q).copied().collect()
+                        };
+                        worst_config[r] =
+                            worst_config[r].max(rel(&config(&gr.state), &config(&cs)));
+                    }
+                }
+                let max_config = worst_config.iter().copied().fold(0.0, f64::max);
+                let states_within = worst_state.iter().filter(|e| **e <= 1e-4).count();
+                let g = gpu.evaluate_worlds(&p, &worlds, &cands).unwrap();
+                let c = cpu.evaluate_worlds(&p, &worlds, &cands).unwrap();
+                assert_eq!(g.len(), n);
+                let mut errs: Vec<f64> = g
+                    .iter()
+                    .zip(&c)
+                    .map(|((g, _), (c, _))| ((g.cost - c.cost) / c.cost.abs().max(1e-12)).abs())
+                    .collect();
+                errs.sort_by(f64::total_cmp);
+                let within = errs.iter().filter(|e| **e <= 1e-3).count();
+                eprintln!(
+                    "{task}, {k} randomised worlds x 16 candidates: first 100 steps: configuration worst rel {max_config:.1e}, {states_within}/{n} states within 1e-4; cost rel err median {:.1e}, p90 {:.1e}, max {:.1e}; {within}/{n} within 1e-3",
+                    errs[n / 2],
+                    errs[n * 9 / 10],
+                    errs[n - 1]
+                );
+                assert!(
+                    max_config <= 1e-4,
+                    "{task}: configurations differ by {max_config:.2e} within 100 steps"
+                );
+                assert!(
+                    states_within * 100 >= 95 * n,
+                    "{task}: only {states_within}/{n} states within 1e-4"
+                );
+                assert!(
+                    within * 100 >= 95 * n,
+                    "{task}: only {within}/{n} costs within 1e-3"
+                );
+            }
+        },
+    );
 }
 
 #[test]

@@ -6,8 +6,11 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout;
 
+/// The built-in task in its nominal world (the pipeline tests; `tests/robust.rs` has the
+/// randomised ones).
 fn small_task(name: &str, pop: usize, evals: usize) -> Task {
     let mut t = Task::load(name).unwrap();
+    t.robust = None;
     t.search.population = pop;
     t.search.max_evals = evals;
     t
@@ -22,6 +25,8 @@ fn options(task: &Task, out: std::path::PathBuf, seed: u64) -> OptimizeOptions {
         force: true,
         stop_on_success: false,
         active_cma: true,
+        holdout: 0,
+        initial_params: None,
     }
 }
 
@@ -263,9 +268,10 @@ impl Backend for FailingBackend {
     fn name(&self) -> String {
         self.cpu.name()
     }
-    fn evaluate_with_states(
+    fn evaluate_worlds(
         &mut self,
         problem: &Problem,
+        worlds: &[hyq_gpu::task::system::System],
         candidates: &[Vec<f64>],
     ) -> Result<
         Vec<(hyq_gpu::task::rollout::RolloutSummary, hyq_gpu::State<f32>)>,
@@ -278,7 +284,7 @@ impl Backend for FailingBackend {
                 message: "killed".into(),
             });
         }
-        self.cpu.evaluate_with_states(problem, candidates)
+        self.cpu.evaluate_worlds(problem, worlds, candidates)
     }
 }
 

@@ -103,6 +103,7 @@ fn force_leaves_nothing_of_the_old_run_and_no_temporary_file_stays() {
             "best_trajectory.csv",
             "checkpoint.json",
             "generations.csv",
+            "robustness.json",
             "run.json",
             "task.toml"
         ],

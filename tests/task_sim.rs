@@ -8,8 +8,18 @@ use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
 
 #[test]
 fn sim_defaults_are_the_engine_defaults_and_a_task_without_sim_is_unchanged() {
-    let rear = Task::load("rear").unwrap();
+    // The built-in rear without its [sim] table (it asks for two substeps).
+    let text = hyq_gpu::task::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "rear")
+        .unwrap()
+        .1;
+    let start = text.find("[sim]").unwrap();
+    let end = start + text[start..].find("\n\n").unwrap();
+    let without = format!("{}{}", &text[..start], &text[end..]);
+    let rear = Task::from_toml(&without, "rear without [sim]").unwrap();
     assert_eq!(rear.sim, SimSpec::default());
+    assert_eq!(Task::load("rear").unwrap().sim.substeps, 2);
     let p = Problem::new(&rear).unwrap();
     let d = hyq_gpu::SimConfig::<f32>::default();
     assert_eq!(p.system.cfg.dt, d.dt);
@@ -20,7 +30,9 @@ fn sim_defaults_are_the_engine_defaults_and_a_task_without_sim_is_unchanged() {
 
 #[test]
 fn sim_settings_reach_the_rollouts_and_the_stored_task() {
+    // In the nominal world only: the kept cost is then the one replay shows.
     let mut task = Task::load("rear").unwrap();
+    task.robust = None;
     task.sim.friction = 0.3;
     task.sim.substeps = 2;
     task.sim.contact_stiffness = 2e5;

@@ -13,6 +13,7 @@ mod house;
 mod model_file;
 mod optimize;
 mod pinocchio;
+mod robust;
 mod run_dir;
 mod safe_files;
 mod task_sim;

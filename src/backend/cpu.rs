@@ -6,7 +6,8 @@ use rayon::prelude::*;
 use crate::backend::{Backend, BackendError};
 use crate::dynamics::State;
 use crate::task::problem::Problem;
-use crate::task::rollout::{RolloutSummary, rollout};
+use crate::task::rollout::{RolloutSummary, rollout_in};
+use crate::task::system::System;
 
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
@@ -31,15 +32,17 @@ impl Backend for CpuBackend {
         format!("cpu ({} threads)", self.pool.current_num_threads())
     }
 
-    fn evaluate_with_states(
+    fn evaluate_worlds(
         &mut self,
         problem: &Problem,
+        worlds: &[System],
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
+        let k = worlds.len();
         Ok(self.pool.install(|| {
-            candidates
-                .par_iter()
-                .map(|params| rollout(problem, params, None))
+            (0..candidates.len() * k)
+                .into_par_iter()
+                .map(|r| rollout_in(problem, &worlds[r % k], &candidates[r / k], None))
                 .collect()
         }))
     }

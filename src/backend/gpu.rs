@@ -6,18 +6,20 @@ use crate::dynamics::State;
 use crate::gpu::GpuBackend;
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, summarize};
+use crate::task::system::System;
 
 impl Backend for GpuBackend {
     fn name(&self) -> String {
         format!("gpu ({})", self.device_description())
     }
 
-    fn trajectory(
+    fn trajectory_in(
         &mut self,
         problem: &Problem,
+        world: &System,
         params: &[f64],
     ) -> Result<TracedRollout, BackendError> {
-        let (r, samples) = GpuBackend::trajectory(self, &problem.system, params)?;
+        let (r, samples) = GpuBackend::trajectory_in(self, &problem.system, world, params)?;
         Ok(TracedRollout {
             summary: summarize(problem, &r.running, &r.state),
             final_state: r.state,
@@ -25,17 +27,14 @@ impl Backend for GpuBackend {
         })
     }
 
-    fn evaluate_with_states(
+    fn evaluate_worlds(
         &mut self,
         problem: &Problem,
+        worlds: &[System],
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
-        let rollouts = self.run(
-            &problem.system,
-            std::slice::from_ref(&problem.system.start),
-            candidates,
-            problem.system.steps,
-        )?;
+        let rollouts =
+            self.run_worlds(&problem.system, worlds, candidates, problem.system.steps)?;
         Ok(rollouts
             .into_iter()
             .map(|r| (summarize(problem, &r.running, &r.state), r.state))

@@ -11,7 +11,8 @@ pub use cpu::CpuBackend;
 use crate::dynamics::State;
 use crate::sim::{Sample, Trajectory};
 use crate::task::problem::Problem;
-use crate::task::rollout::{RolloutSummary, rollout};
+use crate::task::rollout::{RolloutSummary, rollout_in};
+use crate::task::system::System;
 
 /// One candidate's rollout recorded step by step.
 #[derive(Clone, Debug)]
@@ -35,13 +36,25 @@ pub enum BackendError {
 pub trait Backend {
     /// Human-readable name and device, e.g. "cpu (2 threads)".
     fn name(&self) -> String;
-    /// One summary and final state per candidate, in order. A rollout that goes non-finite has an
-    /// infinite cost.
+    /// Every candidate in every world (`problem.world(..)`, or `problem.system` itself), in one
+    /// go: `candidates.len() x worlds.len()` summaries and final states, candidate-major (entry
+    /// `c K + w` is candidate `c` in world `w`). A rollout that goes non-finite has an infinite
+    /// cost.
+    fn evaluate_worlds(
+        &mut self,
+        problem: &Problem,
+        worlds: &[System],
+        candidates: &[Vec<f64>],
+    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError>;
+
+    /// One summary and final state per candidate in the problem's own world, in order.
     fn evaluate_with_states(
         &mut self,
         problem: &Problem,
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError>;
+    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
+        self.evaluate_worlds(problem, std::slice::from_ref(&problem.system), candidates)
+    }
 
     /// One summary per candidate, in order.
     fn evaluate(
@@ -63,8 +76,18 @@ pub trait Backend {
         problem: &Problem,
         params: &[f64],
     ) -> Result<TracedRollout, BackendError> {
+        self.trajectory_in(problem, &problem.system, params)
+    }
+
+    /// [`Backend::trajectory`] in one world of the problem. The default simulates it on the CPU.
+    fn trajectory_in(
+        &mut self,
+        problem: &Problem,
+        world: &System,
+        params: &[f64],
+    ) -> Result<TracedRollout, BackendError> {
         let mut t = Trajectory::default();
-        let (summary, final_state) = rollout(problem, params, Some(&mut t));
+        let (summary, final_state) = rollout_in(problem, world, params, Some(&mut t));
         Ok(TracedRollout {
             summary,
             final_state,

@@ -1,7 +1,12 @@
 // Stage fwd_acceleration (src/dynamics/aba.rs).
 
+// Body i's inertia in this invocation's world.
+fn world_body(i: u32) -> WorldBody {
+    return world_bodies[world_index * NBODY + i];
+}
+
 fn body_spatial_inertia(i: u32) -> SpatialMat {
-    let b = model.bodies[i];
+    let b = world_body(i);
     let identity = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
     return SpatialMat(b.inertia_origin, skew(b.com) * b.mass, identity * b.mass);
 }
@@ -11,7 +16,7 @@ fn body_spatial_inertia(i: u32) -> SpatialMat {
 fn fwd_acceleration() -> bool {
     // Passes 1 and 2: articulated inertias and bias forces, leaves to base.
     for (var i = 0u; i < NBODY; i++) {
-        let b = model.bodies[i];
+        let b = world_body(i);
         let v = body_vel[i];
         ia[i] = body_spatial_inertia(i);
         // p_i = v x* (I v) - f_ext

@@ -8,8 +8,9 @@ fn fwd_actuation() {
         let joint = model.joints[j];
         let qj = q[j];
         let qdj = qd[j];
-        let demand = params.kp * (q_target[j] - qj) - params.kd * qdj;
-        let actuator = min(max(demand, -joint.effort), joint.effort);
+        let demand = world.kp * (q_target[j] - qj) - world.kd * qdj;
+        let effort = joint.effort * world.effort_scale;
+        let actuator = min(max(demand, -effort), effort);
         var stop = 0.0;
         if qj > joint.upper {
             stop = min(-ks * (qj - joint.upper) - ds * qdj, 0.0);

@@ -67,7 +67,7 @@ fn fwd_contact() {
             let omega_w = x.rot * v.ang;
             let vel = x.rot * v.lin + cross(omega_w, point - x.pos);
             let vn = dot(vel, n);
-            let fn_mag = max(params.contact_stiffness * depth - params.contact_damping * vn, 0.0);
+            let fn_mag = max(world.contact_stiffness * depth - world.contact_damping * vn, 0.0);
             if !anchor_active[slot] {
                 anchor_active[slot] = true;
                 anchor_point[slot] = point;
@@ -77,7 +77,7 @@ fn fwd_contact() {
             let vel_t = vel - n * vn;
             var ft = -(delta_t * params.tangential_stiffness + vel_t * params.tangential_damping);
             let ft_norm = length(ft);
-            let limit = params.friction * fn_mag;
+            let limit = world.friction * fn_mag;
             if ft_norm > limit {
                 // Sliding: Coulomb force against the motion, anchor dragged to the cone's edge.
                 if ft_norm > 0.0 {

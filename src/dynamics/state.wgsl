@@ -9,6 +9,10 @@ var<private> qd: array<f32, NQ>;
 var<private> anchor_point: array<vec3<f32>, NPAIR>;
 var<private> anchor_active: array<bool, NPAIR>;
 
+// The world of this invocation (its physics and gains; its inertias are read from world_bodies).
+var<private> world: World;
+var<private> world_index: u32;
+
 // Control: PD targets of this step.
 var<private> q_target: array<f32, NQ>;
 

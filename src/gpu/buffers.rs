@@ -3,9 +3,11 @@
 
 use crate::dynamics::State;
 use crate::gpu::layout::{
-    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, anchors, base_state, joint_state,
+    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, GpuWorld, GpuWorldBody, ShaderSizes, anchors,
+    base_state, joint_state, world_buffers,
 };
 use crate::gpu::{GpuBackend, GpuError, Prepared};
+use crate::task::system::System;
 
 /// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights).
 pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6] {
@@ -44,17 +46,26 @@ pub(super) struct PopulationBuffers {
     pub(super) anchors: wgpu::Buffer,
     pub(super) accums: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
+    /// Worlds the world buffers hold.
+    pub(super) world_capacity: usize,
+    pub(super) worlds: wgpu::Buffer,
+    pub(super) world_bodies: wgpu::Buffer,
+    pub(super) world_held: wgpu::Buffer,
     pub(super) rollout_group: wgpu::BindGroup,
 }
 
 impl GpuBackend {
-    /// Makes sure the population buffers hold `n` rollouts.
-    pub(super) fn ensure_population(&mut self, n: usize) -> Result<(), GpuError> {
+    /// Makes sure the population buffers hold `n` rollouts and `k` worlds.
+    pub(super) fn ensure_population(&mut self, n: usize, k: usize) -> Result<(), GpuError> {
         let p = self.prepared.as_ref().expect("prepared");
-        if p.population.as_ref().is_some_and(|b| b.capacity >= n) {
+        if p.population
+            .as_ref()
+            .is_some_and(|b| b.capacity >= n && b.world_capacity >= k)
+        {
             return Ok(());
         }
         let n = n.max(1);
+        let k = k.max(1);
         let sizes = population_buffer_sizes(&p.sizes, n);
         for (what, bytes) in sizes {
             self.ctx.check_size(n, what, bytes)?;
@@ -87,17 +98,38 @@ impl GpuBackend {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let world_bytes = [
+            ("world", (k * size_of::<GpuWorld>()) as u64),
+            (
+                "world inertia",
+                (k * p.sizes.nbody * size_of::<GpuWorldBody>()) as u64,
+            ),
+            ("world held target", (k * p.sizes.nq * 4) as u64),
+        ];
+        for (what, bytes) in world_bytes {
+            self.ctx.check_size(n, what, bytes)?;
+        }
+        let worlds = storage("worlds", world_bytes[0].1);
+        let world_bodies = storage("world inertias", world_bytes[1].1);
+        let world_held = storage("world held targets", world_bytes[2].1);
         // Bound at the trace binding when nothing is traced (the bind group keeps it alive).
         let trace_placeholder = storage("trace placeholder", 16);
-        let rollout_group = self.rollout_group(
-            p,
-            &params,
-            &weights,
-            &bases,
-            &joints,
-            &anchor_buf,
-            &accums,
-            &trace_placeholder,
+        let rollout_group = self.bind_group(
+            &p.rollout,
+            &[
+                (0, &params),
+                (1, &p.model_buf),
+                (2, &p.basis_buf),
+                (3, &weights),
+                (4, &bases),
+                (5, &joints),
+                (6, &anchor_buf),
+                (7, &accums),
+                (9, &trace_placeholder),
+                (12, &worlds),
+                (13, &world_bodies),
+                (14, &world_held),
+            ],
         );
         let p = self.prepared.as_mut().expect("prepared");
         p.population = Some(PopulationBuffers {
@@ -109,35 +141,37 @@ impl GpuBackend {
             anchors: anchor_buf,
             accums,
             readback,
+            world_capacity: k,
+            worlds,
+            world_bodies,
+            world_held,
             rollout_group,
         });
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The rollout bind group of the population buffers with `trace` at the trace binding.
     pub(super) fn rollout_group(
         &self,
         p: &Prepared,
-        params: &wgpu::Buffer,
-        weights: &wgpu::Buffer,
-        bases: &wgpu::Buffer,
-        joints: &wgpu::Buffer,
-        anchors: &wgpu::Buffer,
-        accums: &wgpu::Buffer,
+        b: &PopulationBuffers,
         trace: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         self.bind_group(
             &p.rollout,
             &[
-                (0, params),
+                (0, &b.params),
                 (1, &p.model_buf),
                 (2, &p.basis_buf),
-                (3, weights),
-                (4, bases),
-                (5, joints),
-                (6, anchors),
-                (7, accums),
+                (3, &b.weights),
+                (4, &b.bases),
+                (5, &b.joints),
+                (6, &b.anchors),
+                (7, &b.accums),
                 (9, trace),
+                (12, &b.worlds),
+                (13, &b.world_bodies),
+                (14, &b.world_held),
             ],
         )
     }
@@ -163,8 +197,9 @@ impl GpuBackend {
             })
     }
 
-    /// Uploads the candidates' weights and start states (one state for all, or one each).
-    pub(super) fn upload(&self, starts: &[State<f32>], candidates: &[Vec<f64>]) {
+    /// Uploads the candidates' weights, the worlds, and the rollouts' start states (one state for
+    /// all, or one per rollout; rollout `r` is candidate `r / K` in world `r % K`).
+    pub(super) fn upload(&self, starts: &[State<f32>], candidates: &[Vec<f64>], worlds: &[System]) {
         let p = self.prepared.as_ref().expect("prepared");
         assert!(
             candidates.iter().all(|c| c.len() == p.sizes.nparam),
@@ -172,8 +207,20 @@ impl GpuBackend {
             p.sizes.nparam
         );
         let b = p.population.as_ref().expect("population buffers");
-        let n = candidates.len();
+        let n = candidates.len() * worlds.len();
         let start = |r: usize| start_of(starts, r);
+        let (records, bodies, held) = world_buffers(worlds);
+        self.ctx
+            .queue
+            .write_buffer(&b.worlds, 0, bytemuck::cast_slice(&records));
+        self.ctx
+            .queue
+            .write_buffer(&b.world_bodies, 0, bytemuck::cast_slice(&bodies));
+        if !held.is_empty() {
+            self.ctx
+                .queue
+                .write_buffer(&b.world_held, 0, bytemuck::cast_slice(&held));
+        }
         let weights: Vec<f32> = candidates
             .iter()
             .flat_map(|c| c.iter().map(|&v| v as f32))

@@ -54,8 +54,15 @@ pub struct GpuSphere {
     pub center: [f32; 3],
     pub body: u32,
     pub radius: f32,
-    pub _pad: [u32; 3],
+    /// [`SPHERE_FOOT`] and [`SPHERE_SUPPORT`] bits.
+    pub role: u32,
+    pub _pad: [u32; 2],
 }
+
+/// `GpuSphere::role` bit of a foot (its contact force is tracked).
+pub const SPHERE_FOOT: u32 = 1;
+/// `GpuSphere::role` bit of a support foot (it must stay on the ground during the policy).
+pub const SPHERE_SUPPORT: u32 = 2;
 
 /// WGSL `TerrainBox`.
 #[repr(C)]
@@ -92,7 +99,13 @@ pub struct GpuSimParams {
     pub kd: f32,
     /// The candidate whose steps go to the trace buffer ([`NO_TRACE`]: none).
     pub trace_candidate: u32,
-    pub _pad: [f32; 2],
+    /// Worlds per candidate (K): rollout `r` is candidate `r / K` in world `r % K`.
+    pub worlds: u32,
+    /// Contact force a foot may take, N.
+    pub foot_force_limit: f32,
+    /// Control steps whose joint-limit violations the success check forgives.
+    pub limit_grace_steps: u32,
+    pub _pad: [u32; 3],
 }
 
 /// `trace_candidate` when no candidate is traced.
@@ -131,16 +144,47 @@ pub struct GpuAccum {
     pub settle: f32,
     pub non_finite: u32,
     pub steps_done: u32,
+    pub foot_excess: f32,
+    pub peak_foot_force: f32,
+    pub support_off: f32,
+    pub beyond_late: f32,
+    pub support_lift: f32,
+    pub _pad: [f32; 3],
+}
+
+/// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuWorld {
+    pub friction: f32,
+    pub contact_stiffness: f32,
+    pub contact_damping: f32,
+    pub kp: f32,
+    pub kd: f32,
+    pub effort_scale: f32,
+    pub delay_steps: u32,
+    pub _pad: u32,
+}
+
+/// WGSL `WorldBody`: one body's inertia in one world.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuWorldBody {
+    pub inertia_origin: GpuMat3,
+    pub com: [f32; 3],
+    pub mass: f32,
 }
 
 const _: () = assert!(size_of::<GpuBody>() == 144);
 const _: () = assert!(size_of::<GpuJoint>() == 32);
 const _: () = assert!(size_of::<GpuSphere>() == 32);
 const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
-const _: () = assert!(size_of::<GpuSimParams>() == 96);
+const _: () = assert!(size_of::<GpuSimParams>() == 112);
 const _: () = assert!(size_of::<GpuBaseState>() == 64);
 const _: () = assert!(size_of::<GpuAnchor>() == 16);
-const _: () = assert!(size_of::<GpuAccum>() == 32);
+const _: () = assert!(size_of::<GpuAccum>() == 64);
+const _: () = assert!(size_of::<GpuWorld>() == 32);
+const _: () = assert!(size_of::<GpuWorldBody>() == 64);
 
 /// Large finite stand-in for an infinite limit (WGSL has no portable infinity).
 const BIG: f64 = 1e30;
@@ -218,11 +262,21 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
     let spheres: Vec<GpuSphere> = m
         .spheres
         .iter()
-        .map(|s| GpuSphere {
+        .enumerate()
+        .map(|(i, s)| GpuSphere {
             center: v3(s.center),
             body: s.body as u32,
             radius: s.radius,
-            _pad: [0; 3],
+            role: if system.feet.contains(&i) {
+                SPHERE_FOOT
+            } else {
+                0
+            } | if system.support_feet.contains(&i) {
+                SPHERE_SUPPORT
+            } else {
+                0
+            },
+            _pad: [0; 2],
         })
         .collect();
     let mut boxes: Vec<GpuTerrainBox> = system
@@ -277,8 +331,41 @@ pub fn sim_params(
         kp: system.kp,
         kd: system.kd,
         trace_candidate: NO_TRACE,
-        _pad: [0.0; 2],
+        worlds: 1,
+        foot_force_limit: (system.foot_force_limit as f64).clamp(-BIG, BIG) as f32,
+        limit_grace_steps: system.limit_grace_steps.min(u32::MAX as usize) as u32,
+        _pad: [0; 3],
     }
+}
+
+/// The per-world buffers of `worlds` (systems that differ from the prepared one only in what a
+/// world changes): their `World`s, their inertias `[K][NBODY]`, and their held targets `[K][NQ]`.
+pub fn world_buffers(worlds: &[System]) -> (Vec<GpuWorld>, Vec<GpuWorldBody>, Vec<f32>) {
+    let records = worlds
+        .iter()
+        .map(|w| GpuWorld {
+            friction: w.cfg.contact.friction,
+            contact_stiffness: w.cfg.contact.stiffness,
+            contact_damping: w.cfg.contact.damping,
+            kp: w.kp,
+            kd: w.kd,
+            effort_scale: w.effort_scale,
+            delay_steps: w.delay_steps as u32,
+            _pad: 0,
+        })
+        .collect();
+    let bodies = worlds
+        .iter()
+        .flat_map(|w| {
+            (0..w.model.nbody()).map(|i| GpuWorldBody {
+                inertia_origin: gpu_mat3(&w.model.body_inertia_origin[i]),
+                com: v3(w.model.body_inertia[i].com),
+                mass: w.model.body_inertia[i].mass,
+            })
+        })
+        .collect();
+    let held = worlds.iter().flat_map(|w| w.held.iter().copied()).collect();
+    (records, bodies, held)
 }
 
 /// A state's floating base.
@@ -349,9 +436,14 @@ impl GpuAccum {
             effort: self.effort,
             excess: self.excess,
             beyond: self.beyond,
+            beyond_late: self.beyond_late,
             trunk_steps: self.trunk_steps,
             peak_ratio: self.peak_ratio,
             settle: self.settle,
+            foot_excess: self.foot_excess,
+            peak_foot_force: self.peak_foot_force,
+            support_off: self.support_off,
+            support_lift: self.support_lift,
             non_finite: self.non_finite != 0,
         }
     }

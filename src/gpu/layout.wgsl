@@ -37,10 +37,14 @@ struct Sphere {
     center: vec3<f32>,
     body: u32,
     radius: f32,
-    _pad0: u32,
+    // SPHERE_FOOT | SPHERE_SUPPORT bits.
+    role: u32,
     _pad1: u32,
     _pad2: u32,
 }
+
+const SPHERE_FOOT: u32 = 1u;
+const SPHERE_SUPPORT: u32 = 2u;
 
 struct TerrainBox {
     center: vec3<f32>,
@@ -84,8 +88,35 @@ struct SimParams {
     kd: f32,
     // The candidate whose every step is written to the trace buffer (NO_TRACE: none).
     trace_candidate: u32,
-    _pad1: f32,
-    _pad2: f32,
+    // Worlds per candidate (K): rollout r is candidate r / K in world r % K.
+    worlds: u32,
+    // Contact force a foot may take, N.
+    foot_force_limit: f32,
+    // Control steps whose joint-limit violations the success check forgives.
+    limit_grace_steps: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// What differs in one world of a candidate, besides its inertias (WorldBody) and start state.
+struct World {
+    friction: f32,
+    contact_stiffness: f32,
+    contact_damping: f32,
+    kp: f32,
+    kd: f32,
+    effort_scale: f32,
+    // The PD at step k tracks the policy's target of step k - delay_steps.
+    delay_steps: u32,
+    _pad0: u32,
+}
+
+// One body's inertia in one world.
+struct WorldBody {
+    inertia_origin: mat3x3<f32>,
+    com: vec3<f32>,
+    mass: f32,
 }
 
 // The floating base of one rollout.
@@ -122,4 +153,16 @@ struct Accum {
     settle: f32,
     non_finite: u32,
     steps_done: u32,
+    // Sum over steps and feet of max(|F_foot| / limit - 1, 0).
+    foot_excess: f32,
+    peak_foot_force: f32,
+    // Foot-steps a support foot spent off the ground.
+    support_off: f32,
+    // Joint-steps beyond a limit after the success check's grace period.
+    beyond_late: f32,
+    // Sum over steps and support feet of their height above the terrain, m.
+    support_lift: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }

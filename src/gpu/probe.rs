@@ -35,8 +35,8 @@ impl GpuBackend {
         let n = candidates.len();
         assert_eq!(states.len(), n);
         self.prepare(system)?;
-        self.ensure_population(n)?;
-        self.upload(states, candidates);
+        self.ensure_population(n, 1)?;
+        self.upload(states, candidates, std::slice::from_ref(system));
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
         let s = p.sizes;
@@ -59,6 +59,8 @@ impl GpuBackend {
                 (5, &b.joints),
                 (6, &b.anchors),
                 (8, &probe),
+                (12, &b.worlds),
+                (13, &b.world_bodies),
             ],
         );
         let params = sim_params(system, n, step_index, 1);

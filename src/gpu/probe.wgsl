@@ -14,6 +14,7 @@ fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
     if r >= params.population {
         return;
     }
+    load_world(r);
     load_state(r);
     eval_policy(r, params.first_step);
     fwd_position();

@@ -12,14 +12,15 @@ use crate::spatial::{Mat3Ext, Quat, QuatExt, Vec3Ext};
 use crate::task::rollout::RunningCost;
 use crate::task::system::System;
 
-/// Rollout-steps per dispatch (candidates x control steps): at the 100M steps/s a large GPU should
+/// Rollout-steps per dispatch (rollouts x physics steps): at the 100M steps/s a large GPU should
 /// reach, about 40 ms (an estimate: no hardware GPU was measured), well under the 2 s a desktop
 /// driver allows a dispatch.
 const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 
-/// The most control steps one invocation runs per dispatch. lavapipe silently stops (or corrupts)
-/// an invocation after about 200 steps of this shader in one dispatch; 100 is safe there, and the
-/// extra dispatches cost microseconds on a real GPU. `run` checks every rollout finished.
+/// The most physics steps one invocation runs per dispatch (control steps x substeps). lavapipe
+/// silently stops (or corrupts) an invocation after about 200 steps of this shader in one
+/// dispatch; 100 is safe there, and the extra dispatches cost microseconds on a real GPU. `run`
+/// checks every rollout finished.
 const MAX_STEPS_PER_DISPATCH: usize = 100;
 
 /// One rollout's state on the device after some control steps, with its running cost.
@@ -41,7 +42,31 @@ impl GpuBackend {
         candidates: &[Vec<f64>],
         steps: usize,
     ) -> Result<Vec<GpuRollout>, GpuError> {
-        Ok(self.run_traced(system, starts, candidates, steps, None)?.0)
+        Ok(self
+            .run_traced(
+                system,
+                std::slice::from_ref(system),
+                Some(starts),
+                candidates,
+                steps,
+                None,
+            )?
+            .0)
+    }
+
+    /// Simulates every candidate in every world (systems that differ from `system` only in what
+    /// a world changes: see `Problem::world`), each from its world's start: `candidates.len() x
+    /// worlds.len()` rollouts, candidate-major (rollout `c K + w` is candidate `c` in world `w`).
+    pub fn run_worlds(
+        &mut self,
+        system: &System,
+        worlds: &[System],
+        candidates: &[Vec<f64>],
+        steps: usize,
+    ) -> Result<Vec<GpuRollout>, GpuError> {
+        Ok(self
+            .run_traced(system, worlds, None, candidates, steps, None)?
+            .0)
     }
 
     /// One candidate's whole rollout with every control step recorded on the device (what
@@ -51,9 +76,20 @@ impl GpuBackend {
         system: &System,
         params: &[f64],
     ) -> Result<(GpuRollout, Vec<Sample>), GpuError> {
+        self.trajectory_in(system, system, params)
+    }
+
+    /// [`GpuBackend::trajectory`] in one world of the system.
+    pub fn trajectory_in(
+        &mut self,
+        system: &System,
+        world: &System,
+        params: &[f64],
+    ) -> Result<(GpuRollout, Vec<Sample>), GpuError> {
         let (mut rollouts, trace) = self.run_traced(
             system,
-            std::slice::from_ref(&system.start),
+            std::slice::from_ref(world),
+            None,
             &[params.to_vec()],
             system.steps,
             Some(0),
@@ -100,28 +136,42 @@ impl GpuBackend {
         Ok((rollout, samples))
     }
 
-    /// `run`, and with `trace = Some(r)` every control step of candidate `r` read back too.
+    /// `run_worlds` from `starts` (one for all or one per rollout; None: each world's own), and
+    /// with `trace = Some(r)` every control step of rollout `r` read back too.
     fn run_traced(
         &mut self,
         system: &System,
-        starts: &[State<f32>],
+        worlds: &[System],
+        starts: Option<&[State<f32>]>,
         candidates: &[Vec<f64>],
         steps: usize,
         trace: Option<usize>,
     ) -> Result<(Vec<GpuRollout>, Option<Vec<f32>>), GpuError> {
-        let n = candidates.len();
+        let k = worlds.len();
+        let n = candidates.len() * k;
         if n == 0 {
             return Ok((vec![], None));
         }
+        let world_starts: Vec<State<f32>>;
+        let starts = match starts {
+            Some(s) => s,
+            None if k == 1 => std::slice::from_ref(&worlds[0].start),
+            None => {
+                world_starts = (0..n).map(|r| worlds[r % k].start.clone()).collect();
+                &world_starts
+            }
+        };
         assert!(
             starts.len() == 1 || starts.len() == n,
-            "one start or one per candidate"
+            "one start or one per rollout"
         );
         self.prepare(system)?;
-        self.ensure_population(n)?;
-        self.upload(starts, candidates);
+        self.ensure_population(n, k)?;
+        self.upload(starts, candidates, worlds);
         let steps = steps.min(system.steps);
-        let chunk = (STEPS_PER_DISPATCH_BUDGET / n).clamp(1, MAX_STEPS_PER_DISPATCH);
+        let substeps = system.cfg.substeps.max(1);
+        let chunk = (STEPS_PER_DISPATCH_BUDGET / (n * substeps))
+            .clamp(1, (MAX_STEPS_PER_DISPATCH / substeps).max(1));
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
         let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
@@ -135,9 +185,7 @@ impl GpuBackend {
                     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
                     mapped_at_creation: false,
                 });
-                let group = self.rollout_group(
-                    p, &b.params, &b.weights, &b.bases, &b.joints, &b.anchors, &b.accums, &buffer,
-                );
+                let group = self.rollout_group(p, b, &buffer);
                 Some((buffer, group))
             }
         };
@@ -146,6 +194,7 @@ impl GpuBackend {
         while first < steps {
             let count = chunk.min(steps - first);
             let mut params = sim_params(system, n, first, count);
+            params.worlds = k as u32;
             if let Some(r) = trace {
                 params.trace_candidate = r as u32;
             }

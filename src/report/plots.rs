@@ -4,7 +4,9 @@
 //! - `policy`: each joint's policy f_j(t) with its kernel weights at the kernel centres;
 //! - `torques`: joint torques against their limits;
 //! - `contacts`: normal contact force per foot;
-//! - `convergence`: CMA-ES best and median cost, sigma and axis ratio against rollouts.
+//! - `convergence`: CMA-ES best and median cost, sigma and axis ratio against rollouts;
+//! - `robustness`: success on held-out worlds against each randomised parameter (a run with a
+//!   `robustness.json`).
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +14,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 mod figures;
+mod robustness;
 
 use figures::{Contacts, Convergence, Grid, GridKind, Trunk};
 
@@ -32,6 +35,7 @@ pub struct PlotData {
     pub policy_start: f64,
     pub best: Option<BestFile>,
     pub generations: Option<Table>,
+    pub robustness: Option<crate::run::RobustnessReport>,
 }
 
 impl PlotData {
@@ -46,6 +50,12 @@ impl PlotData {
             let best = crate::run::load_best_checked(path, &problem)?;
             let trajectory = Table::read(&path.join("best_trajectory.csv"))?;
             let generations = Table::read(&path.join("generations.csv")).ok();
+            let report = path.join("robustness.json");
+            let robustness = if report.is_file() {
+                Some(crate::run::robustness::load_report(&report)?)
+            } else {
+                None
+            };
             let model = problem.system.model;
             let policy_start = task.scenario.phases.iter().map(|p| p.duration).sum();
             Ok(Self {
@@ -57,6 +67,7 @@ impl PlotData {
                 policy_start,
                 best: Some(best),
                 generations,
+                robustness,
             })
         } else {
             let trajectory = Table::read(path)?;
@@ -91,6 +102,7 @@ impl PlotData {
                 policy_start: 0.0,
                 best: None,
                 generations: None,
+                robustness: None,
             })
         }
     }
@@ -163,6 +175,9 @@ pub fn plot(data: &PlotData, out: &Path) -> Result<Vec<PathBuf>, ReportError> {
         &out.join("torques"),
     )?);
     files.extend(render(&Contacts(data), &out.join("contacts"))?);
+    if let Some(r) = &data.robustness {
+        files.extend(render(&robustness::Robustness(r), &out.join("robustness"))?);
+    }
     if let Some(g) = &data.generations {
         files.extend(render(
             &Convergence(g, &data.title),

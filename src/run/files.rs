@@ -121,6 +121,13 @@ pub struct RunMeta {
     /// (None in runs from before it was recorded.)
     #[serde(default)]
     pub task_hash: Option<String>,
+    /// Held-out worlds the finished run's motion is judged on (`robustness.json`); 0: none.
+    #[serde(default)]
+    pub holdout: usize,
+    /// Where CMA-ES starts and restarts (a warm start: another run's kept parameters, in the
+    /// task's map); None: the parameters that hold the initial pose.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_params: Option<Vec<f64>>,
 }
 
 /// Hex SHA-256 of a file's text.
@@ -152,12 +159,16 @@ pub struct GenerationRow {
     pub wall_seconds: f64,
     pub non_finite: usize,
     pub success: bool,
+    /// The highest success rate over the generation's worlds of any of its candidates.
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub success_rate: f64,
     /// Which CMA-ES restart (0 for the first run) produced this generation.
     pub restart: usize,
     pub population: usize,
 }
 
-const GENERATIONS_HEADER: [&str; 12] = [
+const GENERATIONS_HEADER: [&str; 13] = [
     "generation",
     "rollouts",
     "best",
@@ -168,6 +179,7 @@ const GENERATIONS_HEADER: [&str; 12] = [
     "wall_seconds",
     "non_finite",
     "success",
+    "success_rate",
     "restart",
     "population",
 ];
@@ -185,6 +197,7 @@ impl GenerationRow {
             format!("{:.3}", self.wall_seconds),
             self.non_finite.to_string(),
             (self.success as u8).to_string(),
+            format!("{:.4}", self.success_rate),
             self.restart.to_string(),
             self.population.to_string(),
         ]
@@ -213,8 +226,22 @@ pub struct Chosen {
     pub cost: f64,
     pub rollouts: usize,
     pub generation: usize,
+    /// Whether its success rate reached `search.target_success`.
     pub success: bool,
+    /// The share of its generation's worlds in which every check held.
+    #[serde(default = "one")]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub success_rate: f64,
+    /// Its cost in each of its generation's worlds.
+    #[serde(default)]
+    #[serde_as(as = "Vec<crate::lossless::Lossless>")]
+    pub world_costs: Vec<f64>,
+    /// Its summary in its generation's first world.
     pub summary: RolloutSummary,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Everything to continue a run exactly.
@@ -235,7 +262,8 @@ pub struct Checkpoint {
     pub wall_seconds: f64,
     /// Set when the run has ended.
     pub stop_reason: Option<String>,
-    /// CMA-ES restarts so far, and the rollouts spent before the current one.
+    /// CMA-ES restarts so far, and the candidate evaluations before the current one (each one
+    /// rollout per world).
     #[serde(default)]
     pub restarts: usize,
     #[serde(default)]
@@ -266,6 +294,10 @@ pub struct BestFile {
     pub summary: RolloutSummary,
     pub stop_reason: Option<String>,
     pub first_success_rollouts: Option<usize>,
+    /// Its success rate over the worlds of the generation that found it (1 world: the nominal).
+    #[serde(default = "one")]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub success_rate: f64,
 }
 
 pub(crate) fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError> {

@@ -14,6 +14,8 @@ pub mod export;
 pub mod files;
 pub mod lock;
 pub mod replay;
+pub mod robustness;
+pub mod worlds;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,14 +24,19 @@ use crate::backend::Backend;
 use crate::cmaes::Cma;
 use crate::task::Task;
 use crate::task::problem::Problem;
-use crate::task::success::{SuccessReport, judge, judge_with_balance};
+use crate::task::robust::{self, RobustSpec};
+use crate::task::success::SuccessReport;
 
 pub use files::{
     BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, check_best, check_checkpoint,
     load_best, load_checkpoint, load_meta, load_run_task, write_atomic,
 };
 pub use lock::RunLock;
-pub use replay::{Replay, replay_params};
+pub use replay::{Replay, replay_in_world, replay_params};
+pub use robustness::{RobustnessReport, evaluate_robustness};
+pub use worlds::{draw_worlds, generation_worlds, success_rates};
+
+use worlds::{holdout_ranges, write_holdout};
 
 use files::{read_json, save_checkpoint};
 
@@ -42,6 +49,12 @@ pub struct OptimizeOptions {
     pub force: bool,
     pub stop_on_success: bool,
     pub active_cma: bool,
+    /// Held-out worlds to judge the finished run's motion on (0: none; ignored by tasks without
+    /// `[robust]` ranges).
+    pub holdout: usize,
+    /// A warm start: where CMA-ES starts and restarts, in the task's map (the start map is then
+    /// skipped). None: the parameters that hold the initial pose.
+    pub initial_params: Option<Vec<f64>>,
 }
 
 /// Reads `best.json` and checks it against the run's problem (parameter count, joint names).
@@ -53,7 +66,7 @@ pub fn load_best_checked(dir: &Path, problem: &Problem) -> Result<BestFile, RunE
 
 /// The files a run directory may hold (besides `plots/`): what `optimize` writes, and what
 /// `replay`, `export` and `view` add. `--force` removes them all.
-pub const RUN_FILES: [&str; 10] = [
+pub const RUN_FILES: [&str; 11] = [
     "checkpoint.json",
     "generations.csv",
     "best.json",
@@ -64,6 +77,7 @@ pub const RUN_FILES: [&str; 10] = [
     "references.csv",
     "references.json",
     "view.html",
+    "robustness.json",
 ];
 
 /// What a finished (or interrupted) run reports.
@@ -72,6 +86,8 @@ pub struct RunOutcome {
     pub dir: PathBuf,
     pub checkpoint: Checkpoint,
     pub report: Option<SuccessReport>,
+    /// The held-out evaluation of the kept motion, when the run finished and has one.
+    pub robustness: Option<RobustnessReport>,
 }
 
 /// Called after every generation (after its checkpoint is saved) with its row and the run's
@@ -117,20 +133,32 @@ pub fn optimize(
         task_dir: opts.task.base_dir.as_ref().map(|d| d.display().to_string()),
         version: env!("CARGO_PKG_VERSION").to_string(),
         task_hash: Some(files::text_hash(&opts.task.to_toml())),
+        holdout: opts.holdout,
+        initial_params: opts.initial_params.clone(),
     };
+    if let Some(x) = &opts.initial_params
+        && x.len() != problem.nparams()
+    {
+        return Err(RunError::Task(crate::task::TaskError::Invalid {
+            task: opts.task.name.clone(),
+            message: format!(
+                "the warm start has {} parameters, the task's map {}",
+                x.len(),
+                problem.nparams()
+            ),
+        }));
+    }
     write_atomic(&dir.join("task.toml"), opts.task.to_toml().as_bytes())?;
     write_atomic(
         &dir.join("run.json"),
         serde_json::to_string_pretty(&meta).unwrap().as_bytes(),
     )?;
     let s = &opts.task.search;
-    let cma = Cma::new(
-        &problem.initial_start_params(),
-        s.sigma0,
-        s.population,
-        opts.active_cma,
-        opts.seed,
-    );
+    let x0 = opts
+        .initial_params
+        .clone()
+        .unwrap_or_else(|| problem.initial_start_params());
+    let cma = Cma::new(&x0, s.sigma0, s.population, opts.active_cma, opts.seed);
     let checkpoint = Checkpoint {
         cma: cma.state(),
         population: s.population,
@@ -161,24 +189,28 @@ pub fn resume(
     if let Some(reason) = &checkpoint.stop_reason {
         // The results derive from the checkpoint: a run killed (or out of disk) after its final
         // checkpoint but before them is completed here instead of being refused.
+        let wants_holdout = holdout_ranges(&task, &meta).is_some();
         let complete = ["best.json", "best_trajectory.csv"]
             .iter()
-            .all(|f| dir.join(f).is_file());
+            .all(|f| dir.join(f).is_file())
+            && (!wants_holdout || dir.join("robustness.json").is_file());
         if complete || checkpoint.chosen.is_none() {
             return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));
         }
         let problem = Problem::new(&task)?;
         let report = write_best(dir, &problem, &checkpoint, backend)?;
+        let robustness = write_holdout(dir, &problem, &meta, &checkpoint, backend)?;
         return Ok(RunOutcome {
             dir: dir.to_path_buf(),
             checkpoint,
             report,
+            robustness,
         });
     }
     let problem = Problem::new(&task)?;
     // The first CMA-ES run may search the start map's smaller space.
     let dims = match (&problem.start_map, checkpoint.restarts) {
-        (Some(m), 0) => m.nparams(),
+        (Some(m), 0) if meta.initial_params.is_none() => m.nparams(),
         _ => problem.nparams(),
     };
     files::check_checkpoint(dir, &checkpoint, dims, task.search.population)?;
@@ -225,8 +257,20 @@ fn run_loop(
     on_generation: &mut OnGeneration,
 ) -> Result<RunOutcome, RunError> {
     let search = problem.task.search.clone();
+    let robust = problem
+        .task
+        .robust
+        .clone()
+        .unwrap_or_else(RobustSpec::nominal);
+    // Rollouts per candidate evaluation: the budget (`max_evals`) and every count the run reports
+    // are rollouts, CMA-ES counts candidates.
+    let k = if robust.randomises() {
+        robust.scenarios
+    } else {
+        1
+    };
     let make_limits = |cma: &mut Cma, ck: &Checkpoint| {
-        cma.stop_criteria.max_evals = ck.max_evals.saturating_sub(ck.evals_before);
+        cma.stop_criteria.max_evals = ck.max_evals.saturating_sub(ck.evals_before * k) / k;
         if let Some(t) = search.target_cost {
             cma.stop_criteria.target_cost = t;
         }
@@ -238,29 +282,30 @@ fn run_loop(
     loop {
         let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
         let reason = cma.stop();
-        let budget_left = ck.evals_before + cma.evaluations < ck.max_evals;
+        let budget_left = (ck.evals_before + cma.evaluations) * k < ck.max_evals;
         let restart = budget_left
             && search.restarts
             && (stalled
                 || matches!(reason, Some(ref r) if !matches!(r, crate::cmaes::StopReason::MaxEvals(_) | crate::cmaes::StopReason::TargetCost(_))));
         if restart {
-            // IPOP: start again from the initial pose with twice the population.
+            // IPOP: start again from the initial pose (or the warm start) with twice the population.
             ck.evals_before += cma.evaluations;
             ck.restarts += 1;
             ck.population *= 2;
             let seed = meta.seed.wrapping_add(1_000_003 * ck.restarts as u64);
-            cma = Cma::new(
-                &problem.initial_params(),
-                search.sigma0,
-                ck.population,
-                meta.active_cma,
-                seed,
-            );
+            let x0 = meta
+                .initial_params
+                .clone()
+                .unwrap_or_else(|| problem.initial_params());
+            cma = Cma::new(&x0, search.sigma0, ck.population, meta.active_cma, seed);
             make_limits(&mut cma, &ck);
         } else if let Some(reason) = reason {
             ck.stop_reason = Some(match reason {
                 crate::cmaes::StopReason::MaxEvals(_) => {
-                    format!("maxevals: {} rollouts", ck.evals_before + cma.evaluations)
+                    format!(
+                        "maxevals: {} rollouts",
+                        (ck.evals_before + cma.evaluations) * k
+                    )
                 }
                 other => other.to_string(),
             });
@@ -269,7 +314,7 @@ fn run_loop(
         let searched = cma.ask();
         // The first run may search a smaller map (`search.start_map`); candidates are evaluated,
         // kept and reported in the task's map.
-        let candidates: Vec<Vec<f64>> = if ck.restarts == 0 {
+        let candidates: Vec<Vec<f64>> = if ck.restarts == 0 && meta.initial_params.is_none() {
             searched
                 .iter()
                 .map(|x| problem.expand_start_params(x))
@@ -277,46 +322,49 @@ fn run_loop(
         } else {
             searched.clone()
         };
+        // Every candidate in the generation's worlds (common random numbers).
+        let generation = ck.rows.len();
+        let worlds = generation_worlds(problem, &robust, meta.seed, generation)?;
+        debug_assert_eq!(worlds.len(), k);
         let (results, final_states): (Vec<_>, Vec<_>) = backend
-            .evaluate_with_states(problem, &candidates)?
+            .evaluate_worlds(problem, &worlds, &candidates)?
             .into_iter()
             .unzip();
-        let costs: Vec<f64> = results.iter().map(|r| r.cost).collect();
+        let world_costs: Vec<Vec<f64>> = results
+            .chunks(k)
+            .map(|c| c.iter().map(|r| r.cost).collect())
+            .collect();
+        let costs: Vec<f64> = world_costs
+            .iter()
+            .map(|c| robust::aggregate(c, robust.aggregate, robust.alpha))
+            .collect();
         cma.tell(&searched, &costs);
-        // Success: judge the candidates whose checks at T pass, best first.
+        let rates = success_rates(problem, &worlds, &results, &final_states);
         let mut order: Vec<usize> = (0..costs.len()).collect();
         order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
-        let mut gen_success = None;
-        for &k in &order {
-            if !judge(problem, &results[k], None)
-                .checks
-                .iter()
-                .filter(|c| !c.name.starts_with("upright"))
-                .all(|c| c.pass)
-            {
-                continue;
-            }
-            // The hold under the balancing controller, from the generation's own final state.
-            if judge_with_balance(problem, &results[k], &final_states[k]).success {
-                gen_success = Some(k);
-                break;
-            }
-        }
+        // The generation's pick: the highest success rate, then the lowest cost.
+        let pick = *order
+            .iter()
+            .max_by(|&&a, &&b| {
+                rates[a]
+                    .total_cmp(&rates[b])
+                    .then(costs[b].total_cmp(&costs[a]))
+            })
+            .expect("a non-empty generation");
+        let reached = rates[pick] > 0.0 && rates[pick] >= search.target_success;
         let wall = wall0 + started.elapsed().as_secs_f64();
-        let total = ck.evals_before + cma.evaluations;
-        if gen_success.is_some() && ck.first_success_rollouts.is_none() {
+        let total = (ck.evals_before + cma.evaluations) * k;
+        if reached && ck.first_success_rollouts.is_none() {
             ck.first_success_rollouts = Some(total);
             ck.first_success_seconds = Some(wall);
         }
-        // Keep the best successful candidate, else the lowest cost.
-        let pick = gen_success.unwrap_or(order[0]);
+        // Keep the highest success rate, then the lowest cost.
         let better = match &ck.chosen {
             None => true,
-            Some(c) => match (gen_success.is_some(), c.success) {
-                (true, false) => true,
-                (false, true) => false,
-                _ => costs[pick] < c.cost,
-            },
+            Some(c) => rates[pick]
+                .total_cmp(&c.success_rate)
+                .then(c.cost.total_cmp(&costs[pick]))
+                .is_gt(),
         };
         if better {
             ck.chosen = Some(Chosen {
@@ -324,10 +372,13 @@ fn run_loop(
                 cost: costs[pick],
                 rollouts: total,
                 generation: ck.rows.len() + 1,
-                success: gen_success.is_some(),
-                summary: results[pick].clone(),
+                success: reached,
+                success_rate: rates[pick],
+                world_costs: world_costs[pick].clone(),
+                summary: results[pick * k].clone(),
             });
         }
+        let gen_success = reached.then_some(pick);
         let best_so_far = ck
             .rows
             .last()
@@ -344,6 +395,7 @@ fn run_loop(
             wall_seconds: wall,
             non_finite: results.iter().filter(|r| r.non_finite).count(),
             success: gen_success.is_some(),
+            success_rate: rates[pick],
             restart: ck.restarts,
             population: ck.population,
         };
@@ -351,7 +403,14 @@ fn run_loop(
         ck.cma = cma.state();
         ck.wall_seconds = wall;
         if gen_success.is_some() && meta.stop_on_success {
-            ck.stop_reason = Some(format!("goal reached after {total} rollouts"));
+            ck.stop_reason = Some(if k > 1 {
+                format!(
+                    "goal reached in {:.0}% of {k} worlds after {total} rollouts",
+                    rates[pick] * 100.0
+                )
+            } else {
+                format!("goal reached after {total} rollouts")
+            });
         }
         save_checkpoint(dir, &ck)?;
         let go_on = on_generation(&row, &ck);
@@ -365,15 +424,18 @@ fn run_loop(
                 dir: dir.to_path_buf(),
                 checkpoint: ck,
                 report,
+                robustness: None,
             });
         }
     }
     save_checkpoint(dir, &ck)?;
     let report = write_best(dir, problem, &ck, backend)?;
+    let robustness = write_holdout(dir, problem, meta, &ck, backend)?;
     Ok(RunOutcome {
         dir: dir.to_path_buf(),
         checkpoint: ck,
         report,
+        robustness,
     })
 }
 
@@ -410,6 +472,7 @@ fn write_best(
         summary: chosen.summary.clone(),
         stop_reason: ck.stop_reason.clone(),
         first_success_rollouts: ck.first_success_rollouts,
+        success_rate: chosen.success_rate,
     };
     write_atomic(
         &dir.join("best.json"),

@@ -1,10 +1,13 @@
 //! A run's candidate simulated again from the very start, recorded step by step.
 
 use crate::backend::{Backend, BackendError, TracedRollout};
+use crate::run::RunError;
 use crate::sim::Trajectory;
 use crate::task::problem::Problem;
+use crate::task::robust::WorldParams;
 use crate::task::rollout::RolloutSummary;
 use crate::task::success::{BalanceOutcome, SuccessReport, balance, judge};
+use crate::task::system::System;
 
 /// A candidate simulated again from the very start: prelude, policy, then the balancing hold.
 pub struct Replay {
@@ -23,7 +26,51 @@ pub fn replay_params(
     params: &[f64],
     balance_seconds: f64,
 ) -> Result<Replay, BackendError> {
-    let mut trajectory = problem.prelude.clone();
+    replay_in(
+        backend,
+        problem,
+        &problem.system,
+        problem.prelude.clone(),
+        params,
+        balance_seconds,
+    )
+}
+
+/// [`replay_params`] in one drawn world: its phases simulated again, then the policy and the hold
+/// in it.
+pub fn replay_in_world(
+    backend: &mut dyn Backend,
+    problem: &Problem,
+    world: &WorldParams,
+    params: &[f64],
+    balance_seconds: f64,
+) -> Result<Replay, RunError> {
+    let mut prelude = Trajectory {
+        joint_names: problem.prelude.joint_names.clone(),
+        foot_names: problem.prelude.foot_names.clone(),
+        samples: vec![],
+        finite: true,
+    };
+    let system = problem.world_recorded(world, Some(&mut prelude))?;
+    Ok(replay_in(
+        backend,
+        problem,
+        &system,
+        prelude,
+        params,
+        balance_seconds,
+    )?)
+}
+
+fn replay_in(
+    backend: &mut dyn Backend,
+    problem: &Problem,
+    world: &System,
+    prelude: Trajectory,
+    params: &[f64],
+    balance_seconds: f64,
+) -> Result<Replay, BackendError> {
+    let mut trajectory = prelude;
     trajectory.foot_names = problem
         .system
         .model
@@ -35,11 +82,12 @@ pub fn replay_params(
         summary,
         final_state,
         samples,
-    } = backend.trajectory(problem, params)?;
+    } = backend.trajectory_in(problem, world, params)?;
     trajectory.samples.extend(samples);
     let balance_outcome = (balance_seconds > 0.0 && !summary.non_finite).then(|| {
         balance(
             problem,
+            world,
             &final_state,
             balance_seconds,
             Some(&mut trajectory),

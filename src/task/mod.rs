@@ -7,12 +7,13 @@
 //! twin is `rollout.wgsl` beside it), [`success`] judges a rollout against the thresholds.
 
 pub mod problem;
+pub mod robust;
 pub mod rollout;
 pub mod success;
 pub mod system;
 mod validate;
 
-pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION};
+pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, line_of};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -172,10 +173,15 @@ pub struct CostSpec {
     pub settle: f64,
     /// Length of that window, s (0: the last step only).
     pub settle_window: f64,
+    /// x integral over the policy of sum over feet of max(0, |F_foot| / max_foot_force - 1) (s).
+    pub foot_force: f64,
+    /// x integral over the policy of the height of the success spec's `support_feet` above the
+    /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
+    pub support_lift: f64,
 }
 
-/// What counts as success (all optional).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// What counts as success (all optional but `joint_limits`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SuccessSpec {
     pub roll_tolerance_deg: Option<f64>,
@@ -193,6 +199,41 @@ pub struct SuccessSpec {
     /// After T, seconds under the balancing controller, and the tilt it must stay within.
     pub balance_seconds: Option<f64>,
     pub balance_tilt_deg: Option<f64>,
+    /// Whether every joint must stay within its position limits for the whole policy (the joint
+    /// stops are a safety net, not a tool). Default true.
+    pub joint_limits: bool,
+    /// Seconds at the start of the policy during which `joint_limits` is not checked (a fallen
+    /// robot may start resting on its joint stops; the policy gets this long to come off them).
+    pub limit_grace: f64,
+    /// The largest contact force any foot may take during the policy, N.
+    pub max_foot_force: Option<f64>,
+    /// Links whose foot spheres must stay on the ground during the whole policy.
+    pub support_feet: Vec<String>,
+    /// Seconds those feet may spend off the ground in total (summed over the feet).
+    pub max_support_flight: f64,
+}
+
+impl Default for SuccessSpec {
+    fn default() -> Self {
+        Self {
+            roll_tolerance_deg: None,
+            pitch_tolerance_deg: None,
+            height_min: None,
+            height_tolerance: None,
+            max_linear_velocity: None,
+            max_angular_velocity: None,
+            feet_on_ground: vec![],
+            only_feet_touch: false,
+            no_trunk_contact: false,
+            balance_seconds: None,
+            balance_tilt_deg: None,
+            joint_limits: true,
+            limit_grace: 0.0,
+            max_foot_force: None,
+            support_feet: vec![],
+            max_support_flight: 0.0,
+        }
+    }
 }
 
 /// The balancing controller that takes over after the policy: PD holding the final measured
@@ -219,6 +260,7 @@ impl Default for BalanceSpec {
 pub struct SearchSpec {
     pub sigma0: f64,
     pub population: usize,
+    /// Budget in rollouts: a candidate judged in K worlds spends K.
     pub max_evals: usize,
     #[serde(default)]
     pub target_cost: Option<f64>,
@@ -234,6 +276,14 @@ pub struct SearchSpec {
     /// from the start.
     #[serde(default)]
     pub start_map: Option<MapKind>,
+    /// The share of its worlds in which the kept candidate must succeed before the search stops
+    /// (with stop-on-success). Default 1.0: all of them.
+    #[serde(default = "default_target_success")]
+    pub target_success: f64,
+}
+
+fn default_target_success() -> f64 {
+    1.0
 }
 
 fn default_true() -> bool {
@@ -331,6 +381,9 @@ pub struct Task {
     #[serde(default)]
     pub balance: BalanceSpec,
     pub search: SearchSpec,
+    /// Randomised worlds (`[robust]`): None judges every candidate in the nominal world only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<robust::RobustSpec>,
     /// Directory the task file was read from (for relative model paths).
     #[serde(skip)]
     pub base_dir: Option<PathBuf>,
@@ -350,7 +403,23 @@ impl Task {
             path: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        task.validate()?;
+        task.validate().map_err(|e| match e {
+            // Name the line of the field the message starts with.
+            TaskError::Invalid { message, .. } => {
+                let field = message.split_whitespace().next().unwrap_or("");
+                match line_of(text, field) {
+                    Some(line) => TaskError::Parse {
+                        path: origin.to_string(),
+                        message: format!("line {line}: {message}"),
+                    },
+                    None => TaskError::Parse {
+                        path: origin.to_string(),
+                        message,
+                    },
+                }
+            }
+            other => other,
+        })?;
         Ok(task)
     }
 

@@ -6,6 +6,7 @@ use crate::model::Model;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, QuatExt, Vec3, Vec3Ext};
+use crate::task::robust::WorldParams;
 use crate::task::system::{System, trunk_spheres};
 use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
 
@@ -33,6 +34,78 @@ fn invalid(task: &Task, message: String) -> TaskError {
     }
 }
 
+/// The state where the policy starts and the joint targets held then: the scenario's initial state
+/// (with a world's noise on top) and its phases, simulated in `model` and `cfg` with the world's
+/// gain scale. With `record`, every step from the initial state is appended to it.
+fn scenario_start(
+    task: &Task,
+    model: &Model<f32>,
+    cfg: &SimConfig<f32>,
+    world: &WorldParams,
+    mut record: Option<&mut Trajectory>,
+) -> Result<(State<f32>, Vec<f32>), TaskError> {
+    // Initial pose: nominal, with the task's joint angles on top.
+    let mut pose = nominal_pose(model);
+    if let Pose::Joints(joints) = &task.scenario.pose {
+        for (name, v) in joints {
+            let j = model.joint_index(name).ok_or_else(|| {
+                invalid(task, format!("scenario.pose names unknown joint '{name}'"))
+            })?;
+            pose[j] = *v;
+        }
+    }
+    for (p, noise) in pose.iter_mut().zip(&world.joint_noise) {
+        *p += noise;
+    }
+    let mut state = State::new(model, cfg.terrain.ngeom());
+    for (q, p) in state.q.iter_mut().zip(&pose) {
+        *q = *p as f32;
+    }
+    let [r, p, y] = task.scenario.rpy_deg;
+    let [r, p, y] =
+        [r + world.roll_offset_deg, p + world.pitch_offset_deg, y].map(|d| (d as f32).to_radians());
+    state.base_quat = Quat::from_rpy(r, p, y);
+    let q32: Vec<f32> = pose.iter().map(|&v| v as f32).collect();
+    state.base_pos.z = match &task.scenario.height {
+        Height::Metres(h) => *h as f32,
+        _ => {
+            let low = lowest_sphere_point(model, &q32, state.base_quat);
+            if low.is_finite() { -low } else { 1.0 }
+        }
+    } + world.height_offset as f32;
+    // The phases before the policy.
+    let ngeom = cfg.terrain.ngeom();
+    let mut data = Data::new(model, ngeom);
+    let feet = model.foot_spheres();
+    if let Some(t) = record.as_deref_mut() {
+        t.samples
+            .push(Sample::record_with(&state, &data, &q32, &feet, ngeom));
+    }
+    let gain = world.gain_scale as f32;
+    let mut held = q32.clone();
+    for phase in &task.scenario.phases {
+        held = match phase.target {
+            PhaseTarget::Pose => q32.clone(),
+            PhaseTarget::Current => state.q.clone(),
+        };
+        let control = Control::pd(held.clone(), phase.kp as f32 * gain, phase.kd as f32 * gain);
+        let n = (phase.duration / cfg.dt as f64).round() as usize;
+        for _ in 0..n {
+            if !step(model, cfg, &mut state, &control, &mut data) {
+                return Err(invalid(
+                    task,
+                    format!("the simulation of phase '{}' became non-finite", phase.name),
+                ));
+            }
+            if let Some(t) = record.as_deref_mut() {
+                t.samples
+                    .push(Sample::record_with(&state, &data, &held, &feet, ngeom));
+            }
+        }
+    }
+    Ok((state, held))
+}
+
 impl Problem {
     /// Loads the task's model and simulates its phases.
     pub fn new(task: &Task) -> Result<Self, TaskError> {
@@ -56,33 +129,7 @@ impl Problem {
             },
             ..task.sim.config().cast()
         };
-        // Initial pose: nominal, with the task's joint angles on top.
-        let mut pose = nominal_pose(&model);
-        if let Pose::Joints(joints) = &task.scenario.pose {
-            for (name, v) in joints {
-                let j = model.joint_index(name).ok_or_else(|| {
-                    invalid(task, format!("scenario.pose names unknown joint '{name}'"))
-                })?;
-                pose[j] = *v;
-            }
-        }
-        let mut state = State::new(&model, cfg.terrain.ngeom());
-        for (q, p) in state.q.iter_mut().zip(&pose) {
-            *q = *p as f32;
-        }
-        let [r, p, y] = task.scenario.rpy_deg.map(|d| (d as f32).to_radians());
-        state.base_quat = Quat::from_rpy(r, p, y);
-        let q32: Vec<f32> = pose.iter().map(|&v| v as f32).collect();
-        state.base_pos.z = match &task.scenario.height {
-            Height::Metres(h) => *h as f32,
-            _ => {
-                let low = lowest_sphere_point(&model, &q32, state.base_quat);
-                if low.is_finite() { -low } else { 1.0 }
-            }
-        };
-        // The phases before the policy, once.
-        let ngeom = cfg.terrain.ngeom();
-        let mut data = Data::new(&model, ngeom);
+        let nominal = WorldParams::nominal(&task.sim, model.nbody(), model.nq());
         let feet = model.foot_spheres();
         let mut prelude = Trajectory {
             joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
@@ -90,29 +137,10 @@ impl Problem {
                 .iter()
                 .map(|&s| model.spheres[s].link.clone())
                 .collect(),
-            samples: vec![Sample::record_with(&state, &data, &q32, &feet, ngeom)],
+            samples: vec![],
             finite: true,
         };
-        let mut held = q32.clone();
-        for phase in &task.scenario.phases {
-            held = match phase.target {
-                PhaseTarget::Pose => q32.clone(),
-                PhaseTarget::Current => state.q.clone(),
-            };
-            let control = Control::pd(held.clone(), phase.kp as f32, phase.kd as f32);
-            let n = (phase.duration / cfg.dt as f64).round() as usize;
-            for _ in 0..n {
-                if !step(&model, &cfg, &mut state, &control, &mut data) {
-                    return Err(invalid(
-                        task,
-                        format!("the simulation of phase '{}' became non-finite", phase.name),
-                    ));
-                }
-                prelude
-                    .samples
-                    .push(Sample::record_with(&state, &data, &held, &feet, ngeom));
-            }
-        }
+        let (state, held) = scenario_start(task, &model, &cfg, &nominal, Some(&mut prelude))?;
         let pose: Vec<f64> = held.iter().map(|&v| v as f64).collect();
         let policy = KernelPolicy {
             kernels: task.policy.kernels,
@@ -122,22 +150,30 @@ impl Problem {
         let steps = (policy.horizon / cfg.dt as f64).round() as usize;
         let basis = policy.basis_table(cfg.dt as f64, steps);
         let map = ParamMap::new(task.policy.map, &prelude.joint_names, policy.kernels);
-        let mut goal_feet = vec![];
-        for name in &task.success.feet_on_ground {
-            let s = model
+        let sphere_of = |what: &str, name: &String| {
+            model
                 .spheres
                 .iter()
                 .position(|s| &s.link == name)
                 .ok_or_else(|| {
                     invalid(
                         task,
-                        format!(
-                            "success.feet_on_ground names '{name}', which has no collision sphere"
-                        ),
+                        format!("{what} names '{name}', which has no collision sphere"),
                     )
-                })?;
-            goal_feet.push(s);
-        }
+                })
+        };
+        let goal_feet = task
+            .success
+            .feet_on_ground
+            .iter()
+            .map(|n| sphere_of("success.feet_on_ground", n))
+            .collect::<Result<Vec<_>, _>>()?;
+        let support_feet = task
+            .success
+            .support_feet
+            .iter()
+            .map(|n| sphere_of("success.support_feet", n))
+            .collect::<Result<Vec<_>, _>>()?;
         let start_map = task
             .search
             .start_map
@@ -146,9 +182,20 @@ impl Problem {
         Ok(Self {
             system: System {
                 trunk_spheres: trunk_spheres(&model),
+                feet,
+                support_feet,
+                foot_force_limit: task
+                    .success
+                    .max_foot_force
+                    .map_or(f32::INFINITY, |f| f as f32),
+                limit_grace_steps: (task.success.limit_grace / cfg.dt as f64).round() as usize,
                 model,
                 cfg,
                 start: state,
+                held,
+                delay_steps: 0,
+                effort_scale: 1.0,
+                gain_scale: 1.0,
                 policy,
                 map,
                 basis,
@@ -162,6 +209,67 @@ impl Problem {
             prelude,
             goal_feet,
             start_map,
+        })
+    }
+
+    /// The system in world `params`: the model's masses and torque limits scaled, the trunk's
+    /// centre of mass moved, the contact and gains changed, and the phases before the policy
+    /// simulated again from the noisy initial state (a delay applies from the policy on).
+    pub fn world(&self, params: &WorldParams) -> Result<System, TaskError> {
+        self.world_recorded(params, None)
+    }
+
+    /// [`Problem::world`], with the world's phases before the policy appended to `record`.
+    pub fn world_recorded(
+        &self,
+        params: &WorldParams,
+        record: Option<&mut Trajectory>,
+    ) -> Result<System, TaskError> {
+        let nominal = &self.system;
+        let mut model = nominal.model.clone();
+        for b in 0..model.nbody() {
+            let (scale, offset) = if b == 0 {
+                (params.trunk_mass_scale, params.trunk_com_offset)
+            } else {
+                (
+                    params.link_mass_scale.get(b - 1).copied().unwrap_or(1.0),
+                    [0.0; 3],
+                )
+            };
+            if scale == 1.0 && offset == [0.0; 3] {
+                continue;
+            }
+            // Scaling the mass scales the whole spatial inertia; the COM moves rigidly with its
+            // rotational inertia about the COM (in f64, then cast as the model was).
+            let mut inertia = model.body_inertia[b].cast::<f64>();
+            inertia.mass *= scale;
+            inertia.inertia_com *= scale;
+            inertia.com += Vec3::from_f64(offset);
+            model.body_inertia_origin[b] = inertia.inertia_origin().cast();
+            model.body_inertia[b] = inertia.cast();
+        }
+        let effort = params.effort_scale as f32;
+        for j in &mut model.joints {
+            // f32 product, as the GPU forms it.
+            j.effort = (j.effort as f32 * effort) as f64;
+        }
+        let mut cfg = nominal.cfg.clone();
+        cfg.contact.friction = params.friction as f32;
+        cfg.contact.stiffness = params.contact_stiffness as f32;
+        cfg.contact.damping = params.contact_damping as f32;
+        let (start, held) = scenario_start(&self.task, &model, &cfg, params, record)?;
+        let gain = params.gain_scale as f32;
+        Ok(System {
+            model,
+            cfg,
+            start,
+            held,
+            delay_steps: params.delay_steps,
+            effort_scale: effort,
+            gain_scale: gain,
+            kp: nominal.kp * gain,
+            kd: nominal.kd * gain,
+            ..nominal.clone()
         })
     }
 
@@ -207,6 +315,14 @@ impl Problem {
         Self {
             system: System {
                 trunk_spheres: trunk_spheres(&model),
+                feet: model.foot_spheres(),
+                support_feet: vec![],
+                foot_force_limit: f32::INFINITY,
+                limit_grace_steps: 0,
+                held: targets.to_vec(),
+                delay_steps: 0,
+                effort_scale: 1.0,
+                gain_scale: 1.0,
                 model,
                 cfg,
                 start,

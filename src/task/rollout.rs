@@ -43,6 +43,12 @@ pub struct CostTerms {
     pub trunk_contact: f64,
     #[serde_as(as = "crate::lossless::Lossless")]
     pub settle: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub foot_force: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub support_lift: f64,
 }
 
 impl CostTerms {
@@ -62,6 +68,8 @@ impl CostTerms {
             + self.other_contacts
             + self.trunk_contact
             + self.settle
+            + self.foot_force
+            + self.support_lift
     }
 }
 
@@ -84,12 +92,25 @@ pub struct RolloutSummary {
     pub final_linear_velocity: [f64; 3],
     #[serde_as(as = "[crate::lossless::Lossless; 3]")]
     pub final_angular_velocity: [f64; 3],
-    /// Largest |demanded torque| / limit over the rollout.
+    /// Largest |PD demand| / torque limit over the rollout (the torque delivered is clamped to
+    /// the limit; the demand is what the policy asked for).
     #[serde_as(as = "crate::lossless::Lossless")]
     pub peak_torque_ratio: f64,
+    /// Largest contact force on any foot during the policy, N.
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub peak_foot_force: f64,
+    /// Seconds the support feet spent off the ground during the policy, summed over them.
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub support_flight_seconds: f64,
     /// Seconds beyond a joint limit, summed over joints.
     #[serde_as(as = "crate::lossless::Lossless")]
     pub limit_violation_seconds: f64,
+    /// Those after the success check's grace period (`success.limit_grace`).
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub late_limit_seconds: f64,
     /// Seconds with the trunk touching.
     #[serde_as(as = "crate::lossless::Lossless")]
     pub trunk_contact_seconds: f64,
@@ -115,11 +136,21 @@ pub struct RunningCost {
     pub excess: f32,
     /// Joint-steps beyond a position limit.
     pub beyond: f32,
+    /// Those after the success check's grace period.
+    pub beyond_late: f32,
     /// Steps with a trunk sphere touching.
     pub trunk_steps: f32,
     pub peak_ratio: f32,
     /// Sum of |v|^2 + |omega|^2 of the trunk over the settle window.
     pub settle: f32,
+    /// Sum over steps and feet of max(|F_foot| / limit - 1, 0).
+    pub foot_excess: f32,
+    /// Largest |F_foot| over steps and feet, N.
+    pub peak_foot_force: f32,
+    /// Foot-steps a support foot spent off the ground.
+    pub support_off: f32,
+    /// Sum over steps and support feet of their height above the terrain, m.
+    pub support_lift: f32,
     pub non_finite: bool,
 }
 
@@ -136,6 +167,9 @@ impl RunningCost {
             self.peak_ratio = self.peak_ratio.max(ratio);
             if state.q[j] < lower || state.q[j] > upper {
                 self.beyond += 1.0;
+                if k >= system.limit_grace_steps {
+                    self.beyond_late += 1.0;
+                }
             }
         }
         if k + system.settle_steps() >= system.steps {
@@ -144,6 +178,25 @@ impl RunningCost {
             self.settle += v.norm_squared() + w.norm_squared();
         }
         let ngeom = system.cfg.terrain.ngeom();
+        for &s in &system.feet {
+            let mut f = crate::spatial::Vec3::<f32>::zeros();
+            for g in 0..ngeom {
+                f += data.contact_force[s * ngeom + g];
+            }
+            let force = f.norm();
+            self.peak_foot_force = self.peak_foot_force.max(force);
+            self.foot_excess += (force / system.foot_force_limit - 1.0).max(0.0);
+        }
+        for &s in &system.support_feet {
+            // Depth is the radius minus the distance: negative when apart.
+            let depth = (0..ngeom)
+                .map(|g| data.contact_depth[s * ngeom + g])
+                .fold(f32::NEG_INFINITY, f32::max);
+            if depth <= 0.0 {
+                self.support_off += 1.0;
+                self.support_lift -= depth;
+            }
+        }
         if system
             .trunk_spheres
             .iter()
@@ -182,7 +235,17 @@ pub fn rollout(
     params: &[f64],
     record: Option<&mut Trajectory>,
 ) -> (RolloutSummary, State<f32>) {
-    let (running, state) = rollout_steps(&problem.system, params, problem.system.steps, record);
+    rollout_in(problem, &problem.system, params, record)
+}
+
+/// [`rollout`] in one world of the problem (`problem.world(..)`, or the problem's own system).
+pub fn rollout_in(
+    problem: &Problem,
+    world: &System,
+    params: &[f64],
+    record: Option<&mut Trajectory>,
+) -> (RolloutSummary, State<f32>) {
+    let (running, state) = rollout_steps(world, params, world.steps, record);
     (summarize(problem, &running, &state), state)
 }
 
@@ -205,7 +268,11 @@ pub fn rollout_steps(
     let feet = model.foot_spheres();
     let mut running = RunningCost::default();
     for k in 0..steps.min(system.steps) {
-        eval_policy(system, &weights, k, &mut control.q_target);
+        // A delayed PD tracks the target of `delay_steps` ago (before the policy: the held one).
+        match k.checked_sub(system.delay_steps) {
+            Some(kd) => eval_policy(system, &weights, kd, &mut control.q_target),
+            None => control.q_target.copy_from_slice(&system.held),
+        }
         if !step(model, cfg, &mut state, &control, &mut data) {
             running.non_finite = true;
             break;
@@ -260,6 +327,8 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         other_contacts: 0.0,
         trunk_contact: c.trunk_contact * running.trunk_steps as f64 * dt,
         settle: c.settle * running.settle as f64 / problem.system.settle_steps() as f64,
+        foot_force: c.foot_force * running.foot_excess as f64 * dt,
+        support_lift: c.support_lift * running.support_lift as f64 * dt,
     };
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);
@@ -291,7 +360,10 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         final_angular_velocity: w,
         peak_torque_ratio: running.peak_ratio as f64,
         limit_violation_seconds: running.beyond as f64 * dt,
+        late_limit_seconds: running.beyond_late as f64 * dt,
         trunk_contact_seconds: running.trunk_steps as f64 * dt,
+        peak_foot_force: running.peak_foot_force as f64,
+        support_flight_seconds: running.support_off as f64 * dt,
         touching,
         non_finite: running.non_finite,
     }

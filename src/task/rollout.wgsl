@@ -17,12 +17,24 @@
 // Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
 // placeholder when nothing is traced).
 @group(0) @binding(9) var<storage, read_write> trace: array<f32>;
+// The K worlds every candidate meets, [K].
+@group(0) @binding(12) var<storage, read> worlds: array<World>;
+// Their inertias, [K][NBODY].
+@group(0) @binding(13) var<storage, read> world_bodies: array<WorldBody>;
+// Their targets held before the policy (what a delayed PD sees first), [K][NQ].
+@group(0) @binding(14) var<storage, read> world_held: array<f32>;
 
 const NO_TRACE: u32 = 0xffffffffu;
 // Per step: base position, quaternion (x, y, z, w), q, qd, actuator torque, PD target, contact force
 // and depth of every pair, total normal force.
 const TRACE_FLOATS: u32 = 7u + 4u * NQ + 4u * NPAIR + 1u;
 
+
+// Rollout r is candidate r / K in world r % K.
+fn load_world(r: u32) {
+    world_index = r % params.worlds;
+    world = worlds[world_index];
+}
 
 fn load_state(r: u32) {
     let b = bases[r];
@@ -51,10 +63,11 @@ fn store_state(r: u32) {
     }
 }
 
-// Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average).
+// Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average),
+// with the weights of rollout r's candidate.
 fn eval_policy(r: u32, k: u32) {
     for (var j = 0u; j < NQ; j++) {
-        let w0 = r * NPARAM + model.joints[j].policy * NKERNEL;
+        let w0 = (r / params.worlds) * NPARAM + model.joints[j].policy * NKERNEL;
         var f = 0.0;
         for (var i = 0u; i < NKERNEL; i++) {
             f += weights[w0 + i] * basis[k * NKERNEL + i];
@@ -74,6 +87,9 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
         (*a).peak_ratio = max((*a).peak_ratio, ratio);
         if q[j] < joint.lower || q[j] > joint.upper {
             (*a).beyond += 1.0;
+            if k >= params.limit_grace_steps {
+                (*a).beyond_late += 1.0;
+            }
         }
     }
     if k + params.settle_steps >= params.steps {
@@ -92,6 +108,28 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     }
     if trunk {
         (*a).trunk_steps += 1.0;
+    }
+    // Foot forces against their limit, and support feet off the ground.
+    for (var s = 0u; s < NSPHERE; s++) {
+        let role = model.spheres[s].role;
+        if role != 0u {
+            var f = vec3<f32>(0.0);
+            // Depth is the radius minus the distance: negative when apart.
+            var depth = -3.0e38;
+            for (var g = 0u; g < NGEOM; g++) {
+                f += contact_force[s * NGEOM + g];
+                depth = max(depth, contact_depth[s * NGEOM + g]);
+            }
+            if (role & SPHERE_FOOT) != 0u {
+                let force = length(f);
+                (*a).peak_foot_force = max((*a).peak_foot_force, force);
+                (*a).foot_excess += max(force / params.foot_force_limit - 1.0, 0.0);
+            }
+            if (role & SPHERE_SUPPORT) != 0u && depth <= 0.0 {
+                (*a).support_off += 1.0;
+                (*a).support_lift -= depth;
+            }
+        }
     }
 }
 
@@ -130,13 +168,21 @@ fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
     if a.non_finite != 0u {
         return;
     }
+    load_world(r);
     load_state(r);
     for (var c = 0u; c < params.chunk_steps; c++) {
         let k = params.first_step + c;
         if k >= params.steps {
             break;
         }
-        eval_policy(r, k);
+        // A delayed PD tracks the target of delay_steps ago (before the policy: the held one).
+        if k >= world.delay_steps {
+            eval_policy(r, k - world.delay_steps);
+        } else {
+            for (var j = 0u; j < NQ; j++) {
+                q_target[j] = world_held[world_index * NQ + j];
+            }
+        }
         if !step() {
             a.non_finite = 1u;
             break;

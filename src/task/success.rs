@@ -8,6 +8,7 @@ use crate::sim::{Sample, Trajectory};
 use crate::spatial::Vec3Ext;
 use crate::task::problem::Problem;
 use crate::task::rollout::RolloutSummary;
+use crate::task::system::System;
 
 /// One success check.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,18 +60,21 @@ pub struct BalanceOutcome {
     pub finite: bool,
 }
 
-/// Holds the final measured joint angles under the task's balancing PD for `seconds`.
+/// Holds the final measured joint angles under the task's balancing PD for `seconds`, in `world`
+/// (the problem's system or one of its worlds: its model, contact, and gain scale).
 pub fn balance(
     problem: &Problem,
+    world: &System,
     from: &State<f32>,
     seconds: f64,
     mut record: Option<&mut Trajectory>,
 ) -> BalanceOutcome {
-    let model = &problem.system.model;
-    let cfg = &problem.system.cfg;
+    let model = &world.model;
+    let cfg = &world.cfg;
     let ngeom = cfg.terrain.ngeom();
     let b = &problem.task.balance;
-    let control = Control::pd(from.q.clone(), b.kp as f32, b.kd as f32);
+    let gain = world.gain_scale;
+    let control = Control::pd(from.q.clone(), b.kp as f32 * gain, b.kd as f32 * gain);
     let mut state = from.clone();
     let mut data = Data::new(model, ngeom);
     let feet = model.foot_spheres();
@@ -219,6 +223,38 @@ pub fn judge(
             s.trunk_contact_seconds == 0.0,
         );
     }
+    if spec.joint_limits {
+        add(
+            "within joint limits",
+            format!("{:.3} s beyond", s.late_limit_seconds),
+            if spec.limit_grace > 0.0 {
+                format!("0 s beyond after the first {} s", spec.limit_grace)
+            } else {
+                "0 s beyond".into()
+            },
+            s.late_limit_seconds == 0.0,
+        );
+    }
+    if let Some(max) = spec.max_foot_force {
+        add(
+            "peak foot force",
+            format!("{:.0} N", s.peak_foot_force),
+            format!("<= {max} N"),
+            s.peak_foot_force <= max,
+        );
+    }
+    if !spec.support_feet.is_empty() {
+        add(
+            "support feet down",
+            format!("{:.3} s off", s.support_flight_seconds),
+            format!(
+                "{} off for <= {} s",
+                spec.support_feet.join(", "),
+                spec.max_support_flight
+            ),
+            s.support_flight_seconds <= spec.max_support_flight,
+        );
+    }
     if let (Some(secs), Some(tilt)) = (spec.balance_seconds, spec.balance_tilt_deg) {
         match balance {
             Some(b) => {
@@ -243,9 +279,10 @@ pub fn judge(
 }
 
 /// Judges a candidate completely: the checks at T and, if they pass and the task asks for it,
-/// the balance hold.
+/// the balance hold in `world` (where the rollout ran).
 pub fn judge_with_balance(
     problem: &Problem,
+    world: &System,
     summary: &RolloutSummary,
     final_state: &State<f32>,
 ) -> SuccessReport {
@@ -261,6 +298,6 @@ pub fn judge_with_balance(
     if !at_t_ok {
         return first;
     }
-    let b = balance(problem, final_state, secs, None);
+    let b = balance(problem, world, final_state, secs, None);
     judge(problem, summary, Some(&b))
 }

@@ -14,6 +14,17 @@ pub struct System {
     pub cfg: SimConfig<f32>,
     /// State at the start of the policy.
     pub start: State<f32>,
+    /// Joint targets held before the policy (the last phase's): what a delayed PD still sees
+    /// during the policy's first `delay_steps` steps.
+    pub held: Vec<f32>,
+    /// Control delay in control steps: the PD at step k tracks the policy's target of step k - d.
+    pub delay_steps: usize,
+    /// Scale of the torque limits in this world (already applied to `model`'s joints; the GPU
+    /// applies it to the shared model's).
+    pub effort_scale: f32,
+    /// Scale of every PD gain in this world (already applied to `kp` and `kd`; the balancing
+    /// controller applies it to its own).
+    pub gain_scale: f32,
     pub policy: KernelPolicy,
     pub map: ParamMap,
     /// Normalised kernel basis at every control step of the policy, `[steps][M]`.
@@ -27,6 +38,15 @@ pub struct System {
     pub settle_window: f64,
     /// Indices of the trunk's (floating base's) spheres: the running cost counts their contact.
     pub trunk_spheres: Vec<usize>,
+    /// Indices of the foot spheres (the running cost tracks their contact forces).
+    pub feet: Vec<usize>,
+    /// Indices of the feet that must stay on the ground during the policy (`success.support_feet`).
+    pub support_feet: Vec<usize>,
+    /// Contact force a foot may take, N (`success.max_foot_force`; infinite if none).
+    pub foot_force_limit: f32,
+    /// Control steps at the start of the policy whose joint-limit violations the success check
+    /// forgives (`success.limit_grace`).
+    pub limit_grace_steps: usize,
 }
 
 impl System {

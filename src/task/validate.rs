@@ -14,6 +14,38 @@ pub const MAX_POPULATION: usize = 5_000_000;
 /// The largest rollout budget a task may ask for.
 pub const MAX_EVALS: usize = 1_000_000_000;
 
+/// The 1-based line of `field` (`table.key`, as validation messages name it) in a task file's
+/// text: the key's line inside its `[table]`, or the table's header for a field not written.
+pub fn line_of(text: &str, field: &str) -> Option<usize> {
+    let (table, key) = field.split_once('.')?;
+    let key = key.split(['.', '[']).next()?;
+    let mut in_table = false;
+    let mut header = None;
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            let name = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim();
+            in_table = name == table;
+            if in_table && header.is_none() {
+                header = Some(i + 1);
+            }
+            continue;
+        }
+        if in_table
+            && let Some((k, _)) = t.split_once('=')
+            && k.trim().trim_matches('"') == key
+        {
+            return Some(i + 1);
+        }
+    }
+    header
+}
+
 impl Task {
     /// Checks values that TOML's types cannot: finite, positive where needed.
     pub fn validate(&self) -> Result<(), TaskError> {
@@ -89,6 +121,21 @@ impl Task {
         if let Some(h) = sc.height_min {
             finite("success.height_min", h)?;
         }
+        if let Some(f) = sc.max_foot_force {
+            positive("success.max_foot_force", f)?;
+        }
+        non_negative("success.max_support_flight", sc.max_support_flight)?;
+        non_negative("success.limit_grace", sc.limit_grace)?;
+        let t = self.search.target_success;
+        if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
+            return Err(self.invalid(format!(
+                "search.target_success must be a share between 0 and 1, got {t}"
+            )));
+        }
+        if let Some(r) = &self.robust {
+            let steps = (self.policy.horizon / self.sim.dt).round() as usize;
+            r.check(steps).map_err(|m| self.invalid(m))?;
+        }
         if self.search.population < 2 {
             return Err(self.invalid("search.population must be at least 2"));
         }
@@ -157,6 +204,8 @@ impl Task {
             ("cost.trunk_contact", c.trunk_contact),
             ("cost.settle", c.settle),
             ("cost.settle_window", c.settle_window),
+            ("cost.foot_force", c.foot_force),
+            ("cost.support_lift", c.support_lift),
         ] {
             non_negative(what, v)?;
         }

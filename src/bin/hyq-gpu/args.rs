@@ -122,6 +122,8 @@ pub enum Command {
     /// Re-simulate a run's best motion, hand over to the balancing controller, print the task's
     /// success metrics.
     Replay(ReplayArgs),
+    /// Judge a run's motion on randomised held-out worlds and write a robustness report.
+    Evaluate(EvaluateArgs),
     /// Write a run's joint position and torque references for a robot's controller.
     Export(ExportArgs),
     /// List the built-in tasks.
@@ -242,7 +244,7 @@ pub struct OptimizeArgs {
     #[arg(long)]
     pub force: bool,
     /// Continue the run in DIR from its last checkpoint (other options come from the run).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "pop", "sigma0", "max_evals", "seed", "out", "force"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "pop", "sigma0", "max_evals", "seed", "out", "force", "worlds", "holdout", "init_from"])]
     pub resume: Option<PathBuf>,
     /// Keep optimising after the goal is reached (until the budget or another criterion stops it).
     #[arg(long)]
@@ -250,6 +252,67 @@ pub struct OptimizeArgs {
     /// Plain progress lines even on a terminal.
     #[arg(long)]
     pub no_progress_bar: bool,
+    /// Randomised worlds per candidate (default: the task's `robust.scenarios`); 1 judges every
+    /// candidate in the nominal world only (the task without its `[robust]` table).
+    #[arg(long, value_parser = worlds)]
+    pub worlds: Option<usize>,
+    /// Held-out worlds the kept motion is judged on when the run finishes (robustness.json, with
+    /// a seed of their own); 0 for none.
+    #[arg(long, default_value_t = 200, value_parser = holdout)]
+    pub holdout: usize,
+    /// Warm start: begin (and restart) CMA-ES from the kept parameters of the run in DIR, which
+    /// must have the same robot and map (the nominal motion of a task, say).
+    #[arg(long, value_name = "DIR")]
+    pub init_from: Option<PathBuf>,
+}
+
+/// `--worlds`: 1 to the task's limit of worlds per candidate.
+fn worlds(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|e| format!("{e}"))?;
+    if (1..=hyq_gpu::task::robust::MAX_SCENARIOS).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!(
+            "must be between 1 and {}",
+            hyq_gpu::task::robust::MAX_SCENARIOS
+        ))
+    }
+}
+
+/// `--holdout`/`--worlds` of evaluate: 0 (or 1) to a million worlds.
+fn holdout(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|e| format!("{e}"))?;
+    if n <= 1_000_000 {
+        Ok(n)
+    } else {
+        Err("must be at most 1000000".into())
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Run directory written by `hyq-gpu optimize`.
+    pub dir: PathBuf,
+    /// Held-out worlds to draw.
+    #[arg(long, default_value_t = 200, value_parser = worlds)]
+    pub worlds: usize,
+    /// Seed of the worlds (default: the run's held-out seed, as optimize draws them).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// A TOML file of ranges (the keys of a task's [robust] table, at the top level or under
+    /// [robust]) to draw from instead of the task's, wider ones say; or a built-in task's name
+    /// for its ranges (to judge a nominal run, say).
+    #[arg(long, value_name = "FILE.toml")]
+    pub ranges: Option<PathBuf>,
+    /// Report to write (default: DIR/robustness.json, or DIR/robustness-STEM.json with --ranges).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Backend that simulates the worlds.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+    /// Worker threads of the CPU backend (0: every core).
+    #[arg(long, default_value_t = 0, value_parser = threads)]
+    pub threads: usize,
 }
 
 #[derive(Debug, Args)]
@@ -268,6 +331,47 @@ pub struct ReplayArgs {
     /// Worker threads of the CPU backend (0: every core).
     #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
+    #[command(flatten)]
+    pub world: WorldArgs,
+}
+
+/// One world to replay in (every value left out is the task's nominal one).
+#[derive(Debug, Args)]
+pub struct WorldArgs {
+    /// Replay in held-out world N of the run's robustness.json (every parameter of that world).
+    #[arg(long, value_name = "N", help_heading = "World")]
+    pub holdout_world: Option<usize>,
+    /// Coulomb friction coefficient.
+    #[arg(long, value_parser = non_negative, help_heading = "World")]
+    pub friction: Option<f64>,
+    /// Contact normal stiffness, N/m.
+    #[arg(long, value_parser = positive, help_heading = "World")]
+    pub stiffness: Option<f64>,
+    /// Contact normal damping, N s/m.
+    #[arg(long, value_parser = non_negative, help_heading = "World")]
+    pub damping: Option<f64>,
+    /// Scale of the trunk's mass (and rotational inertia).
+    #[arg(long, value_parser = positive, help_heading = "World")]
+    pub trunk_mass_scale: Option<f64>,
+    /// Control delay in control steps (the PD sees the target of that many steps ago).
+    #[arg(long, help_heading = "World")]
+    pub delay_steps: Option<usize>,
+    /// Scale of every actuator's torque limit.
+    #[arg(long, value_parser = non_negative, help_heading = "World")]
+    pub effort_scale: Option<f64>,
+}
+
+impl WorldArgs {
+    /// Whether any world option is given.
+    pub fn any(&self) -> bool {
+        self.holdout_world.is_some()
+            || self.friction.is_some()
+            || self.stiffness.is_some()
+            || self.damping.is_some()
+            || self.trunk_mass_scale.is_some()
+            || self.delay_steps.is_some()
+            || self.effort_scale.is_some()
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

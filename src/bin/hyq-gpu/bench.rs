@@ -203,6 +203,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 force: true,
                 stop_on_success: true,
                 active_cma: true,
+                holdout: 0,
+                initial_params: None,
             };
             let start = Instant::now();
             let outcome = run::optimize(&opts, backend.as_mut(), &mut |_, _| true)?;

@@ -92,6 +92,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => simulate::run(args),
         Command::Optimize(args) => optimize::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Evaluate(args) => evaluate::run(args),
         Command::Export(args) => export::run(args),
         Command::Tasks => tasks::run(),
         Command::Plot(args) => plot::run(args),

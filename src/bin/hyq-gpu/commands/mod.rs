@@ -1,5 +1,6 @@
 //! One module per command, each with a `run` and its own helpers; what several share is here.
 
+pub mod evaluate;
 pub mod export;
 pub mod info;
 pub mod model;

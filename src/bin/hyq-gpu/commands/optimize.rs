@@ -96,11 +96,12 @@ impl Progress {
         let rate = (row.rollouts - self.start_rollouts) as f64
             / self.start.elapsed().as_secs_f64().max(1e-9);
         let msg = format!(
-            "gen {} best {:.3} median {:.3} sigma {:.4} {:.0} rollouts/s{}",
+            "gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}% {:.0} rollouts/s{}",
             row.generation,
             row.best_so_far,
             row.median,
             row.sigma,
+            row.success_rate * 100.0,
             rate,
             match ck.first_success_rollouts {
                 Some(n) => format!(" goal reached at {n}"),
@@ -151,11 +152,17 @@ fn print_outcome(outcome: &run::RunOutcome) {
     }
     if let Some(c) = &ck.chosen {
         println!(
-            "kept candidate: cost {:.4} (rollout {})",
-            c.cost, c.rollouts
+            "kept candidate: cost {:.4} (rollout {}), success in {:.0}% of its {} worlds",
+            c.cost,
+            c.rollouts,
+            c.success_rate * 100.0,
+            c.world_costs.len().max(1)
         );
     }
     if let Some(r) = &outcome.report {
+        println!("in the nominal world:\n{r}");
+    }
+    if let Some(r) = &outcome.robustness {
         println!("{r}");
     }
     println!("run directory: {}", outcome.dir.display());
@@ -163,13 +170,20 @@ fn print_outcome(outcome: &run::RunOutcome) {
 
 /// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
 /// budget allows one generation of it (the backend must fit that one too).
-fn largest_population(task: &Task) -> usize {
+/// The most rollouts one generation of `task` can simulate: the largest population (IPOP doubles
+/// it at each restart while the budget allows one generation of it) in each of its worlds. The
+/// backend must fit that many.
+fn largest_batch(task: &Task) -> usize {
     let s = &task.search;
+    let k = match &task.robust {
+        Some(r) if r.randomises() => r.scenarios,
+        _ => 1,
+    };
     let mut p = s.population;
-    while s.restarts && p.saturating_mul(2) <= s.max_evals {
+    while s.restarts && p.saturating_mul(2).saturating_mul(k) <= s.max_evals {
         p *= 2;
     }
-    p
+    p.saturating_mul(k)
 }
 
 pub fn run(args: OptimizeArgs) -> Result<()> {
@@ -184,7 +198,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         } else {
             BackendArg::Cpu
         });
-        let mut backend = make_backend(arg, args.threads, &problem, largest_population(&task))?;
+        let mut backend = make_backend(arg, args.threads, &problem, largest_batch(&task))?;
         drop(problem);
         let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
         let done = ck.rows.last().map_or(0, |r| r.rollouts);
@@ -209,6 +223,20 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     if let Some(m) = args.max_evals {
         task.search.max_evals = m;
     }
+    match args.worlds {
+        Some(1) => task.robust = None,
+        Some(k) => match &mut task.robust {
+            Some(r) => r.scenarios = k,
+            None => {
+                return Err(bad_input(anyhow::anyhow!(
+                    "--worlds {k}: task '{}' has no [robust] ranges to draw worlds from; add a \
+                     [robust] table to the task file",
+                    task.name
+                )));
+            }
+        },
+        None => {}
+    }
     task.validate().map_err(bad_input)?;
     let out = args
         .out
@@ -219,10 +247,17 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         args.backend.unwrap_or(BackendArg::Auto),
         args.threads,
         &problem_check,
-        largest_population(&task),
+        largest_batch(&task),
     )?;
+    let worlds = match &task.robust {
+        Some(r) if r.randomises() => format!(
+            ", {} worlds per candidate ({:?} of the costs)",
+            r.scenarios, r.aggregate
+        ),
+        _ => String::new(),
+    };
     eprintln!(
-        "task {}: {} parameters, population {}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
+        "task {}: {} parameters, population {}{worlds}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
         task.name,
         problem_check.nparams(),
         task.search.population,
@@ -231,6 +266,31 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         backend.name(),
         out.display()
     );
+    let initial_params = match &args.init_from {
+        None => None,
+        Some(dir) => {
+            let best = run::load_best(dir).map_err(classify_run_error)?;
+            if best.joint_names != problem_check.prelude.joint_names
+                || best.params.len() != problem_check.nparams()
+            {
+                return Err(bad_input(anyhow::anyhow!(
+                    "--init-from {}: its motion has {} parameters for joints [{}]; task '{}' needs {} for [{}]",
+                    dir.display(),
+                    best.params.len(),
+                    best.joint_names.join(", "),
+                    task.name,
+                    problem_check.nparams(),
+                    problem_check.prelude.joint_names.join(", ")
+                )));
+            }
+            eprintln!(
+                "warm start from {} (cost {:.4} there)",
+                dir.display(),
+                best.cost
+            );
+            Some(best.params)
+        }
+    };
     drop(problem_check);
     let opts = OptimizeOptions {
         task: task.clone(),
@@ -239,6 +299,8 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         force: args.force,
         stop_on_success: !args.keep_going,
         active_cma: true,
+        holdout: args.holdout,
+        initial_params,
     };
     let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
     let interrupts = Interrupts::install()?;

@@ -1,0 +1,108 @@
+//! `hyq-gpu evaluate`: a run's kept motion judged on held-out worlds, the report written as JSON.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+
+use hyq_gpu::run::{self, robustness};
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::robust::RobustSpec;
+
+use super::{classify_run_error, make_backend};
+use crate::args::EvaluateArgs;
+use crate::bad_input;
+
+/// A ranges file: a `[robust]` table, or its keys at the top level.
+fn load_ranges(path: &Path, horizon_steps: usize) -> Result<RobustSpec> {
+    // A built-in task's name: its ranges.
+    if !path.exists()
+        && let Some(name) = path.to_str()
+        && hyq_gpu::task::BUILTIN.iter().any(|(n, _)| *n == name)
+    {
+        let task = hyq_gpu::task::Task::load(name).map_err(bad_input)?;
+        return task.robust.ok_or_else(|| {
+            bad_input(anyhow::anyhow!(
+                "built-in task '{name}' has no [robust] ranges"
+            ))
+        });
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Wrapped {
+        robust: RobustSpec,
+    }
+    let table: toml::Table = toml::from_str(&text).map_err(|e| {
+        bad_input(anyhow::anyhow!(
+            "{}: {}",
+            path.display(),
+            e.to_string().trim_end()
+        ))
+    })?;
+    let spec: RobustSpec = if table.contains_key("robust") {
+        toml::from_str::<Wrapped>(&text).map(|w| w.robust)
+    } else {
+        toml::from_str(&text)
+    }
+    .map_err(|e| {
+        bad_input(anyhow::anyhow!(
+            "{}: {}",
+            path.display(),
+            e.to_string().trim_end()
+        ))
+    })?;
+    spec.check(horizon_steps).map_err(|m| {
+        let field = m.split_whitespace().next().unwrap_or("");
+        let line = hyq_gpu::task::line_of(&format!("[robust]\n{text}"), field)
+            .map(|l| format!("line {}: ", l.saturating_sub(1).max(1)))
+            .unwrap_or_default();
+        bad_input(anyhow::anyhow!("{}: {line}{m}", path.display()))
+    })?;
+    Ok(spec)
+}
+
+pub fn run(args: EvaluateArgs) -> Result<()> {
+    let task = run::load_run_task(&args.dir).map_err(classify_run_error)?;
+    let meta = run::load_meta(&args.dir).map_err(classify_run_error)?;
+    let problem = Problem::new(&task).map_err(bad_input)?;
+    let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
+    let ranges = match &args.ranges {
+        Some(path) => load_ranges(path, problem.system.steps)?,
+        None => task.robust.clone().filter(|r| r.randomises()).ok_or_else(|| {
+            bad_input(anyhow::anyhow!(
+                "task '{}' has no [robust] ranges; pass --ranges FILE.toml to say what to randomise",
+                task.name
+            ))
+        })?,
+    };
+    let seed = args.seed.unwrap_or(robustness::holdout_seed(meta.seed));
+    let out: PathBuf = args.out.clone().unwrap_or_else(|| match &args.ranges {
+        Some(path) => args.dir.join(format!(
+            "robustness-{}.json",
+            path.file_stem()
+                .map_or("ranges".into(), |s| s.to_string_lossy())
+        )),
+        None => args.dir.join("robustness.json"),
+    });
+    let mut backend = make_backend(args.backend, args.threads, &problem, args.worlds)?;
+    eprintln!(
+        "judging the kept motion of {} in {} worlds (seed {seed}) on {}",
+        args.dir.display(),
+        args.worlds,
+        backend.name()
+    );
+    let report = robustness::evaluate_robustness(
+        &problem,
+        backend.as_mut(),
+        &best.params,
+        &ranges,
+        args.worlds,
+        seed,
+    )
+    .map_err(classify_run_error)?;
+    robustness::write_report(&out, &report).map_err(classify_run_error)?;
+    println!("{report}");
+    println!("wrote {}", out.display());
+    Ok(())
+}

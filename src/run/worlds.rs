@@ -1,0 +1,100 @@
+//! The worlds of a run: each generation's K randomised worlds, the success rates of candidates
+//! over them, and the held-out worlds a finished run's motion is judged on (`robustness.json`).
+
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use crate::backend::Backend;
+use crate::dynamics::State;
+use crate::run::files::{Checkpoint, RunError, RunMeta};
+use crate::run::robustness::{self, RobustnessReport};
+use crate::task::Task;
+use crate::task::problem::Problem;
+use crate::task::robust::{self, RobustSpec};
+use crate::task::rollout::RolloutSummary;
+use crate::task::success::judge_with_balance;
+use crate::task::system::System;
+
+/// The worlds of generation `generation`: K drawn from the run's seed and the generation (the
+/// problem's own system when nothing is randomised).
+pub fn generation_worlds(
+    problem: &Problem,
+    robust: &RobustSpec,
+    seed: u64,
+    generation: usize,
+) -> Result<Vec<System>, RunError> {
+    if !robust.randomises() {
+        return Ok(vec![problem.system.clone()]);
+    }
+    let seed = robust::world_seed(seed, generation);
+    draw_worlds(problem, robust, seed, robust.scenarios)
+}
+
+/// `n` worlds drawn from `ranges` with `seed`, built in parallel (each simulates its phases).
+pub fn draw_worlds(
+    problem: &Problem,
+    ranges: &RobustSpec,
+    seed: u64,
+    n: usize,
+) -> Result<Vec<System>, RunError> {
+    let m = &problem.system.model;
+    (0..n)
+        .into_par_iter()
+        .map(|w| {
+            let params = ranges.draw(seed, w, &problem.task.sim, m.nbody(), m.nq());
+            problem.world(&params).map_err(RunError::from)
+        })
+        .collect()
+}
+
+/// Each candidate's share of worlds in which every check holds (the balance hold, where the task
+/// has one, simulated in the world for the rollouts whose checks at T pass). `results` and
+/// `final_states` are candidate-major over `worlds`.
+pub fn success_rates(
+    problem: &Problem,
+    worlds: &[System],
+    results: &[RolloutSummary],
+    final_states: &[State<f32>],
+) -> Vec<f64> {
+    let k = worlds.len();
+    let passed: Vec<bool> = (0..results.len())
+        .into_par_iter()
+        .map(|r| judge_with_balance(problem, &worlds[r % k], &results[r], &final_states[r]).success)
+        .collect();
+    passed
+        .chunks(k)
+        .map(|c| c.iter().filter(|&&p| p).count() as f64 / k as f64)
+        .collect()
+}
+
+/// The ranges a finished run's held-out worlds are drawn from: the task's, when it randomises
+/// and the run asked for held-out worlds.
+pub(crate) fn holdout_ranges(task: &Task, meta: &RunMeta) -> Option<RobustSpec> {
+    task.robust
+        .clone()
+        .filter(|r| r.randomises() && meta.holdout > 0)
+}
+
+/// Judges the kept motion on the run's held-out worlds and writes `robustness.json`.
+pub(crate) fn write_holdout(
+    dir: &Path,
+    problem: &Problem,
+    meta: &RunMeta,
+    ck: &Checkpoint,
+    backend: &mut dyn Backend,
+) -> Result<Option<RobustnessReport>, RunError> {
+    let (Some(ranges), Some(chosen)) = (holdout_ranges(&problem.task, meta), &ck.chosen) else {
+        return Ok(None);
+    };
+    let report = robustness::evaluate_robustness(
+        problem,
+        backend,
+        &chosen.params,
+        &ranges,
+        meta.holdout,
+        robustness::holdout_seed(meta.seed),
+    )?;
+    robustness::write_report(&dir.join("robustness.json"), &report)?;
+    Ok(Some(report))
+}

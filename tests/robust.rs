@@ -1,0 +1,472 @@
+//! Randomised worlds (`[robust]`): drawing, the worlds' physics, aggregation, feasibility checks,
+//! resume, replay in one world, the held-out report and bad input.
+
+use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::run::{self, OptimizeOptions};
+use hyq_gpu::task::Task;
+use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::robust::{Aggregate, RobustSpec, WorldParams, aggregate, world_seed};
+use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
+use hyq_gpu::task::success::judge;
+
+use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
+
+/// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
+fn short_rear(robust: Option<RobustSpec>) -> Task {
+    let mut t = Task::load("rear").unwrap();
+    t.scenario.phases[0].duration = 0.2;
+    t.policy.horizon = 0.3;
+    t.robust = robust;
+    t
+}
+
+/// Ranges of exactly the parameters `replay` has flags for.
+fn flag_ranges(k: usize) -> RobustSpec {
+    RobustSpec {
+        scenarios: k,
+        friction: Some([0.6, 1.2]),
+        contact_stiffness: Some([5e4, 2e5]),
+        contact_damping: Some([5e2, 2e3]),
+        trunk_mass_scale: Some([0.95, 1.05]),
+        effort_scale: Some([0.9, 1.0]),
+        delay_steps: Some([0, 10]),
+        ..RobustSpec::nominal()
+    }
+}
+
+/// Every range of the built-in rear.
+fn all_ranges(k: usize) -> RobustSpec {
+    let mut r = Task::load("rear").unwrap().robust.unwrap();
+    r.scenarios = k;
+    r
+}
+
+fn cands(p: &Problem, n: usize) -> Vec<Vec<f64>> {
+    p.spread_candidates(n, 0.15)
+}
+
+#[test]
+fn aggregates_are_the_mean_the_mean_of_the_worst_share_and_the_worst() {
+    let costs = [4.0, 1.0, 3.0, 2.0, f64::NAN, 5.0, 0.0, 6.0];
+    let clean: Vec<f64> = [4.0, 1.0, 3.0, 2.0, 5.0, 0.0, 6.0].to_vec();
+    assert_eq!(aggregate(&clean, Aggregate::Mean, 0.25), 3.0);
+    // NaN counts as infinite: the worst, and in every mean it enters.
+    assert_eq!(aggregate(&costs, Aggregate::Worst, 0.25), f64::INFINITY);
+    assert_eq!(aggregate(&clean, Aggregate::Worst, 0.25), 6.0);
+    // The worst quarter of 8 is 2 costs; of 7, ceil(1.75) = 2.
+    assert_eq!(aggregate(&clean, Aggregate::Cvar, 0.25), 5.5);
+    assert_eq!(aggregate(&[1.0, 2.0, 3.0, 4.0], Aggregate::Cvar, 0.5), 3.5);
+    assert_eq!(aggregate(&[7.0], Aggregate::Cvar, 0.1), 7.0);
+}
+
+#[test]
+fn worlds_are_drawn_within_their_ranges_reproducibly_and_apart_per_generation() {
+    let sim = Task::load("rear").unwrap().sim;
+    let r = all_ranges(8);
+    let a = r.draw(world_seed(1, 3), 5, &sim, 13, 12);
+    assert_eq!(a, r.draw(world_seed(1, 3), 5, &sim, 13, 12));
+    assert_ne!(a, r.draw(world_seed(1, 4), 5, &sim, 13, 12));
+    assert_ne!(a, r.draw(world_seed(2, 3), 5, &sim, 13, 12));
+    for w in 0..200 {
+        let p = r.draw(world_seed(7, 0), w, &sim, 13, 12);
+        assert!((0.6..=1.2).contains(&p.friction));
+        assert!((5e4..=2e5).contains(&p.contact_stiffness));
+        assert!((0.95..=1.05).contains(&p.trunk_mass_scale));
+        assert!(p.trunk_com_offset.iter().all(|c| c.abs() <= 0.02));
+        assert_eq!(p.link_mass_scale.len(), 12);
+        assert!(p.link_mass_scale.iter().all(|s| (0.9..=1.1).contains(s)));
+        assert!(p.delay_steps <= 10);
+        assert!(p.joint_noise.iter().all(|n| n.abs() <= 0.02));
+    }
+    // Every delay of the range is drawn, the ends included.
+    let delays: std::collections::BTreeSet<usize> = (0..400)
+        .map(|w| r.draw(world_seed(7, 0), w, &sim, 13, 12).delay_steps)
+        .collect();
+    assert_eq!(delays.len(), 11, "{delays:?}");
+    // A range left out stays at its nominal value.
+    let fixed = RobustSpec {
+        friction: Some([0.5, 0.7]),
+        ..RobustSpec::nominal()
+    }
+    .draw(9, 0, &sim, 13, 12);
+    let nominal = WorldParams::nominal(&sim, 13, 12);
+    assert_eq!(fixed.contact_stiffness, nominal.contact_stiffness);
+    assert_eq!(fixed.trunk_mass_scale, 1.0);
+    assert_ne!(fixed.friction, nominal.friction);
+}
+
+#[test]
+fn a_world_scales_masses_exactly_and_moves_the_trunks_centre_of_mass() {
+    let p = Problem::new(&short_rear(None)).unwrap();
+    let m = &p.system.model;
+    let mut w = WorldParams::nominal(&p.task.sim, m.nbody(), m.nq());
+    w.trunk_mass_scale = 1.05;
+    w.trunk_com_offset = [0.02, -0.01, 0.005];
+    w.link_mass_scale[3] = 0.9;
+    let world = p.world(&w).unwrap();
+    let (a, b) = (&m.body_inertia[0], &world.model.body_inertia[0]);
+    assert!((b.mass as f64 - 1.05 * a.mass as f64).abs() < 1e-5);
+    let moved = [
+        a.com.x as f64 + 0.02,
+        a.com.y as f64 - 0.01,
+        a.com.z as f64 + 0.005,
+    ];
+    assert!((b.com.x as f64 - moved[0]).abs() < 1e-6);
+    assert!((b.com.y as f64 - moved[1]).abs() < 1e-6);
+    assert!((b.com.z as f64 - moved[2]).abs() < 1e-6);
+    // The rotational inertia about the body origin, by the parallel-axis theorem by hand: about
+    // the origin's x axis, I_xx = s I_c,xx + s m (c_y^2 + c_z^2).
+    let ixx = 1.05 * a.inertia_com[(0, 0)] as f64
+        + 1.05 * a.mass as f64 * (moved[1] * moved[1] + moved[2] * moved[2]);
+    let got = world.model.body_inertia_origin[0][(0, 0)] as f64;
+    assert!((got - ixx).abs() < 1e-5 * ixx, "{got} vs {ixx}");
+    // Body 4 (link_mass_scale[3]) scales, the others do not.
+    assert!(
+        (world.model.body_inertia[4].mass as f64 - 0.9 * m.body_inertia[4].mass as f64).abs()
+            < 1e-6
+    );
+    assert_eq!(world.model.body_inertia[5], m.body_inertia[5]);
+    // The nominal world is the problem's system, bit for bit.
+    let nominal = p
+        .world(&WorldParams::nominal(&p.task.sim, m.nbody(), m.nq()))
+        .unwrap();
+    assert_eq!(nominal.model.body_inertia, m.body_inertia);
+    assert_eq!(nominal.model.body_inertia_origin, m.body_inertia_origin);
+    assert_eq!(nominal.start, p.system.start);
+    let c = cands(&p, 1).remove(0);
+    assert_eq!(
+        rollout_in(&p, &nominal, &c, None).0.cost.to_bits(),
+        rollout_in(&p, &p.system, &c, None).0.cost.to_bits()
+    );
+}
+
+#[test]
+fn a_delayed_world_tracks_the_targets_of_d_steps_ago() {
+    let p = Problem::new(&short_rear(None)).unwrap();
+    let m = &p.system.model;
+    let mut w = WorldParams::nominal(&p.task.sim, m.nbody(), m.nq());
+    w.delay_steps = 7;
+    let world = p.world(&w).unwrap();
+    let c = cands(&p, 1).remove(0);
+    let mut now = hyq_gpu::sim::Trajectory::default();
+    let mut late = hyq_gpu::sim::Trajectory::default();
+    rollout_in(&p, &p.system, &c, Some(&mut now));
+    rollout_in(&p, &world, &c, Some(&mut late));
+    for k in 0..now.samples.len() {
+        let expected = if k >= 7 {
+            now.samples[k - 7].q_target.clone()
+        } else {
+            p.initial_pose.clone()
+        };
+        assert_eq!(late.samples[k].q_target, expected, "step {k}");
+    }
+}
+
+#[test]
+fn each_world_of_a_candidate_reproduces_when_replayed_alone_with_the_replay_flags() {
+    let k = 4;
+    let task = short_rear(Some(flag_ranges(k)));
+    let p = Problem::new(&task).unwrap();
+    let robust = task.robust.clone().unwrap();
+    let worlds = run::generation_worlds(&p, &robust, 11, 2).unwrap();
+    assert_eq!(worlds.len(), k);
+    let cs = cands(&p, 3);
+    let mut cpu = CpuBackend::new(2).unwrap();
+    let results = cpu.evaluate_worlds(&p, &worlds, &cs).unwrap();
+    let m = &p.system.model;
+    for w in 0..k {
+        let drawn = robust.draw(world_seed(11, 2), w, &task.sim, m.nbody(), m.nq());
+        // Only what the flags set, on the nominal world.
+        let mut alone = WorldParams::nominal(&task.sim, m.nbody(), m.nq());
+        alone.friction = drawn.friction;
+        alone.contact_stiffness = drawn.contact_stiffness;
+        alone.contact_damping = drawn.contact_damping;
+        alone.trunk_mass_scale = drawn.trunk_mass_scale;
+        alone.effort_scale = drawn.effort_scale;
+        alone.delay_steps = drawn.delay_steps;
+        for (c, params) in cs.iter().enumerate() {
+            let replay = run::replay_in_world(&mut cpu, &p, &alone, params, 0.0).unwrap();
+            assert_eq!(
+                replay.summary.cost.to_bits(),
+                results[c * k + w].0.cost.to_bits(),
+                "world {w}, candidate {c}"
+            );
+        }
+    }
+    // The same through the command line: the kept candidate's cost in world 0 of its generation.
+    let d = tmpdir("robust-replay-flags");
+    let file = d.join("task.toml");
+    std::fs::write(&file, task.to_toml()).unwrap();
+    let dir = d.join("run");
+    stdout_of(
+        brief_optimize()
+            .args([
+                "--backend",
+                "cpu",
+                "--seed",
+                "5",
+                "--holdout",
+                "0",
+                "--task",
+            ])
+            .arg(&file)
+            .arg("--out")
+            .arg(&dir),
+    );
+    let ck = run::load_checkpoint(&dir).unwrap();
+    let chosen = ck.chosen.unwrap();
+    assert_eq!(chosen.world_costs.len(), k);
+    let drawn = robust.draw(
+        world_seed(5, chosen.generation - 1),
+        0,
+        &task.sim,
+        m.nbody(),
+        m.nq(),
+    );
+    let out = stdout_of(
+        hyq()
+            .arg("replay")
+            .arg(&dir)
+            .args(["--backend", "cpu", "--balance", "0"])
+            .args(["--friction", &drawn.friction.to_string()])
+            .args(["--stiffness", &drawn.contact_stiffness.to_string()])
+            .args(["--damping", &drawn.contact_damping.to_string()])
+            .args(["--trunk-mass-scale", &drawn.trunk_mass_scale.to_string()])
+            .args(["--effort-scale", &drawn.effort_scale.to_string()])
+            .args(["--delay-steps", &drawn.delay_steps.to_string()]),
+    );
+    assert!(
+        out.contains(&format!("cost {:.4}", chosen.world_costs[0])),
+        "{out}\nexpected cost {:.4}",
+        chosen.world_costs[0]
+    );
+}
+
+#[test]
+fn resume_after_an_interrupt_is_bit_identical_with_randomised_worlds() {
+    let mut task = short_rear(Some(all_ranges(3)));
+    task.search.population = 4;
+    task.search.max_evals = 40;
+    let opts = |out| OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: 3,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+        holdout: 4,
+        initial_params: None,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(
+        &opts(tmpdir("robust-resume-straight")),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let dir = tmpdir("robust-resume");
+    run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+        row.generation < 4
+    })
+    .unwrap();
+    assert!(!dir.join("robustness.json").exists());
+    let mut be1 = CpuBackend::new(1).unwrap();
+    let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
+    let mut expected = straight.checkpoint.clone();
+    expected.wall_seconds = done.checkpoint.wall_seconds;
+    for (a, b) in expected.rows.iter_mut().zip(&done.checkpoint.rows) {
+        a.wall_seconds = b.wall_seconds;
+    }
+    expected.first_success_seconds = done.checkpoint.first_success_seconds;
+    assert_eq!(done.checkpoint, expected);
+    // The held-out report of both is the same, world by world.
+    let a = run::robustness::load_report(&straight.dir.join("robustness.json")).unwrap();
+    let b = run::robustness::load_report(&dir.join("robustness.json")).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.worlds, 4);
+}
+
+fn summary_with(f: impl FnOnce(&mut RolloutSummary)) -> (Problem, RolloutSummary) {
+    let p = Problem::new(&Task::load("rear").unwrap()).unwrap();
+    let c = p.initial_params();
+    let (mut s, _) = rollout_in(&p, &p.system, &c, None);
+    f(&mut s);
+    (p, s)
+}
+
+fn check<'a>(
+    r: &'a hyq_gpu::task::success::SuccessReport,
+    name: &str,
+) -> &'a hyq_gpu::task::success::Check {
+    r.checks
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no check '{name}' in {r}"))
+}
+
+#[test]
+fn a_motion_leaning_on_the_stops_jumping_or_landing_hard_is_not_a_success() {
+    let (p, s) = summary_with(|_| {});
+    assert!(s.late_limit_seconds == 0.0 && s.support_flight_seconds == 0.0);
+    let r = judge(&p, &s, None);
+    assert!(check(&r, "within joint limits").pass);
+    assert!(check(&r, "support feet down").pass);
+    assert!(check(&r, "peak foot force").pass, "{r}");
+    let (p, s) = summary_with(|s| s.late_limit_seconds = 0.001);
+    assert!(!check(&judge(&p, &s, None), "within joint limits").pass);
+    let (p, s) = summary_with(|s| s.support_flight_seconds = 0.001);
+    assert!(!check(&judge(&p, &s, None), "support feet down").pass);
+    let limit = Task::load("rear").unwrap().success.max_foot_force.unwrap();
+    let (p, s) = summary_with(|s| s.peak_foot_force = limit + 0.5);
+    assert!(!check(&judge(&p, &s, None), "peak foot force").pass);
+}
+
+#[test]
+fn a_standing_robot_keeps_its_hind_feet_down_and_its_foot_forces_near_its_weight() {
+    // Holding the pose: the support feet never leave the ground, no joint leaves its range, and
+    // the largest foot force is about a quarter of the weight (80 kg), independent of the code.
+    let p = Problem::new(&short_rear(None)).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &p.initial_params(), None);
+    assert_eq!(s.support_flight_seconds, 0.0);
+    assert_eq!(s.late_limit_seconds, 0.0);
+    let quarter = 80.51 * 9.81 / 4.0;
+    assert!(
+        s.peak_foot_force > 0.8 * quarter && s.peak_foot_force < 1.6 * quarter,
+        "{} N",
+        s.peak_foot_force
+    );
+}
+
+#[test]
+fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_it() {
+    let d = tmpdir("robust-holdout");
+    let file = d.join("task.toml");
+    std::fs::write(&file, short_rear(Some(all_ranges(2))).to_toml()).unwrap();
+    let dir = d.join("run");
+    let out = stdout_of(
+        brief_optimize()
+            .args(["--backend", "cpu", "--holdout", "6", "--task"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&dir),
+    );
+    assert!(out.contains("held-out worlds"), "{out}");
+    let report = run::robustness::load_report(&dir.join("robustness.json")).unwrap();
+    assert_eq!(report.worlds, 6);
+    assert_eq!(report.outcomes.len(), 6);
+    assert_eq!(
+        report.successes,
+        report.outcomes.iter().filter(|o| o.success).count()
+    );
+    assert_eq!(report.bins.len(), 12);
+    for b in &report.bins {
+        assert_eq!(b.worlds.iter().sum::<usize>(), 6, "{}", b.parameter);
+    }
+    // evaluate: the same worlds again give the same report; wider ranges a report of their own.
+    stdout_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "6", "--backend", "cpu"]),
+    );
+    assert_eq!(
+        run::robustness::load_report(&dir.join("robustness.json")).unwrap(),
+        report
+    );
+    let wide = d.join("wide.toml");
+    std::fs::write(&wide, "friction = [0.2, 1.5]\ndelay_steps = [0, 20]\n").unwrap();
+    let out = stdout_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "5", "--backend", "cpu", "--ranges"])
+            .arg(&wide),
+    );
+    assert!(out.contains("robustness-wide.json"), "{out}");
+    let w = run::robustness::load_report(&dir.join("robustness-wide.json")).unwrap();
+    assert_eq!(w.worlds, 5);
+    assert_eq!(w.bins.len(), 2);
+    // replay in the worst held-out world; plot draws the robustness figure.
+    stdout_of(hyq().arg("replay").arg(&dir).args([
+        "--backend",
+        "cpu",
+        "--balance",
+        "0",
+        "--holdout-world",
+        "3",
+    ]));
+    let (code, err) = failure_of(hyq().arg("replay").arg(&dir).args([
+        "--backend",
+        "cpu",
+        "--holdout-world",
+        "6",
+    ]));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("holds 6 worlds"), "{err}");
+    stdout_of(hyq().arg("plot").arg(&dir));
+    assert!(dir.join("plots/robustness.png").is_file());
+}
+
+#[test]
+fn bad_robust_tables_exit_2_naming_the_field_and_its_line_and_write_nothing() {
+    let d = tmpdir("robust-bad");
+    let base = short_rear(None).to_toml();
+    for (table, field) in [
+        ("scenarios = 0\n", "robust.scenarios"),
+        ("friction = [1.2, 0.6]\n", "robust.friction"),
+        (
+            "contact_stiffness = [-1.0, 2e5]\n",
+            "robust.contact_stiffness",
+        ),
+        (
+            "trunk_mass_scale = [-0.5, 1.0]\n",
+            "robust.trunk_mass_scale",
+        ),
+        ("link_mass_scale = [-0.1, 1.0]\n", "robust.link_mass_scale"),
+        ("delay_steps = [0, 300]\n", "robust.delay_steps"),
+        ("alpha = 0.0\n", "robust.alpha"),
+        ("frictoin = [0.6, 1.2]\n", "frictoin"),
+    ] {
+        let file = d.join("task.toml");
+        let text = format!("{base}\n[robust]\nscenarios = 4\n{table}");
+        // The bad line is the last one (a repeated `scenarios` replaces the first).
+        let text = if table.starts_with("scenarios") {
+            text.replace("scenarios = 4\n", "")
+        } else {
+            text
+        };
+        let line = text.lines().count();
+        std::fs::write(&file, &text).unwrap();
+        let out = d.join("run");
+        let (code, err) = failure_of(
+            hyq()
+                .args(["optimize", "--backend", "cpu", "--task"])
+                .arg(&file)
+                .arg("--out")
+                .arg(&out),
+        );
+        assert_eq!(code, 2, "{table}: {err}");
+        assert!(err.contains(field), "{table}: {err}");
+        assert!(
+            err.contains(&format!("line {line}")),
+            "{table}: line {line}: {err}"
+        );
+        assert!(!out.exists(), "{table}: a run directory was written");
+    }
+    // --worlds on a task without ranges, and out of range.
+    let (code, err) = failure_of(
+        hyq()
+            .args(["optimize", "--backend", "cpu", "--worlds", "4", "--task"])
+            .arg({
+                let f = d.join("plain.toml");
+                std::fs::write(&f, &base).unwrap();
+                f
+            })
+            .arg("--out")
+            .arg(d.join("run2")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no [robust] ranges"), "{err}");
+    let (code, _) = failure_of(hyq().args(["optimize", "--worlds", "0"]));
+    assert_eq!(code, 2);
+}
