@@ -144,14 +144,23 @@ fn every_task_optimises_replays_and_exports_end_to_end() {
                     task,
                     "--pop",
                     "6",
+                    // Two randomised worlds per candidate: 3 generations of 12 rollouts.
+                    "--worlds",
+                    "2",
                     "--max-evals",
-                    "18",
+                    "36",
+                    "--holdout",
+                    "3",
                     "--no-progress-bar",
                     "--out",
                 ])
                 .arg(&run),
         );
-        assert!(out.contains("stopped: maxevals"), "{task}: {out}");
+        assert!(
+            out.contains("stopped: maxevals: 36 rollouts"),
+            "{task}: {out}"
+        );
+        assert!(out.contains("held-out worlds:"), "{task}: {out}");
         for f in [
             "task.toml",
             "run.json",
@@ -159,6 +168,7 @@ fn every_task_optimises_replays_and_exports_end_to_end() {
             "checkpoint.json",
             "best.json",
             "best_trajectory.csv",
+            "robustness.json",
         ] {
             assert!(run.join(f).exists(), "{task}: {f} missing");
         }

@@ -608,6 +608,8 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
             "gpu",
             "--pop",
             "8",
+            "--worlds",
+            "1",
         ])
         .args(["--max-evals", "64", "--no-progress-bar", "--out"])
         .arg(&run)
@@ -653,7 +655,7 @@ fn a_population_too_big_for_the_device_is_a_clear_error_with_exit_code_2() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("a population of 5000000 needs") && stderr.contains("use a smaller --pop"),
+        stderr.contains("40000000 rollouts at once") && stderr.contains("use a smaller --pop"),
         "{stderr}"
     );
 }

@@ -15,8 +15,9 @@ pub enum GpuError {
     #[error("the shaders do not compile on '{adapter}': {message}")]
     Shader { adapter: String, message: String },
     #[error(
-        "a population of {population} needs a {what} buffer of {bytes} bytes, more than '{adapter}' \
-         allows ({limit} bytes): use a smaller --pop or --backend cpu"
+        "{population} rollouts at once (the population times its worlds per candidate) need a \
+         {what} buffer of {bytes} bytes, more than '{adapter}' allows ({limit} bytes): use a \
+         smaller --pop or --worlds, or --backend cpu"
     )]
     TooBig {
         adapter: String,

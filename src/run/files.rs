@@ -75,7 +75,14 @@ pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
 
 /// Reads `checkpoint.json` of a run directory (the CMA-ES state after the last generation).
 pub fn load_checkpoint(dir: &Path) -> Result<Checkpoint, RunError> {
-    read_json(dir, "checkpoint.json")
+    let mut ck: Checkpoint = read_json(dir, "checkpoint.json")?;
+    // Files from before success rates: one world, so the rate is the success itself.
+    if let Some(c) = &mut ck.chosen
+        && c.world_costs.is_empty()
+    {
+        c.success_rate = if c.success { 1.0 } else { 0.0 };
+    }
+    Ok(ck)
 }
 
 /// Reads the resolved `task.toml` of a run directory.
@@ -418,5 +425,13 @@ pub fn check_best(
 
 /// Reads `best.json` of a run directory.
 pub fn load_best(dir: &Path) -> Result<BestFile, RunError> {
-    read_json(dir, "best.json")
+    let text_has_rate = std::fs::read_to_string(dir.join("best.json"))
+        .map(|t| t.contains("\"success_rate\""))
+        .unwrap_or(true);
+    let mut best: BestFile = read_json(dir, "best.json")?;
+    // Files from before success rates: one world, so the rate is the success itself.
+    if !text_has_rate {
+        best.success_rate = if best.success { 1.0 } else { 0.0 };
+    }
+    Ok(best)
 }
