@@ -362,6 +362,10 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     for b in &report.bins {
         assert_eq!(b.worlds.iter().sum::<usize>(), 6, "{}", b.parameter);
     }
+    // A failed world names at least one check that ran and failed.
+    for o in &report.outcomes {
+        assert_eq!(o.success, o.failed.is_empty(), "{o:?}");
+    }
     // evaluate: the same worlds again give the same report; wider ranges a report of their own.
     stdout_of(
         hyq()
@@ -469,4 +473,39 @@ fn bad_robust_tables_exit_2_naming_the_field_and_its_line_and_write_nothing() {
     assert!(err.contains("no [robust] ranges"), "{err}");
     let (code, _) = failure_of(hyq().args(["optimize", "--worlds", "0"]));
     assert_eq!(code, 2);
+}
+
+/// Regression: the held-out report counted the balancing hold as failed in every world whose
+/// motion had already failed at T (the hold is not run then), so "upright for 2 s after T failed
+/// in 200 worlds" hid where the motion really failed.
+#[test]
+fn a_world_that_fails_at_t_does_not_count_as_failing_the_balancing_hold() {
+    let mut task = Task::load("recover").unwrap();
+    task.scenario.phases[0].duration = 0.3;
+    task.scenario.phases[1].duration = 0.1;
+    task.policy.horizon = 0.2;
+    task.success.balance_seconds = Some(0.2);
+    let ranges = task.robust.clone().unwrap();
+    let p = Problem::new(&task).unwrap();
+    let mut cpu = CpuBackend::new(2).unwrap();
+    let report =
+        run::evaluate_robustness(&p, &mut cpu, &p.initial_params(), &ranges, 4, 5).unwrap();
+    for o in &report.outcomes {
+        // Half a second after the start of a fall the robot is nowhere near standing.
+        assert!(!o.success);
+        assert!(
+            !o.failed.iter().any(|c| c.starts_with("upright")),
+            "{:?}",
+            o.failed
+        );
+        assert!(!o.failed.is_empty());
+    }
+    assert!(
+        !report
+            .failures_per_check
+            .keys()
+            .any(|c| c.starts_with("upright")),
+        "{:?}",
+        report.failures_per_check
+    );
 }

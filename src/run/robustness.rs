@@ -11,7 +11,7 @@ use crate::backend::Backend;
 use crate::run::{RunError, write_atomic};
 use crate::task::problem::Problem;
 use crate::task::robust::{RobustSpec, WorldParams, aggregate, ranges_of};
-use crate::task::success::judge_with_balance;
+use crate::task::success::{NOT_RUN, judge_with_balance};
 
 /// Worlds per backend call (bounds memory for large held-out sets).
 const WORLDS_PER_BATCH: usize = 64;
@@ -27,7 +27,8 @@ pub struct WorldOutcome {
     pub success: bool,
     #[serde_as(as = "crate::lossless::Lossless")]
     pub cost: f64,
-    /// The checks that failed.
+    /// The checks that failed (a check that did not run, the balancing hold after a motion that
+    /// already failed at T, is not counted).
     pub failed: Vec<String>,
     pub params: WorldParams,
 }
@@ -152,7 +153,7 @@ pub fn evaluate_robustness(
                 failed: report
                     .checks
                     .iter()
-                    .filter(|c| !c.pass)
+                    .filter(|c| !c.pass && c.value != NOT_RUN)
                     .map(|c| c.name.clone())
                     .collect(),
                 params: p,

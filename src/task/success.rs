@@ -10,6 +10,9 @@ use crate::task::problem::Problem;
 use crate::task::rollout::RolloutSummary;
 use crate::task::system::System;
 
+/// The value of a check that did not run (the balancing hold after a motion that failed at T).
+pub const NOT_RUN: &str = "not run";
+
 /// One success check.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Check {
@@ -268,7 +271,7 @@ pub fn judge(
             }
             None => add(
                 &format!("upright for {secs} s after T"),
-                "not run".into(),
+                NOT_RUN.into(),
                 format!("|roll|, |pitch| < {tilt} deg"),
                 false,
             ),
