@@ -219,6 +219,7 @@ fn every_task_optimises_replays_and_exports_end_to_end() {
     }
 }
 
+/// In two randomised worlds per candidate: 30 generations of 16 rollouts, killed after about 8.
 #[test]
 fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
     let d = tmpdir("kill9");
@@ -230,6 +231,10 @@ fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
             "rear",
             "--pop",
             "8",
+            "--worlds",
+            "2",
+            "--holdout",
+            "3",
             "--max-evals",
             "480",
             "--seed",
@@ -277,6 +282,10 @@ fn a_kill_9_run_resumes_to_the_uninterrupted_result() {
     };
     assert_eq!(best(&straight)["params"], best(&killed)["params"]);
     assert_eq!(best(&straight)["cost"], best(&killed)["cost"]);
+    let report = |dir: &std::path::Path| {
+        hyq_gpu::run::robustness::load_report(&dir.join("robustness.json")).unwrap()
+    };
+    assert_eq!(report(&straight), report(&killed));
 }
 
 #[test]
