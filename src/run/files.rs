@@ -76,11 +76,8 @@ pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
 /// Reads `checkpoint.json` of a run directory (the CMA-ES state after the last generation).
 pub fn load_checkpoint(dir: &Path) -> Result<Checkpoint, RunError> {
     let mut ck: Checkpoint = read_json(dir, "checkpoint.json")?;
-    // Files from before success rates: one world, so the rate is the success itself.
-    if let Some(c) = &mut ck.chosen
-        && c.world_costs.is_empty()
-    {
-        c.success_rate = if c.success { 1.0 } else { 0.0 };
+    if let Some(c) = &mut ck.chosen {
+        rate_or_success(&mut c.success_rate, c.success);
     }
     Ok(ck)
 }
@@ -236,7 +233,7 @@ pub struct Chosen {
     /// Whether its success rate reached `search.target_success`.
     pub success: bool,
     /// The share of its generation's worlds in which every check held.
-    #[serde(default = "one")]
+    #[serde(default = "unrecorded")]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub success_rate: f64,
     /// Its cost in each of its generation's worlds.
@@ -247,8 +244,17 @@ pub struct Chosen {
     pub summary: RolloutSummary,
 }
 
-fn one() -> f64 {
-    1.0
+/// The success rate of a file from before rates were recorded (one world): its loader sets it
+/// from the success itself.
+fn unrecorded() -> f64 {
+    f64::NAN
+}
+
+/// A rate left unrecorded becomes the success itself (one world: 1 or 0).
+fn rate_or_success(rate: &mut f64, success: bool) {
+    if rate.is_nan() {
+        *rate = if success { 1.0 } else { 0.0 };
+    }
 }
 
 /// Everything to continue a run exactly.
@@ -302,7 +308,7 @@ pub struct BestFile {
     pub stop_reason: Option<String>,
     pub first_success_rollouts: Option<usize>,
     /// Its success rate over the worlds of the generation that found it (1 world: the nominal).
-    #[serde(default = "one")]
+    #[serde(default = "unrecorded")]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub success_rate: f64,
 }
@@ -425,13 +431,7 @@ pub fn check_best(
 
 /// Reads `best.json` of a run directory.
 pub fn load_best(dir: &Path) -> Result<BestFile, RunError> {
-    let text_has_rate = std::fs::read_to_string(dir.join("best.json"))
-        .map(|t| t.contains("\"success_rate\""))
-        .unwrap_or(true);
     let mut best: BestFile = read_json(dir, "best.json")?;
-    // Files from before success rates: one world, so the rate is the success itself.
-    if !text_has_rate {
-        best.success_rate = if best.success { 1.0 } else { 0.0 };
-    }
+    rate_or_success(&mut best.success_rate, best.success);
     Ok(best)
 }

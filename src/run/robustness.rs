@@ -115,14 +115,13 @@ pub fn evaluate_robustness(
     n: usize,
     seed: u64,
 ) -> Result<RobustnessReport, RunError> {
-    let m = &problem.system.model;
     let mut outcomes = Vec::with_capacity(n);
     let mut first = 0;
     while first < n {
         let count = WORLDS_PER_BATCH.min(n - first);
         // World `first + w` of the set, whatever the batching.
         let batch: Vec<WorldParams> = (first..first + count)
-            .map(|w| ranges.draw(seed, w, &problem.task.sim, m.nbody(), m.nq()))
+            .map(|w| problem.draw_world(ranges, seed, w))
             .collect();
         let worlds = {
             use rayon::prelude::*;

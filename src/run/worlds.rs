@@ -38,12 +38,12 @@ pub fn draw_worlds(
     seed: u64,
     n: usize,
 ) -> Result<Vec<System>, RunError> {
-    let m = &problem.system.model;
     (0..n)
         .into_par_iter()
         .map(|w| {
-            let params = ranges.draw(seed, w, &problem.task.sim, m.nbody(), m.nq());
-            problem.world(&params).map_err(RunError::from)
+            problem
+                .world(&problem.draw_world(ranges, seed, w))
+                .map_err(RunError::from)
         })
         .collect()
 }

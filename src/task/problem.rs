@@ -6,7 +6,7 @@ use crate::model::Model;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Quat, QuatExt, Vec3, Vec3Ext};
-use crate::task::robust::WorldParams;
+use crate::task::robust::{RobustSpec, WorldParams};
 use crate::task::system::{System, trunk_spheres};
 use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
 
@@ -225,8 +225,8 @@ impl Problem {
         params: &WorldParams,
         record: Option<&mut Trajectory>,
     ) -> Result<System, TaskError> {
-        let nominal = &self.system;
-        let mut model = nominal.model.clone();
+        let mut world = self.system.clone();
+        let model = &mut world.model;
         for b in 0..model.nbody() {
             let (scale, offset) = if b == 0 {
                 (params.trunk_mass_scale, params.trunk_com_offset)
@@ -253,24 +253,30 @@ impl Problem {
             // f32 product, as the GPU forms it.
             j.effort = (j.effort as f32 * effort) as f64;
         }
-        let mut cfg = nominal.cfg.clone();
-        cfg.contact.friction = params.friction as f32;
-        cfg.contact.stiffness = params.contact_stiffness as f32;
-        cfg.contact.damping = params.contact_damping as f32;
-        let (start, held) = scenario_start(&self.task, &model, &cfg, params, record)?;
+        world.cfg.contact.friction = params.friction as f32;
+        world.cfg.contact.stiffness = params.contact_stiffness as f32;
+        world.cfg.contact.damping = params.contact_damping as f32;
+        (world.start, world.held) =
+            scenario_start(&self.task, &world.model, &world.cfg, params, record)?;
         let gain = params.gain_scale as f32;
-        Ok(System {
-            model,
-            cfg,
-            start,
-            held,
-            delay_steps: params.delay_steps,
-            effort_scale: effort,
-            gain_scale: gain,
-            kp: nominal.kp * gain,
-            kd: nominal.kd * gain,
-            ..nominal.clone()
-        })
+        world.delay_steps = params.delay_steps;
+        world.effort_scale = effort;
+        world.gain_scale = gain;
+        world.kp *= gain;
+        world.kd *= gain;
+        Ok(world)
+    }
+
+    /// The task's own world (its `[sim]`, the model as loaded, no delay, no noise).
+    pub fn nominal_world(&self) -> WorldParams {
+        let m = &self.system.model;
+        WorldParams::nominal(&self.task.sim, m.nbody(), m.nq())
+    }
+
+    /// World `index` of the set `ranges` draws with `seed`.
+    pub fn draw_world(&self, ranges: &RobustSpec, seed: u64, index: usize) -> WorldParams {
+        let m = &self.system.model;
+        ranges.draw(seed, index, &self.task.sim, m.nbody(), m.nq())
     }
 
     /// A problem whose policy holds `targets` under PD (`kp`, `kd`) from `start` for `duration`

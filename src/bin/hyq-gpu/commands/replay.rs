@@ -14,7 +14,6 @@ use crate::bad_input;
 /// The world the options name: a held-out world of the run, or the nominal one with the options'
 /// values on top.
 fn chosen_world(args: &WorldArgs, dir: &std::path::Path, problem: &Problem) -> Result<WorldParams> {
-    let m = &problem.system.model;
     let mut w = match args.holdout_world {
         Some(n) => {
             let path = dir.join("robustness.json");
@@ -32,7 +31,7 @@ fn chosen_world(args: &WorldArgs, dir: &std::path::Path, problem: &Problem) -> R
                     ))
                 })?
         }
-        None => WorldParams::nominal(&problem.task.sim, m.nbody(), m.nq()),
+        None => problem.nominal_world(),
     };
     if let Some(v) = args.friction {
         w.friction = v;
