@@ -180,7 +180,9 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 trace_candidate,
                 worlds,
                 foot_force_limit,
-                limit_grace_steps
+                limit_grace_steps,
+                still_steps,
+                limit_margin
             )
         );
         assert_eq!(
@@ -213,7 +215,10 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 peak_foot_force,
                 support_off,
                 beyond_late,
-                support_lift
+                support_lift,
+                still_speed,
+                still_angular_speed,
+                near_limit
             )
         );
         assert_eq!(
@@ -513,6 +518,20 @@ fn rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend() {
                     .collect();
                 errs.sort_by(f64::total_cmp);
                 let within = errs.iter().filter(|e| **e <= 1e-3).count();
+                // The peak speeds over the still window (what the success check reads) agree too.
+                let still_within = g
+                    .iter()
+                    .zip(&c)
+                    .filter(|((g, _), (c, _))| {
+                        let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs().max(1e-2);
+                        close(g.still_linear_velocity, c.still_linear_velocity)
+                            && close(g.still_angular_velocity, c.still_angular_velocity)
+                    })
+                    .count();
+                assert!(
+                    still_within * 100 >= 95 * n,
+                    "{task}: only {still_within}/{n} still-window peaks within 1e-3"
+                );
                 eprintln!(
                     "{task}, {k} randomised worlds x 16 candidates: first 100 steps: configuration worst rel {max_config:.1e}, {states_within}/{n} states within 1e-4; cost rel err median {:.1e}, p90 {:.1e}, max {:.1e}; {within}/{n} within 1e-3",
                     errs[n / 2],

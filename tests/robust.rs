@@ -509,3 +509,95 @@ fn a_world_that_fails_at_t_does_not_count_as_failing_the_balancing_hold() {
         report.failures_per_check
     );
 }
+
+/// The initial pose with every joint policy's targets moved by `amplitude`, alternately up and
+/// down (a kernel-by-kernel spread averages out over the kernels' width).
+fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
+    let m = p.system.policy.kernels;
+    p.initial_params()
+        .iter()
+        .enumerate()
+        .map(|(i, x)| x + if (i / m) % 2 == 0 { amplitude } else { -amplitude })
+        .collect()
+}
+
+#[test]
+fn recover_thrown_through_the_goal_at_t_is_not_at_rest_over_the_still_window() {
+    // Regression: recover's kept motions sat on the ground until 0.5 s before T, then stood up
+    // at up to 1.4 m/s and swept through 0.61 m at T with |v| 0.08 m/s: every check at T passed.
+    let mut task = Task::load("recover").unwrap();
+    let p = Problem::new(&task).unwrap();
+    let (mut s, _) = rollout_in(&p, &p.system, &p.initial_params(), None);
+    s.final_linear_velocity = [0.05, 0.0, 0.03];
+    s.final_angular_velocity = [0.0, 0.0, 0.0];
+    s.still_linear_velocity = 1.4;
+    s.still_angular_velocity = 0.01;
+    task.success.still_window = 0.0;
+    let at_t = Problem::new(&task).unwrap();
+    assert!(check(&judge(&at_t, &s, None), "|v| at T").pass);
+    task.success.still_window = 0.5;
+    task.success.max_angular_velocity = Some(0.5);
+    let still = Problem::new(&task).unwrap();
+    let r = judge(&still, &s, None);
+    let v = check(&r, "|v| over the last 0.5 s");
+    assert!(!v.pass && v.value == "1.400 m/s", "{r}");
+    assert!(check(&r, "|omega| over the last 0.5 s").pass, "{r}");
+}
+
+#[test]
+fn still_window_peaks_are_the_largest_trunk_speeds_of_the_recorded_window() {
+    let mut task = short_rear(None);
+    task.success.still_window = 0.1;
+    let p = Problem::new(&task).unwrap();
+    let n = p.system.still_steps;
+    assert_eq!(n, 100);
+    let dt = p.system.cfg.dt as f64;
+    for amplitude in [0.2, -0.4] {
+        let c = &offset_candidate(&p, amplitude);
+        let mut traj = hyq_gpu::sim::Trajectory::default();
+        let (s, _) = rollout_in(&p, &p.system, c, Some(&mut traj));
+        let samples = &traj.samples;
+        assert_eq!(samples.len(), p.system.steps);
+        // The trunk's speed by finite differences of its recorded positions, an independent
+        // estimate (the mean over the step's substeps).
+        let fd_peak = (samples.len() - n..samples.len())
+            .map(|k| {
+                let (a, b) = (samples[k - 1].base_pos, samples[k].base_pos);
+                ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt() / dt
+            })
+            .fold(0.0, f64::max);
+        assert!(fd_peak > 0.05, "the candidate moves ({fd_peak})");
+        assert!(
+            (s.still_linear_velocity - fd_peak).abs() <= 0.1 * fd_peak + 0.02,
+            "peak {} against finite differences {fd_peak}",
+            s.still_linear_velocity
+        );
+        let final_v = s.final_linear_velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(s.still_linear_velocity >= final_v - 1e-6);
+    }
+}
+
+#[test]
+fn the_limit_cost_counts_the_joint_steps_within_its_margin_of_a_limit() {
+    let mut task = short_rear(None);
+    task.cost.limit_margin = 0.3;
+    let p = Problem::new(&task).unwrap();
+    let dt = p.system.cfg.dt as f64;
+    let c = &offset_candidate(&p, 0.6);
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, c, Some(&mut traj));
+    let (mut near, mut beyond) = (0usize, 0usize);
+    for sample in &traj.samples {
+        for (j, joint) in p.system.model.joints.iter().enumerate() {
+            let q = sample.q[j] as f32;
+            let (lo, hi) = (joint.lower as f32, joint.upper as f32);
+            near += usize::from(q < lo + 0.3 || q > hi - 0.3);
+            beyond += usize::from(q < lo || q > hi);
+        }
+    }
+    assert!(near > beyond, "the candidate comes near its limits ({near}, {beyond})");
+    let w = task.cost.limit_violation;
+    assert!((s.terms.limit_violation - w * near as f64 * dt).abs() <= 1e-9 * w);
+    // The report and the success check count the limits themselves.
+    assert!((s.limit_violation_seconds - beyond as f64 * dt).abs() <= 1e-12);
+}

@@ -105,7 +105,11 @@ pub struct GpuSimParams {
     pub foot_force_limit: f32,
     /// Control steps whose joint-limit violations the success check forgives.
     pub limit_grace_steps: u32,
-    pub _pad: [u32; 3],
+    /// Control steps at the end of the horizon over which the trunk's peak speeds are tracked.
+    pub still_steps: u32,
+    /// Margin inside the joint limits from which the limit cost counts, rad.
+    pub limit_margin: f32,
+    pub _pad: u32,
 }
 
 /// `trace_candidate` when no candidate is traced.
@@ -149,7 +153,9 @@ pub struct GpuAccum {
     pub support_off: f32,
     pub beyond_late: f32,
     pub support_lift: f32,
-    pub _pad: [f32; 3],
+    pub still_speed: f32,
+    pub still_angular_speed: f32,
+    pub near_limit: f32,
 }
 
 /// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
@@ -334,7 +340,9 @@ pub fn sim_params(
         worlds: 1,
         foot_force_limit: (system.foot_force_limit as f64).clamp(-BIG, BIG) as f32,
         limit_grace_steps: system.limit_grace_steps.min(u32::MAX as usize) as u32,
-        _pad: [0; 3],
+        still_steps: system.still_steps as u32,
+        limit_margin: system.limit_margin,
+        _pad: 0,
     }
 }
 
@@ -437,6 +445,7 @@ impl GpuAccum {
             excess: self.excess,
             beyond: self.beyond,
             beyond_late: self.beyond_late,
+            near_limit: self.near_limit,
             trunk_steps: self.trunk_steps,
             peak_ratio: self.peak_ratio,
             settle: self.settle,
@@ -444,6 +453,8 @@ impl GpuAccum {
             peak_foot_force: self.peak_foot_force,
             support_off: self.support_off,
             support_lift: self.support_lift,
+            still_speed: self.still_speed,
+            still_angular_speed: self.still_angular_speed,
             non_finite: self.non_finite != 0,
         }
     }

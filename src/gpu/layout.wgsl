@@ -94,9 +94,11 @@ struct SimParams {
     foot_force_limit: f32,
     // Control steps whose joint-limit violations the success check forgives.
     limit_grace_steps: u32,
+    // Control steps at the end of the horizon over which the trunk's peak speeds are tracked.
+    still_steps: u32,
+    // Margin inside the joint limits from which the limit cost counts, rad.
+    limit_margin: f32,
     _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
 }
 
 // What differs in one world of a candidate, besides its inertias (WorldBody) and start state.
@@ -162,7 +164,9 @@ struct Accum {
     beyond_late: f32,
     // Sum over steps and support feet of their height above the terrain, m.
     support_lift: f32,
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
+    // Peak |v| and |omega| of the trunk over the still window.
+    still_speed: f32,
+    still_angular_speed: f32,
+    // Joint-steps beyond a limit less the cost's margin (what the limit cost counts).
+    near_limit: f32,
 }

@@ -144,8 +144,12 @@ pub struct CostSpec {
     pub effort: f64,
     /// x mean over the policy of sum_j max(0, |demanded tau_j| / limit_j - 1).
     pub torque_excess: f64,
-    /// x seconds spent beyond a joint limit, summed over joints.
+    /// x seconds spent beyond a joint limit (less `limit_margin`), summed over joints.
     pub limit_violation: f64,
+    /// Margin inside every joint limit from which `limit_violation` counts, rad (0: the limit
+    /// itself): a motion that keeps clear of its stops still clears them in a world that pushes it
+    /// a little further. The success check and the reports use the limits themselves.
+    pub limit_margin: f64,
     /// x (roll_T - roll*)^2 (rad^2).
     pub roll: f64,
     /// x (pitch_T - pitch*)^2.
@@ -190,6 +194,9 @@ pub struct SuccessSpec {
     pub height_tolerance: Option<f64>,
     pub max_linear_velocity: Option<f64>,
     pub max_angular_velocity: Option<f64>,
+    /// Seconds at the end of the policy over which the velocity checks hold, not only at T (0: at
+    /// T only): a motion that sweeps through the goal at T is not at rest.
+    pub still_window: f64,
     /// Links whose foot spheres must touch at T.
     pub feet_on_ground: Vec<String>,
     /// Whether nothing but `feet_on_ground` may touch at T.
@@ -222,6 +229,7 @@ impl Default for SuccessSpec {
             height_tolerance: None,
             max_linear_velocity: None,
             max_angular_velocity: None,
+            still_window: 0.0,
             feet_on_ground: vec![],
             only_feet_touch: false,
             no_trunk_contact: false,

@@ -189,6 +189,9 @@ impl Problem {
                     .max_foot_force
                     .map_or(f32::INFINITY, |f| f as f32),
                 limit_grace_steps: (task.success.limit_grace / cfg.dt as f64).round() as usize,
+                still_steps: ((task.success.still_window / cfg.dt as f64).round() as usize)
+                    .min(steps),
+                limit_margin: task.cost.limit_margin as f32,
                 model,
                 cfg,
                 start: state,
@@ -325,6 +328,8 @@ impl Problem {
                 support_feet: vec![],
                 foot_force_limit: f32::INFINITY,
                 limit_grace_steps: 0,
+                still_steps: 0,
+                limit_margin: 0.0,
                 held: targets.to_vec(),
                 delay_steps: 0,
                 effort_scale: 1.0,

@@ -104,6 +104,13 @@ pub struct RolloutSummary {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub support_flight_seconds: f64,
+    /// Peak |v| and |omega| of the trunk over the last `success.still_window` seconds (0 without).
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub still_linear_velocity: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub still_angular_velocity: f64,
     /// Seconds beyond a joint limit, summed over joints.
     #[serde_as(as = "crate::lossless::Lossless")]
     pub limit_violation_seconds: f64,
@@ -138,6 +145,8 @@ pub struct RunningCost {
     pub beyond: f32,
     /// Those after the success check's grace period.
     pub beyond_late: f32,
+    /// Joint-steps beyond a limit less the cost's margin (what the limit cost counts).
+    pub near_limit: f32,
     /// Steps with a trunk sphere touching.
     pub trunk_steps: f32,
     pub peak_ratio: f32,
@@ -151,6 +160,9 @@ pub struct RunningCost {
     pub support_off: f32,
     /// Sum over steps and support feet of their height above the terrain, m.
     pub support_lift: f32,
+    /// Peak |v| and |omega| of the trunk over the still window, m/s and rad/s.
+    pub still_speed: f32,
+    pub still_angular_speed: f32,
     pub non_finite: bool,
 }
 
@@ -165,6 +177,10 @@ impl RunningCost {
             let ratio = data.tau_demand[j].abs() / limit;
             self.excess += (ratio - 1.0).max(0.0);
             self.peak_ratio = self.peak_ratio.max(ratio);
+            let margin = system.limit_margin;
+            if state.q[j] < lower + margin || state.q[j] > upper - margin {
+                self.near_limit += 1.0;
+            }
             if state.q[j] < lower || state.q[j] > upper {
                 self.beyond += 1.0;
                 if k >= system.limit_grace_steps {
@@ -176,6 +192,12 @@ impl RunningCost {
             let v = state.base_linear_velocity_world();
             let w = state.base_angular_velocity_world();
             self.settle += v.norm_squared() + w.norm_squared();
+        }
+        if k + system.still_steps >= system.steps {
+            let v = state.base_linear_velocity_world();
+            let w = state.base_angular_velocity_world();
+            self.still_speed = self.still_speed.max(v.norm());
+            self.still_angular_speed = self.still_angular_speed.max(w.norm());
         }
         let ngeom = system.cfg.terrain.ngeom();
         for &s in &system.feet {
@@ -314,7 +336,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
     let mut terms = CostTerms {
         effort: c.effort * running.effort as f64 / steps,
         torque_excess: c.torque_excess * running.excess as f64 / steps,
-        limit_violation: c.limit_violation * running.beyond as f64 * dt,
+        limit_violation: c.limit_violation * running.near_limit as f64 * dt,
         roll: c.roll * wrap(rpy[0] - g.roll_deg.to_radians()).powi(2),
         pitch: c.pitch * wrap(rpy[1] - g.pitch_deg.to_radians()).powi(2),
         yaw: c.yaw * wrap(rpy[2] - g.yaw_deg.to_radians()).powi(2),
@@ -364,6 +386,8 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         trunk_contact_seconds: running.trunk_steps as f64 * dt,
         peak_foot_force: running.peak_foot_force as f64,
         support_flight_seconds: running.support_off as f64 * dt,
+        still_linear_velocity: running.still_speed as f64,
+        still_angular_velocity: running.still_angular_speed as f64,
         touching,
         non_finite: running.non_finite,
     }

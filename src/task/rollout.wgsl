@@ -77,7 +77,7 @@ fn eval_policy(r: u32, k: u32) {
 }
 
 // Stage running_cost: effort, torque beyond the limits, joint-limit violations, trunk contact,
-// and the trunk's motion over the settle window.
+// the trunk's motion over the settle window, and its peak speeds over the still window.
 fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var j = 0u; j < NQ; j++) {
         let joint = model.joints[j];
@@ -85,6 +85,9 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
         let ratio = abs(tau_demand[j]) / joint.effort;
         (*a).excess += max(ratio - 1.0, 0.0);
         (*a).peak_ratio = max((*a).peak_ratio, ratio);
+        if q[j] < joint.lower + params.limit_margin || q[j] > joint.upper - params.limit_margin {
+            (*a).near_limit += 1.0;
+        }
         if q[j] < joint.lower || q[j] > joint.upper {
             (*a).beyond += 1.0;
             if k >= params.limit_grace_steps {
@@ -97,6 +100,11 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
         let v = rot * base_vel.lin;
         let w = rot * base_vel.ang;
         (*a).settle += dot(v, v) + dot(w, w);
+    }
+    if k + params.still_steps >= params.steps {
+        let rot = quat_to_mat3(base_quat);
+        (*a).still_speed = max((*a).still_speed, length(rot * base_vel.lin));
+        (*a).still_angular_speed = max((*a).still_angular_speed, length(rot * base_vel.ang));
     }
     var trunk = false;
     for (var s = 0u; s < NSPHERE; s++) {

@@ -168,19 +168,32 @@ pub fn judge(
         );
     }
     let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    // With a still window the velocities are their peaks over it (T included), not only at T.
+    let still = spec.still_window > 0.0;
+    let when = if still {
+        format!("over the last {} s", spec.still_window)
+    } else {
+        "at T".to_string()
+    };
     if let Some(max) = spec.max_linear_velocity {
-        let v = norm(s.final_linear_velocity);
+        let mut v = norm(s.final_linear_velocity);
+        if still {
+            v = v.max(s.still_linear_velocity);
+        }
         add(
-            "|v| at T",
+            &format!("|v| {when}"),
             format!("{v:.3} m/s"),
             format!("< {max} m/s"),
             v < max,
         );
     }
     if let Some(max) = spec.max_angular_velocity {
-        let w = norm(s.final_angular_velocity);
+        let mut w = norm(s.final_angular_velocity);
+        if still {
+            w = w.max(s.still_angular_velocity);
+        }
         add(
-            "|omega| at T",
+            &format!("|omega| {when}"),
             format!("{w:.3} rad/s"),
             format!("< {max} rad/s"),
             w < max,

@@ -47,6 +47,11 @@ pub struct System {
     /// Control steps at the start of the policy whose joint-limit violations the success check
     /// forgives (`success.limit_grace`).
     pub limit_grace_steps: usize,
+    /// Control steps at the end of the horizon over which the trunk's peak speeds are tracked
+    /// (`success.still_window`; 0: none).
+    pub still_steps: usize,
+    /// Margin inside the joint limits from which the limit cost counts, rad (`cost.limit_margin`).
+    pub limit_margin: f32,
 }
 
 impl System {

@@ -126,6 +126,13 @@ impl Task {
         }
         non_negative("success.max_support_flight", sc.max_support_flight)?;
         non_negative("success.limit_grace", sc.limit_grace)?;
+        non_negative("success.still_window", sc.still_window)?;
+        if sc.still_window > self.policy.horizon {
+            return Err(self.invalid(format!(
+                "success.still_window is {} s, longer than the policy's horizon ({} s)",
+                sc.still_window, self.policy.horizon
+            )));
+        }
         let t = self.search.target_success;
         if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
             return Err(self.invalid(format!(
@@ -191,6 +198,7 @@ impl Task {
             ("cost.effort", c.effort),
             ("cost.torque_excess", c.torque_excess),
             ("cost.limit_violation", c.limit_violation),
+            ("cost.limit_margin", c.limit_margin),
             ("cost.roll", c.roll),
             ("cost.pitch", c.pitch),
             ("cost.yaw", c.yaw),
