@@ -601,3 +601,143 @@ fn the_limit_cost_counts_the_joint_steps_within_its_margin_of_a_limit() {
     // The report and the success check count the limits themselves.
     assert!((s.limit_violation_seconds - beyond as f64 * dt).abs() <= 1e-12);
 }
+
+#[test]
+fn the_failure_penalty_adds_to_the_ranked_cost_per_share_of_worlds_failed() {
+    // A 0.3 s rear fails every world: with a penalty each candidate's ranked cost is its
+    // aggregate plus the whole penalty (the same candidates meet the same worlds in generation 1).
+    let first_generation = |penalty: f64, name: &str| {
+        let mut ranges = all_ranges(3);
+        ranges.failure_penalty = penalty;
+        let mut task = short_rear(Some(ranges));
+        task.search.population = 4;
+        task.search.max_evals = 12;
+        let opts = OptimizeOptions {
+            task,
+            out: tmpdir(name),
+            seed: 5,
+            force: true,
+            stop_on_success: false,
+            active_cma: true,
+            holdout: 0,
+            initial_params: None,
+        };
+        let mut be = CpuBackend::new(2).unwrap();
+        let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+        let row = done.checkpoint.rows[0].clone();
+        assert_eq!(row.success_rate, 0.0);
+        (row.best, row.median)
+    };
+    let (best, median) = first_generation(0.0, "penalty-none");
+    let (best_p, median_p) = first_generation(1.0e4, "penalty");
+    assert!((best_p - (best + 1.0e4)).abs() <= 1e-9 * 1.0e4, "{best} {best_p}");
+    assert!((median_p - (median + 1.0e4)).abs() <= 1e-9 * 1.0e4);
+}
+
+/// The short rear judged only on staying finite and within the joint limits: a candidate near
+/// the standing pose passes every world.
+fn easy_rear(k: usize, validation: usize) -> Task {
+    let mut task = short_rear(Some(all_ranges(k)));
+    task.success = hyq_gpu::task::SuccessSpec::default();
+    task.search.population = 4;
+    task.search.validation_worlds = validation;
+    task
+}
+
+#[test]
+fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_run() {
+    let mut task = easy_rear(3, 5);
+    task.search.max_evals = 100;
+    let opts = OptimizeOptions {
+        task,
+        out: tmpdir("validation-stop"),
+        seed: 4,
+        force: true,
+        stop_on_success: true,
+        active_cma: true,
+        holdout: 0,
+        initial_params: None,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let ck = &done.checkpoint;
+    assert_eq!(ck.rows.len(), 1, "{:?}", ck.stop_reason);
+    assert_eq!(ck.validation_rollouts, 5);
+    // 4 candidates in 3 worlds, then the best in the 5 validation worlds.
+    assert_eq!(ck.rows[0].rollouts, 4 * 3 + 5);
+    assert_eq!(ck.rows[0].validation_rate, Some(1.0));
+    let chosen = ck.chosen.as_ref().unwrap();
+    assert_eq!(chosen.validation_rate, Some(1.0));
+    assert!(chosen.success);
+    let reason = ck.stop_reason.as_deref().unwrap();
+    assert!(reason.contains("of 5 validation worlds after 17 rollouts"), "{reason}");
+    let csv = std::fs::read_to_string(done.dir.join("generations.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",validation_rate"));
+    assert!(csv.lines().nth(1).unwrap().ends_with(",1.0000"), "{csv}");
+}
+
+#[test]
+fn resume_is_bit_identical_with_validation_worlds() {
+    let mut task = easy_rear(2, 3);
+    task.search.max_evals = 60;
+    let opts = |out| OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed: 6,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+        holdout: 0,
+        initial_params: None,
+    };
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(
+        &opts(tmpdir("validation-straight")),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let ck = &straight.checkpoint;
+    // Every generation passes its worlds, so every generation's best is validated.
+    assert!(ck.rows.len() >= 3);
+    assert_eq!(ck.validation_rollouts, 3 * ck.rows.len());
+    let last = ck.rows.last().unwrap();
+    assert_eq!(last.rollouts, ck.rows.len() * (4 * 2 + 3));
+    // The budget stops the run within one generation of it.
+    assert!(last.rollouts >= 60 && last.rollouts < 60 + 4 * 2 + 3, "{}", last.rollouts);
+    let dir = tmpdir("validation-resumed");
+    run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+        row.generation < 2
+    })
+    .unwrap();
+    let mut be1 = CpuBackend::new(1).unwrap();
+    let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
+    let mut expected = straight.checkpoint.clone();
+    expected.wall_seconds = done.checkpoint.wall_seconds;
+    for (a, b) in expected.rows.iter_mut().zip(&done.checkpoint.rows) {
+        a.wall_seconds = b.wall_seconds;
+    }
+    expected.first_success_seconds = done.checkpoint.first_success_seconds;
+    assert_eq!(done.checkpoint, expected);
+}
+
+#[test]
+fn a_validated_candidate_beats_any_unvalidated_one_then_the_higher_rate_then_the_lower_cost() {
+    let (p, s) = summary_with(|_| {});
+    let chosen = |rate: f64, validation: Option<f64>, cost: f64| run::Chosen {
+        params: p.initial_params(),
+        cost,
+        rollouts: 1,
+        generation: 1,
+        success: false,
+        success_rate: rate,
+        world_costs: vec![cost],
+        summary: s.clone(),
+        validation_rate: validation,
+    };
+    assert!(chosen(0.5, Some(0.2), 9.0).beats(&chosen(1.0, None, 1.0)));
+    assert!(chosen(0.5, Some(0.7), 9.0).beats(&chosen(1.0, Some(0.6), 1.0)));
+    assert!(chosen(0.5, Some(0.7), 1.0).beats(&chosen(1.0, Some(0.7), 2.0)));
+    assert!(!chosen(0.5, Some(0.7), 2.0).beats(&chosen(1.0, Some(0.7), 2.0)));
+    assert!(chosen(0.75, None, 9.0).beats(&chosen(0.5, None, 1.0)));
+}

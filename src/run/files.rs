@@ -170,9 +170,14 @@ pub struct GenerationRow {
     /// Which CMA-ES restart (0 for the first run) produced this generation.
     pub restart: usize,
     pub population: usize,
+    /// The success rate of the generation's best candidate in the validation worlds, where it
+    /// was judged there.
+    #[serde(default)]
+    #[serde_as(as = "Option<crate::lossless::Lossless>")]
+    pub validation_rate: Option<f64>,
 }
 
-const GENERATIONS_HEADER: [&str; 13] = [
+const GENERATIONS_HEADER: [&str; 14] = [
     "generation",
     "rollouts",
     "best",
@@ -186,6 +191,7 @@ const GENERATIONS_HEADER: [&str; 13] = [
     "success_rate",
     "restart",
     "population",
+    "validation_rate",
 ];
 
 impl GenerationRow {
@@ -204,6 +210,8 @@ impl GenerationRow {
             format!("{:.4}", self.success_rate),
             self.restart.to_string(),
             self.population.to_string(),
+            self.validation_rate
+                .map_or(String::new(), |v| format!("{v:.4}")),
         ]
     }
 }
@@ -242,6 +250,29 @@ pub struct Chosen {
     pub world_costs: Vec<f64>,
     /// Its summary in its generation's first world.
     pub summary: RolloutSummary,
+    /// The share of the run's validation worlds in which every check held (None: not judged in
+    /// them).
+    #[serde(default)]
+    #[serde_as(as = "Option<crate::lossless::Lossless>")]
+    pub validation_rate: Option<f64>,
+}
+
+impl Chosen {
+    /// What the kept candidate is chosen by: judged in the validation worlds first, then the
+    /// higher rate (the validation rate where there is one), then the lower cost.
+    pub fn beats(&self, other: &Chosen) -> bool {
+        let key = |c: &Chosen| {
+            (
+                c.validation_rate.is_some(),
+                c.validation_rate.unwrap_or(c.success_rate),
+            )
+        };
+        let (a, b) = (key(self), key(other));
+        a.0.cmp(&b.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(other.cost.total_cmp(&self.cost))
+            .is_gt()
+    }
 }
 
 /// The success rate of a file from before rates were recorded (one world): its loader sets it
@@ -281,6 +312,9 @@ pub struct Checkpoint {
     pub restarts: usize,
     #[serde(default)]
     pub evals_before: usize,
+    /// Rollouts spent in the validation worlds (`search.validation_worlds`).
+    #[serde(default)]
+    pub validation_rollouts: usize,
 }
 
 /// What `best.json` holds.

@@ -171,6 +171,7 @@ pub fn optimize(
         stop_reason: None,
         restarts: 0,
         evals_before: 0,
+        validation_rollouts: 0,
     };
     save_checkpoint(dir, &checkpoint)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
@@ -269,11 +270,29 @@ fn run_loop(
     } else {
         1
     };
+    // The budget left to this CMA-ES run, in candidates (set again after every validation).
     let make_limits = |cma: &mut Cma, ck: &Checkpoint| {
-        cma.stop_criteria.max_evals = ck.max_evals.saturating_sub(ck.evals_before * k) / k;
+        cma.stop_criteria.max_evals = ck
+            .max_evals
+            .saturating_sub(ck.evals_before * k + ck.validation_rollouts)
+            / k;
         if let Some(t) = search.target_cost {
             cma.stop_criteria.target_cost = t;
         }
+    };
+    // The validation worlds: the same for the whole run (and after a resume).
+    let validation = if robust.randomises() && search.validation_worlds > 0 {
+        draw_worlds(
+            problem,
+            &robust,
+            worlds::validation_seed(meta.seed),
+            search.validation_worlds,
+        )?
+    } else {
+        vec![]
+    };
+    let spent = |ck: &Checkpoint, cma: &Cma| {
+        (ck.evals_before + cma.evaluations) * k + ck.validation_rollouts
     };
     let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
     make_limits(&mut cma, &ck);
@@ -282,7 +301,7 @@ fn run_loop(
     loop {
         let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
         let reason = cma.stop();
-        let budget_left = (ck.evals_before + cma.evaluations) * k < ck.max_evals;
+        let budget_left = spent(&ck, &cma) < ck.max_evals;
         let restart = budget_left
             && search.restarts
             && (stalled
@@ -302,10 +321,7 @@ fn run_loop(
         } else if let Some(reason) = reason {
             ck.stop_reason = Some(match reason {
                 crate::cmaes::StopReason::MaxEvals(_) => {
-                    format!(
-                        "maxevals: {} rollouts",
-                        (ck.evals_before + cma.evaluations) * k
-                    )
+                    format!("maxevals: {} rollouts", spent(&ck, &cma))
                 }
                 other => other.to_string(),
             });
@@ -334,12 +350,17 @@ fn run_loop(
             .chunks(k)
             .map(|c| c.iter().map(|r| r.cost).collect())
             .collect();
+        let rates = success_rates(problem, &worlds, &results, &final_states);
+        // What CMA-ES ranks: the aggregate of the K costs, plus the penalty per share failed.
         let costs: Vec<f64> = world_costs
             .iter()
-            .map(|c| robust::aggregate(c, robust.aggregate, robust.alpha))
+            .zip(&rates)
+            .map(|(c, rate)| {
+                robust::aggregate(c, robust.aggregate, robust.alpha)
+                    + robust.failure_penalty * (1.0 - rate)
+            })
             .collect();
         cma.tell(&searched, &costs);
-        let rates = success_rates(problem, &worlds, &results, &final_states);
         let mut order: Vec<usize> = (0..costs.len()).collect();
         order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
         // The generation's pick: the highest success rate, then the lowest cost.
@@ -351,32 +372,53 @@ fn run_loop(
                     .then(costs[b].total_cmp(&costs[a]))
             })
             .expect("a non-empty generation");
-        let reached = rates[pick] > 0.0 && rates[pick] >= search.target_success;
+        // The pick in the validation worlds, where it may beat the kept candidate there.
+        let kept_rate = ck
+            .chosen
+            .as_ref()
+            .and_then(|c| c.validation_rate)
+            .unwrap_or(0.0);
+        let validation_rate = if !validation.is_empty()
+            && rates[pick] >= 0.5
+            && rates[pick] >= kept_rate
+        {
+            let (v, v_states): (Vec<_>, Vec<_>) = backend
+                .evaluate_worlds(problem, &validation, std::slice::from_ref(&candidates[pick]))?
+                .into_iter()
+                .unzip();
+            ck.validation_rollouts += validation.len();
+            make_limits(&mut cma, &ck);
+            Some(success_rates(problem, &validation, &v, &v_states)[0])
+        } else {
+            None
+        };
+        let rate = if validation.is_empty() {
+            Some(rates[pick])
+        } else {
+            validation_rate
+        };
+        let reached = rate.is_some_and(|r| r > 0.0 && r >= search.target_success);
         let wall = wall0 + started.elapsed().as_secs_f64();
-        let total = (ck.evals_before + cma.evaluations) * k;
+        let total = spent(&ck, &cma);
         if reached && ck.first_success_rollouts.is_none() {
             ck.first_success_rollouts = Some(total);
             ck.first_success_seconds = Some(wall);
         }
-        // Keep the highest success rate, then the lowest cost.
-        let better = match &ck.chosen {
-            None => true,
-            Some(c) => rates[pick]
-                .total_cmp(&c.success_rate)
-                .then(c.cost.total_cmp(&costs[pick]))
-                .is_gt(),
+        // Keep the highest success rate (in the validation worlds, where judged), then the
+        // lowest cost.
+        let candidate = Chosen {
+            params: candidates[pick].clone(),
+            cost: costs[pick],
+            rollouts: total,
+            generation: ck.rows.len() + 1,
+            success: reached,
+            success_rate: rates[pick],
+            world_costs: world_costs[pick].clone(),
+            summary: results[pick * k].clone(),
+            validation_rate,
         };
-        if better {
-            ck.chosen = Some(Chosen {
-                params: candidates[pick].clone(),
-                cost: costs[pick],
-                rollouts: total,
-                generation: ck.rows.len() + 1,
-                success: reached,
-                success_rate: rates[pick],
-                world_costs: world_costs[pick].clone(),
-                summary: results[pick * k].clone(),
-            });
+        if ck.chosen.as_ref().is_none_or(|c| candidate.beats(c)) {
+            ck.chosen = Some(candidate);
         }
         let gen_success = reached.then_some(pick);
         let best_so_far = ck
@@ -398,12 +440,19 @@ fn run_loop(
             success_rate: rates[pick],
             restart: ck.restarts,
             population: ck.population,
+            validation_rate,
         };
         ck.rows.push(row.clone());
         ck.cma = cma.state();
         ck.wall_seconds = wall;
         if gen_success.is_some() && meta.stop_on_success {
-            ck.stop_reason = Some(if k > 1 {
+            ck.stop_reason = Some(if let Some(v) = validation_rate {
+                format!(
+                    "goal reached in {:.0}% of {} validation worlds after {total} rollouts",
+                    v * 100.0,
+                    validation.len()
+                )
+            } else if k > 1 {
                 format!(
                     "goal reached in {:.0}% of {k} worlds after {total} rollouts",
                     rates[pick] * 100.0

@@ -31,6 +31,11 @@ pub fn generation_worlds(
     draw_worlds(problem, robust, seed, robust.scenarios)
 }
 
+/// The seed of a run's validation worlds (apart from its generations' and its held-out ones).
+pub fn validation_seed(run_seed: u64) -> u64 {
+    robust::mix(run_seed ^ 0x0000_7A11_DA7E_0000, u64::MAX - 1)
+}
+
 /// `n` worlds drawn from `ranges` with `seed`, built in parallel (each simulates its phases).
 pub fn draw_worlds(
     problem: &Problem,

@@ -288,6 +288,14 @@ pub struct SearchSpec {
     /// (with stop-on-success). Default 1.0: all of them.
     #[serde(default = "default_target_success")]
     pub target_success: f64,
+    /// Validation worlds (0: none): drawn once per run from `[robust]`'s ranges with a seed of
+    /// their own. A generation's best candidate that passes at least half its K worlds, and as
+    /// many as the kept one's validation rate, is judged in them too; the kept candidate is then
+    /// the one with the highest validation rate, and `target_success` applies to that rate, not to
+    /// a share of one generation's K worlds (which the search has fitted). Their rollouts count
+    /// in the budget.
+    #[serde(default)]
+    pub validation_worlds: usize,
 }
 
 fn default_target_success() -> f64 {

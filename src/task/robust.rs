@@ -38,6 +38,10 @@ pub struct RobustSpec {
     /// The share of worst worlds `cvar` averages (0 < alpha <= 1).
     #[serde(default = "default_alpha")]
     pub alpha: f64,
+    /// Added to a candidate's aggregate cost for each share of its K worlds it fails (0: none):
+    /// CMA-ES then ranks by success first where costs are close, not by cost alone.
+    #[serde(default)]
+    pub failure_penalty: f64,
     /// Coulomb friction coefficient.
     #[serde(default)]
     pub friction: Option<Range>,
@@ -113,6 +117,7 @@ impl RobustSpec {
             scenarios: 1,
             aggregate: Aggregate::Mean,
             alpha: default_alpha(),
+            failure_penalty: 0.0,
             friction: None,
             contact_stiffness: None,
             contact_damping: None,
@@ -149,6 +154,12 @@ impl RobustSpec {
             return Err(format!(
                 "robust.alpha must be in (0, 1], got {}",
                 self.alpha
+            ));
+        }
+        if !(self.failure_penalty.is_finite() && self.failure_penalty >= 0.0) {
+            return Err(format!(
+                "robust.failure_penalty must be a finite cost >= 0, got {}",
+                self.failure_penalty
             ));
         }
         for (name, range) in ranges_of(self) {

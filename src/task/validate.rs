@@ -230,6 +230,13 @@ impl Task {
                 self.search.population
             )));
         }
+        if self.search.validation_worlds > crate::task::robust::MAX_SCENARIOS {
+            return Err(self.invalid(format!(
+                "search.validation_worlds is {}, at most {}",
+                self.search.validation_worlds,
+                crate::task::robust::MAX_SCENARIOS
+            )));
+        }
         if self.search.max_evals > MAX_EVALS {
             return Err(self.invalid(format!(
                 "search.max_evals is {}, at most {MAX_EVALS}",

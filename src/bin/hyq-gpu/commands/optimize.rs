@@ -96,12 +96,16 @@ impl Progress {
         let rate = (row.rollouts - self.start_rollouts) as f64
             / self.start.elapsed().as_secs_f64().max(1e-9);
         let msg = format!(
-            "gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}% {:.0} rollouts/s{}",
+            "gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}%{} {:.0} rollouts/s{}",
             row.generation,
             row.best_so_far,
             row.median,
             row.sigma,
             row.success_rate * 100.0,
+            match ck.chosen.as_ref().and_then(|c| c.validation_rate) {
+                Some(v) => format!(" (kept: {:.0}% validated)", v * 100.0),
+                None => String::new(),
+            },
             rate,
             match ck.first_success_rollouts {
                 Some(n) => format!(" goal reached at {n}"),
@@ -158,6 +162,9 @@ fn print_outcome(outcome: &run::RunOutcome) {
             c.success_rate * 100.0,
             c.world_costs.len().max(1)
         );
+        if let Some(v) = c.validation_rate {
+            println!("  and in {:.0}% of the run's validation worlds", v * 100.0);
+        }
     }
     if let Some(r) = &outcome.report {
         println!("in the nominal world:\n{r}");
