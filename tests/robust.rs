@@ -517,7 +517,13 @@ fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
     p.initial_params()
         .iter()
         .enumerate()
-        .map(|(i, x)| x + if (i / m) % 2 == 0 { amplitude } else { -amplitude })
+        .map(|(i, x)| {
+            x + if (i / m).is_multiple_of(2) {
+                amplitude
+            } else {
+                -amplitude
+            }
+        })
         .collect()
 }
 
@@ -572,7 +578,12 @@ fn still_window_peaks_are_the_largest_trunk_speeds_of_the_recorded_window() {
             "peak {} against finite differences {fd_peak}",
             s.still_linear_velocity
         );
-        let final_v = s.final_linear_velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let final_v = s
+            .final_linear_velocity
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
         assert!(s.still_linear_velocity >= final_v - 1e-6);
     }
 }
@@ -595,7 +606,10 @@ fn the_limit_cost_counts_the_joint_steps_within_its_margin_of_a_limit() {
             beyond += usize::from(q < lo || q > hi);
         }
     }
-    assert!(near > beyond, "the candidate comes near its limits ({near}, {beyond})");
+    assert!(
+        near > beyond,
+        "the candidate comes near its limits ({near}, {beyond})"
+    );
     let w = task.cost.limit_violation;
     assert!((s.terms.limit_violation - w * near as f64 * dt).abs() <= 1e-9 * w);
     // The report and the success check count the limits themselves.
@@ -630,7 +644,10 @@ fn the_failure_penalty_adds_to_the_ranked_cost_per_share_of_worlds_failed() {
     };
     let (best, median) = first_generation(0.0, "penalty-none");
     let (best_p, median_p) = first_generation(1.0e4, "penalty");
-    assert!((best_p - (best + 1.0e4)).abs() <= 1e-9 * 1.0e4, "{best} {best_p}");
+    assert!(
+        (best_p - (best + 1.0e4)).abs() <= 1e-9 * 1.0e4,
+        "{best} {best_p}"
+    );
     assert!((median_p - (median + 1.0e4)).abs() <= 1e-9 * 1.0e4);
 }
 
@@ -670,7 +687,10 @@ fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_r
     assert_eq!(chosen.validation_rate, Some(1.0));
     assert!(chosen.success);
     let reason = ck.stop_reason.as_deref().unwrap();
-    assert!(reason.contains("of 5 validation worlds after 17 rollouts"), "{reason}");
+    assert!(
+        reason.contains("of 5 validation worlds after 17 rollouts"),
+        "{reason}"
+    );
     let csv = std::fs::read_to_string(done.dir.join("generations.csv")).unwrap();
     assert!(csv.lines().next().unwrap().ends_with(",validation_rate"));
     assert!(csv.lines().nth(1).unwrap().ends_with(",1.0000"), "{csv}");
@@ -704,7 +724,11 @@ fn resume_is_bit_identical_with_validation_worlds() {
     let last = ck.rows.last().unwrap();
     assert_eq!(last.rollouts, ck.rows.len() * (4 * 2 + 3));
     // The budget stops the run within one generation of it.
-    assert!(last.rollouts >= 60 && last.rollouts < 60 + 4 * 2 + 3, "{}", last.rollouts);
+    assert!(
+        last.rollouts >= 60 && last.rollouts < 60 + 4 * 2 + 3,
+        "{}",
+        last.rollouts
+    );
     let dir = tmpdir("validation-resumed");
     run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
         row.generation < 2

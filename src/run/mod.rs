@@ -378,20 +378,22 @@ fn run_loop(
             .as_ref()
             .and_then(|c| c.validation_rate)
             .unwrap_or(0.0);
-        let validation_rate = if !validation.is_empty()
-            && rates[pick] >= 0.5
-            && rates[pick] >= kept_rate
-        {
-            let (v, v_states): (Vec<_>, Vec<_>) = backend
-                .evaluate_worlds(problem, &validation, std::slice::from_ref(&candidates[pick]))?
-                .into_iter()
-                .unzip();
-            ck.validation_rollouts += validation.len();
-            make_limits(&mut cma, &ck);
-            Some(success_rates(problem, &validation, &v, &v_states)[0])
-        } else {
-            None
-        };
+        let validation_rate =
+            if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
+                let (v, v_states): (Vec<_>, Vec<_>) = backend
+                    .evaluate_worlds(
+                        problem,
+                        &validation,
+                        std::slice::from_ref(&candidates[pick]),
+                    )?
+                    .into_iter()
+                    .unzip();
+                ck.validation_rollouts += validation.len();
+                make_limits(&mut cma, &ck);
+                Some(success_rates(problem, &validation, &v, &v_states)[0])
+            } else {
+                None
+            };
         let rate = if validation.is_empty() {
             Some(rates[pick])
         } else {
