@@ -112,3 +112,22 @@ pub fn brief_optimize() -> assert_cmd::Command {
     ]);
     cmd
 }
+
+/// Options of a run of `task` that goes on after success (the budget ends it).
+pub fn run_options(
+    task: &hyq_gpu::task::Task,
+    out: std::path::PathBuf,
+    seed: u64,
+    holdout: usize,
+) -> hyq_gpu::run::OptimizeOptions {
+    hyq_gpu::run::OptimizeOptions {
+        task: task.clone(),
+        out,
+        seed,
+        force: true,
+        stop_on_success: false,
+        active_cma: true,
+        holdout,
+        initial_params: None,
+    }
+}

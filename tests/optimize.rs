@@ -18,16 +18,7 @@ fn small_task(name: &str, pop: usize, evals: usize) -> Task {
 
 /// A fresh run of `task` into `out` that keeps going after success (the pipeline tests' options).
 fn options(task: &Task, out: std::path::PathBuf, seed: u64) -> OptimizeOptions {
-    OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-        holdout: 0,
-        initial_params: None,
-    }
+    crate::common::run_options(task, out, seed, 0)
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {

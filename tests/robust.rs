@@ -9,7 +9,7 @@ use hyq_gpu::task::robust::{Aggregate, RobustSpec, WorldParams, aggregate, world
 use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
 use hyq_gpu::task::success::judge;
 
-use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
+use crate::common::{brief_optimize, failure_of, hyq, run_options, stdout_of, tmpdir};
 
 /// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
 fn short_rear(robust: Option<RobustSpec>) -> Task {
@@ -247,16 +247,7 @@ fn resume_after_an_interrupt_is_bit_identical_with_randomised_worlds() {
     let mut task = short_rear(Some(all_ranges(3)));
     task.search.population = 4;
     task.search.max_evals = 40;
-    let opts = |out| OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed: 3,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-        holdout: 4,
-        initial_params: None,
-    };
+    let opts = |out| run_options(&task, out, 3, 4);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(
         &opts(tmpdir("robust-resume-straight")),
@@ -272,18 +263,23 @@ fn resume_after_an_interrupt_is_bit_identical_with_randomised_worlds() {
     assert!(!dir.join("robustness.json").exists());
     let mut be1 = CpuBackend::new(1).unwrap();
     let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-    let mut expected = straight.checkpoint.clone();
-    expected.wall_seconds = done.checkpoint.wall_seconds;
-    for (a, b) in expected.rows.iter_mut().zip(&done.checkpoint.rows) {
-        a.wall_seconds = b.wall_seconds;
-    }
-    expected.first_success_seconds = done.checkpoint.first_success_seconds;
-    assert_eq!(done.checkpoint, expected);
+    assert_same_run(&straight.checkpoint, &done.checkpoint);
     // The held-out report of both is the same, world by world.
     let a = run::robustness::load_report(&straight.dir.join("robustness.json")).unwrap();
     let b = run::robustness::load_report(&dir.join("robustness.json")).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.worlds, 4);
+}
+
+/// A resumed run's checkpoint equals the straight run's, wall times aside.
+fn assert_same_run(straight: &run::Checkpoint, resumed: &run::Checkpoint) {
+    let mut expected = straight.clone();
+    expected.wall_seconds = resumed.wall_seconds;
+    for (a, b) in expected.rows.iter_mut().zip(&resumed.rows) {
+        a.wall_seconds = b.wall_seconds;
+    }
+    expected.first_success_seconds = resumed.first_success_seconds;
+    assert_eq!(*resumed, expected);
 }
 
 fn summary_with(f: impl FnOnce(&mut RolloutSummary)) -> (Problem, RolloutSummary) {
@@ -700,16 +696,7 @@ fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_r
 fn resume_is_bit_identical_with_validation_worlds() {
     let mut task = easy_rear(2, 3);
     task.search.max_evals = 60;
-    let opts = |out| OptimizeOptions {
-        task: task.clone(),
-        out,
-        seed: 6,
-        force: true,
-        stop_on_success: false,
-        active_cma: true,
-        holdout: 0,
-        initial_params: None,
-    };
+    let opts = |out| run_options(&task, out, 6, 0);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(
         &opts(tmpdir("validation-straight")),
@@ -736,13 +723,7 @@ fn resume_is_bit_identical_with_validation_worlds() {
     .unwrap();
     let mut be1 = CpuBackend::new(1).unwrap();
     let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-    let mut expected = straight.checkpoint.clone();
-    expected.wall_seconds = done.checkpoint.wall_seconds;
-    for (a, b) in expected.rows.iter_mut().zip(&done.checkpoint.rows) {
-        a.wall_seconds = b.wall_seconds;
-    }
-    expected.first_success_seconds = done.checkpoint.first_success_seconds;
-    assert_eq!(done.checkpoint, expected);
+    assert_same_run(&straight.checkpoint, &done.checkpoint);
 }
 
 #[test]
