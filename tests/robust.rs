@@ -425,6 +425,7 @@ fn bad_robust_tables_exit_2_naming_the_field_and_its_line_and_write_nothing() {
         ("link_mass_scale = [-0.1, 1.0]\n", "robust.link_mass_scale"),
         ("delay_steps = [0, 300]\n", "robust.delay_steps"),
         ("alpha = 0.0\n", "robust.alpha"),
+        ("failure_penalty = -5.0\n", "robust.failure_penalty"),
         ("frictoin = [0.6, 1.2]\n", "frictoin"),
     ] {
         let file = d.join("task.toml");
@@ -745,4 +746,31 @@ fn a_validated_candidate_beats_any_unvalidated_one_then_the_higher_rate_then_the
     assert!(chosen(0.5, Some(0.7), 1.0).beats(&chosen(1.0, Some(0.7), 2.0)));
     assert!(!chosen(0.5, Some(0.7), 2.0).beats(&chosen(1.0, Some(0.7), 2.0)));
     assert!(chosen(0.75, None, 9.0).beats(&chosen(0.5, None, 1.0)));
+}
+
+#[test]
+fn a_negative_still_window_or_limit_margin_or_a_window_past_the_horizon_exits_2_naming_it() {
+    let d = tmpdir("still-bad");
+    let edits: [(&str, fn(&mut Task)); 3] = [
+        ("success.still_window", |t| t.success.still_window = -0.1),
+        ("success.still_window", |t| t.success.still_window = 10.0),
+        ("cost.limit_margin", |t| t.cost.limit_margin = -0.01),
+    ];
+    for (field, edit) in edits {
+        let mut task = short_rear(None);
+        edit(&mut task);
+        let file = d.join("task.toml");
+        std::fs::write(&file, task.to_toml()).unwrap();
+        let out = d.join("run");
+        let (code, err) = failure_of(
+            hyq()
+                .args(["optimize", "--backend", "cpu", "--task"])
+                .arg(&file)
+                .arg("--out")
+                .arg(&out),
+        );
+        assert_eq!(code, 2, "{field}: {err}");
+        assert!(err.contains(field), "{field}: {err}");
+        assert!(!out.exists(), "{field}: a run directory was written");
+    }
 }

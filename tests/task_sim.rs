@@ -172,7 +172,10 @@ type TaskEdit = fn(&mut Task);
 #[test]
 fn sizes_and_durations_past_their_limits_exit_2_at_once() {
     let d = tmpdir("limits");
-    let edits: [(&str, TaskEdit); 5] = [
+    let edits: [(&str, TaskEdit); 6] = [
+        ("search.validation_worlds", |t| {
+            t.search.validation_worlds = 1_000_000
+        }),
         ("policy.kernels", |t| t.policy.kernels = 100_000),
         ("policy.horizon", |t| t.policy.horizon = 1e9),
         ("scenario.phases[0].duration", |t| {
