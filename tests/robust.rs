@@ -751,7 +751,8 @@ fn a_validated_candidate_beats_any_unvalidated_one_then_the_higher_rate_then_the
 #[test]
 fn a_negative_still_window_or_limit_margin_or_a_window_past_the_horizon_exits_2_naming_it() {
     let d = tmpdir("still-bad");
-    let edits: [(&str, fn(&mut Task)); 3] = [
+    type Edit = fn(&mut Task);
+    let edits: [(&str, Edit); 3] = [
         ("success.still_window", |t| t.success.still_window = -0.1),
         ("success.still_window", |t| t.success.still_window = 10.0),
         ("cost.limit_margin", |t| t.cost.limit_margin = -0.01),

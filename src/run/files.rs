@@ -210,8 +210,9 @@ impl GenerationRow {
             format!("{:.4}", self.success_rate),
             self.restart.to_string(),
             self.population.to_string(),
+            // NaN where the generation's best was not judged in the validation worlds.
             self.validation_rate
-                .map_or(String::new(), |v| format!("{v:.4}")),
+                .map_or("NaN".to_string(), |v| format!("{v:.4}")),
         ]
     }
 }

@@ -15,6 +15,7 @@ pub mod files;
 pub mod lock;
 pub mod replay;
 pub mod robustness;
+mod stats;
 pub mod worlds;
 
 use std::path::{Path, PathBuf};
@@ -36,6 +37,7 @@ pub use replay::{Replay, replay_in_world, replay_params};
 pub use robustness::{RobustnessReport, evaluate_robustness};
 pub use worlds::{draw_worlds, generation_worlds, success_rates};
 
+use stats::{median, stalled};
 use worlds::{holdout_ranges, write_holdout};
 
 use files::{read_json, save_checkpoint};
@@ -218,37 +220,6 @@ pub fn resume(
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
 }
 
-/// Whether the current CMA-ES run's best cost improved by less than 1% over the last
-/// `stall_rollouts` rollouts (at least 30 generations).
-fn stalled(cma: &Cma, stall_rollouts: usize) -> bool {
-    let gens = (stall_rollouts / cma.params.lambda).max(30);
-    let h = cma.best_history();
-    if h.len() <= gens {
-        return false;
-    }
-    let before = h[..h.len() - gens]
-        .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
-    let now = h.iter().cloned().fold(f64::INFINITY, f64::min);
-    // NaN-safe: a history without any finite cost counts as stalled.
-    now.is_nan() || now >= before - 0.01 * before.abs()
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s: Vec<f64> = v
-        .iter()
-        .map(|c| if c.is_nan() { f64::INFINITY } else { *c })
-        .collect();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}
-
 fn run_loop(
     dir: &Path,
     problem: &Problem,
@@ -280,17 +251,8 @@ fn run_loop(
             cma.stop_criteria.target_cost = t;
         }
     };
-    // The validation worlds: the same for the whole run (and after a resume).
-    let validation = if robust.randomises() && search.validation_worlds > 0 {
-        draw_worlds(
-            problem,
-            &robust,
-            worlds::validation_seed(meta.seed),
-            search.validation_worlds,
-        )?
-    } else {
-        vec![]
-    };
+    let validation =
+        worlds::validation_worlds(problem, &robust, search.validation_worlds, meta.seed)?;
     let spent = |ck: &Checkpoint, cma: &Cma| {
         (ck.evals_before + cma.evaluations) * k + ck.validation_rollouts
     };
@@ -380,17 +342,10 @@ fn run_loop(
             .unwrap_or(0.0);
         let validation_rate =
             if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
-                let (v, v_states): (Vec<_>, Vec<_>) = backend
-                    .evaluate_worlds(
-                        problem,
-                        &validation,
-                        std::slice::from_ref(&candidates[pick]),
-                    )?
-                    .into_iter()
-                    .unzip();
+                let v = worlds::success_rate_in(problem, backend, &validation, &candidates[pick])?;
                 ck.validation_rollouts += validation.len();
                 make_limits(&mut cma, &ck);
-                Some(success_rates(problem, &validation, &v, &v_states)[0])
+                Some(v)
             } else {
                 None
             };

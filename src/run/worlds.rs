@@ -36,6 +36,34 @@ pub fn validation_seed(run_seed: u64) -> u64 {
     robust::mix(run_seed ^ 0x0000_7A11_DA7E_0000, u64::MAX - 1)
 }
 
+/// The run's validation worlds (`search.validation_worlds`; none where nothing is randomised):
+/// drawn once from a seed of their own, the same after a resume.
+pub(crate) fn validation_worlds(
+    problem: &Problem,
+    robust: &RobustSpec,
+    n: usize,
+    run_seed: u64,
+) -> Result<Vec<System>, RunError> {
+    if !robust.randomises() || n == 0 {
+        return Ok(vec![]);
+    }
+    draw_worlds(problem, robust, validation_seed(run_seed), n)
+}
+
+/// The share of `worlds` in which `candidate` passes every check.
+pub(crate) fn success_rate_in(
+    problem: &Problem,
+    backend: &mut dyn Backend,
+    worlds: &[System],
+    candidate: &[f64],
+) -> Result<f64, RunError> {
+    let (results, states): (Vec<_>, Vec<_>) = backend
+        .evaluate_worlds(problem, worlds, &[candidate.to_vec()])?
+        .into_iter()
+        .unzip();
+    Ok(success_rates(problem, worlds, &results, &states)[0])
+}
+
 /// `n` worlds drawn from `ranges` with `seed`, built in parallel (each simulates its phases).
 pub fn draw_worlds(
     problem: &Problem,
