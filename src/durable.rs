@@ -6,6 +6,25 @@
 use std::fs::File;
 use std::io::{self, Write};
 use std::path::Path;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The environment variable of the kill-point test hook: `HYQ_GPU_KILL_AT_FILE_OP=N` aborts the
+/// process (no destructor runs, as under kill -9) at the N-th (from 0) kill point. Every write has
+/// two: before its rename (the temporary file written, the target as it was) and after it (before
+/// the directory is flushed). Unset, nothing happens.
+pub const KILL_AT_ENV: &str = "HYQ_GPU_KILL_AT_FILE_OP";
+
+/// Counts kill points and aborts at the one `KILL_AT_ENV` names.
+fn kill_point() {
+    static AT: OnceLock<Option<usize>> = OnceLock::new();
+    static SEEN: AtomicUsize = AtomicUsize::new(0);
+    if let Some(at) = *AT.get_or_init(|| std::env::var(KILL_AT_ENV).ok()?.parse().ok()) {
+        if SEEN.fetch_add(1, Ordering::SeqCst) == at {
+            std::process::abort();
+        }
+    }
+}
 
 /// Writes `bytes` to `path` atomically and durably.
 pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
@@ -38,8 +57,26 @@ pub fn write_with(
     fill(&tmp_path, tmp.as_file_mut())?;
     tmp.as_file_mut().flush()?;
     tmp.as_file().sync_all()?;
+    kill_point();
     tmp.persist(path).map_err(|e| e.error)?;
+    kill_point();
     sync_dir(dir)
+}
+
+/// Removes the temporary files that a killed writer left in `dir` (named `.NAME.XXXXXX.tmp[.ext]`
+/// by [`write_with`]); errors are ignored (a file another process removed first is gone anyway).
+pub fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let temporary = name.starts_with('.')
+            && (name.ends_with(".tmp") || name.rsplit_once(".tmp.").is_some());
+        if temporary && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Flushes a directory's entries (the rename) to disk.

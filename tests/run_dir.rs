@@ -293,3 +293,120 @@ fn a_best_json_that_does_not_fit_the_task_is_refused_naming_the_field() {
         }
     }
 }
+
+/// A short robust run: 2 generations of 4 candidates in 2 worlds, 2 held-out worlds.
+fn kill_point_run(dir: &std::path::Path, kill_at: Option<usize>) -> std::process::ExitStatus {
+    let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"));
+    c.args([
+        "optimize",
+        "--task",
+        "rear",
+        "--pop",
+        "4",
+        "--worlds",
+        "2",
+        "--holdout",
+        "2",
+        "--max-evals",
+        "16",
+        "--seed",
+        "3",
+        "--keep-going",
+        "--backend",
+        "cpu",
+        "--no-progress-bar",
+        "--out",
+    ])
+    .arg(dir)
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null());
+    if let Some(n) = kill_at {
+        c.env(hyq_gpu::durable::KILL_AT_ENV, n.to_string());
+    }
+    c.status().unwrap()
+}
+
+/// What a run directory holds, wall times aside: every file's content (JSON parsed, the
+/// `wall_seconds` column of generations.csv dropped) and whether a temporary file is left.
+fn run_contents(dir: &std::path::Path) -> Vec<(String, String)> {
+    let mut out = vec![];
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n != ".lock")
+        .collect();
+    names.sort();
+    for name in names {
+        let text = std::fs::read_to_string(dir.join(&name)).unwrap_or_default();
+        let text = match name.as_str() {
+            "checkpoint.json" => {
+                let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                v["wall_seconds"] = 0.into();
+                v["first_success_seconds"] = serde_json::Value::Null;
+                for r in v["rows"].as_array_mut().unwrap() {
+                    r["wall_seconds"] = 0.into();
+                }
+                v.to_string()
+            }
+            "generations.csv" => text
+                .lines()
+                .map(|l| {
+                    let mut f: Vec<&str> = l.split(',').collect();
+                    f.remove(7);
+                    f.join(",")
+                })
+                .collect::<Vec<_>>()
+                .join("\n"),
+            _ => text,
+        };
+        out.push((name, text));
+    }
+    out
+}
+
+/// Issue 10: a kill between any two file operations (before or after each rename) leaves a
+/// directory that `--resume` completes to the uninterrupted result: every kill point of a short
+/// run, its first checkpoint, both generations and the final results included.
+#[test]
+fn every_kill_point_of_a_short_run_resumes_to_the_uninterrupted_result() {
+    let d = tmpdir("kill-points");
+    let straight = d.join("straight");
+    assert!(kill_point_run(&straight, None).success());
+    let expected = run_contents(&straight);
+    let mut points = 0;
+    for n in 0..200 {
+        let dir = d.join(format!("killed-{n}"));
+        if kill_point_run(&dir, Some(n)).success() {
+            // No kill point left: the run ended before its n-th.
+            points = n;
+            break;
+        }
+        let resumed = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
+            .args(["optimize", "--no-progress-bar", "--resume"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        if !dir.join("run.json").exists() {
+            // Killed before the run existed (at most task.toml written): nothing to resume,
+            // and resume says so with exit 2.
+            assert_eq!(resumed.status.code(), Some(2), "kill point {n}");
+            continue;
+        }
+        let got = run_contents(&dir);
+        let names = |c: &[(String, String)]| c.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+        assert_eq!(
+            names(&got),
+            names(&expected),
+            "kill point {n}: {}",
+            String::from_utf8_lossy(&resumed.stderr)
+        );
+        for (g, e) in got.iter().zip(&expected) {
+            assert!(g.1 == e.1, "kill point {n}: {} differs", g.0);
+        }
+    }
+    // task.toml, run.json, 3 checkpoints of 2 files, best.json, best_trajectory.csv,
+    // robustness.json: at least 2 kill points each.
+    eprintln!("{points} kill points, each resumed to the uninterrupted result");
+    assert!(points >= 2 * 11, "only {points} kill points");
+}

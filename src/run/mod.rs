@@ -119,6 +119,7 @@ pub fn optimize(
     })?;
     // One writer at a time; held until this run returns.
     let _lock = RunLock::acquire(dir)?;
+    crate::durable::remove_stale_temporaries(dir);
     if non_empty {
         // Every file an earlier run and its commands wrote, so none is left beside the new run.
         for name in RUN_FILES {
@@ -155,13 +156,21 @@ pub fn optimize(
         &dir.join("run.json"),
         serde_json::to_string_pretty(&meta).unwrap().as_bytes(),
     )?;
-    let s = &opts.task.search;
-    let x0 = opts
+    let checkpoint = initial_checkpoint(&opts.task, &problem, &meta);
+    save_checkpoint(dir, &checkpoint)?;
+    run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
+}
+
+/// The checkpoint before the first generation: it follows from the task and the run's settings
+/// alone, so a run killed before writing it resumes from the same one.
+fn initial_checkpoint(task: &Task, problem: &Problem, meta: &RunMeta) -> Checkpoint {
+    let s = &task.search;
+    let x0 = meta
         .initial_params
         .clone()
         .unwrap_or_else(|| problem.initial_start_params());
-    let cma = Cma::new(&x0, s.sigma0, s.population, opts.active_cma, opts.seed);
-    let checkpoint = Checkpoint {
+    let cma = Cma::new(&x0, s.sigma0, s.population, meta.active_cma, meta.seed);
+    Checkpoint {
         cma: cma.state(),
         population: s.population,
         max_evals: s.max_evals,
@@ -174,9 +183,7 @@ pub fn optimize(
         restarts: 0,
         evals_before: 0,
         validation_rollouts: 0,
-    };
-    save_checkpoint(dir, &checkpoint)?;
-    run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
+    }
 }
 
 /// Continues the run in `dir` from its last checkpoint.
@@ -187,8 +194,15 @@ pub fn resume(
 ) -> Result<RunOutcome, RunError> {
     let task = load_run_task(dir)?;
     let _lock = RunLock::acquire(dir)?;
+    // What a writer killed mid-write left behind.
+    crate::durable::remove_stale_temporaries(dir);
     let meta: RunMeta = read_json(dir, "run.json")?;
-    let checkpoint = load_checkpoint(dir)?;
+    // Killed after run.json but before the first checkpoint: the run starts from the beginning.
+    let checkpoint = if dir.join("checkpoint.json").exists() {
+        load_checkpoint(dir)?
+    } else {
+        initial_checkpoint(&task, &Problem::new(&task)?, &meta)
+    };
     if let Some(reason) = &checkpoint.stop_reason {
         // The results derive from the checkpoint: a run killed (or out of disk) after its final
         // checkpoint but before them is completed here instead of being refused.

@@ -207,9 +207,14 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         });
         let mut backend = make_backend(arg, args.threads, &problem, largest_batch(&task))?;
         drop(problem);
-        let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
-        let done = ck.rows.last().map_or(0, |r| r.rollouts);
-        let mut progress = Progress::new(ck.max_evals, args.no_progress_bar, done);
+        // A run killed before its first checkpoint starts from the beginning (`run::resume`).
+        let (done, budget) = if dir.join("checkpoint.json").exists() {
+            let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
+            (ck.rows.last().map_or(0, |r| r.rollouts), ck.max_evals)
+        } else {
+            (0, task.search.max_evals)
+        };
+        let mut progress = Progress::new(budget, args.no_progress_bar, done);
         eprintln!("resuming {} at {} rollouts", dir.display(), done);
         let interrupts = Interrupts::install()?;
         let outcome = run::resume(dir, backend.as_mut(), &mut |row, ck| {
