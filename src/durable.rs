@@ -19,10 +19,10 @@ pub const KILL_AT_ENV: &str = "HYQ_GPU_KILL_AT_FILE_OP";
 fn kill_point() {
     static AT: OnceLock<Option<usize>> = OnceLock::new();
     static SEEN: AtomicUsize = AtomicUsize::new(0);
-    if let Some(at) = *AT.get_or_init(|| std::env::var(KILL_AT_ENV).ok()?.parse().ok()) {
-        if SEEN.fetch_add(1, Ordering::SeqCst) == at {
-            std::process::abort();
-        }
+    if let Some(at) = *AT.get_or_init(|| std::env::var(KILL_AT_ENV).ok()?.parse().ok())
+        && SEEN.fetch_add(1, Ordering::SeqCst) == at
+    {
+        std::process::abort();
     }
 }
 
