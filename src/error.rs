@@ -5,7 +5,7 @@ use std::path::PathBuf;
 /// Errors from loading or validating a robot description.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("cannot read URDF file {path}: {source}")]
+    #[error("cannot read URDF file {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,

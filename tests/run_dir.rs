@@ -410,3 +410,25 @@ fn every_kill_point_of_a_short_run_resumes_to_the_uninterrupted_result() {
     eprintln!("{points} kill points, each resumed to the uninterrupted result");
     assert!(points >= 2 * 11, "only {points} kill points");
 }
+
+/// Regression (issue 10, break 11): write errors printed their cause twice, in the message and
+/// again as its cause.
+#[test]
+fn a_write_error_names_the_path_and_prints_its_cause_once() {
+    let d = tmpdir("write-cause");
+    let file = d.join("a-file");
+    std::fs::write(&file, b"not a directory").unwrap();
+    let out = file.join("run");
+    let (code, err) = failure_of(
+        hyq()
+            .args(["optimize", "--pop", "4", "--max-evals", "8", "--out"])
+            .arg(&out),
+    );
+    assert_ne!(code, 0, "{err}");
+    assert!(
+        err.contains(&format!("cannot write {}", out.display())),
+        "{err}"
+    );
+    assert_eq!(err.matches("Not a directory").count(), 1, "{err}");
+    assert_ne!(code, 101, "{err}");
+}

@@ -22,7 +22,7 @@ pub enum RunError {
     NotARun { dir: PathBuf, what: &'static str },
     #[error("cannot read {path}: {message}")]
     Corrupt { path: PathBuf, message: String },
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Write {
         path: PathBuf,
         source: std::io::Error,

@@ -32,7 +32,7 @@ pub enum TaskError {
         "unknown task '{0}'; `hyq-gpu tasks` lists the built-in tasks, or pass a task file's path"
     )]
     Unknown(String),
-    #[error("cannot read task file {path}: {source}")]
+    #[error("cannot read task file {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,
