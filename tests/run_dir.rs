@@ -232,20 +232,21 @@ fn an_edited_task_toml_is_refused_naming_the_file() {
 }
 
 /// Regression: a checkpoint with a mean of the wrong length, a population of 0 or 1e9, or a
-/// negative sigma panicked, aborted or ran with NaN instead of being refused.
+/// negative sigma (or one of 1e308) panicked, aborted or ran with NaN instead of being refused.
 #[test]
 fn a_checkpoint_that_does_not_fit_the_task_is_refused_naming_the_field() {
     let run = short_run("bad-checkpoint");
     let path = run.join("checkpoint.json");
     let good: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let edits: [(&str, JsonEdit); 4] = [
+    let edits: [(&str, JsonEdit); 5] = [
         ("cma.mean", |c| {
             c["cma"]["mean"].as_array_mut().unwrap().truncate(3);
         }),
         ("population", |c| c["population"] = 0.into()),
         ("population", |c| c["population"] = 1_000_000_000u64.into()),
         ("cma.sigma", |c| c["cma"]["sigma"] = (-1.0).into()),
+        ("cma.sigma", |c| c["cma"]["sigma"] = 1e308.into()),
     ];
     for (field, edit) in edits {
         let mut ck = good.clone();

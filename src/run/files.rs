@@ -409,10 +409,13 @@ pub fn check_checkpoint(
             expected.map_or("more than fits".to_string(), |p| p.to_string())
         ));
     }
-    if !(c.sigma.is_finite() && c.sigma > 0.0) {
+    // The step is in the parameters' units (joint angles, rad): past 1e3 the search is noise, and
+    // its square overflows the covariance update at 1e154 and beyond.
+    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= crate::task::MAX_SIGMA) {
         return bad(format!(
-            "cma.sigma is {}, it must be a positive finite number",
-            c.sigma
+            "cma.sigma is {:e}, it must be a positive number of at most {} (rad)",
+            c.sigma,
+            crate::task::MAX_SIGMA
         ));
     }
     Ok(())

@@ -13,7 +13,7 @@ pub mod success;
 pub mod system;
 mod validate;
 
-pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, line_of};
+pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, MAX_SIGMA, line_of};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

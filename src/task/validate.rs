@@ -14,6 +14,10 @@ pub const MAX_POPULATION: usize = 5_000_000;
 /// The largest rollout budget a task may ask for.
 pub const MAX_EVALS: usize = 1_000_000_000;
 
+/// The largest CMA-ES step size, rad (the task's `sigma0`, a checkpoint's sigma): the step is in
+/// joint angles; past this the search is noise.
+pub const MAX_SIGMA: f64 = 1e3;
+
 /// The 1-based line of `field` (`table.key`, as validation messages name it) in a task file's
 /// text: the key's line inside its `[table]`, or the table's header for a field not written.
 pub fn line_of(text: &str, field: &str) -> Option<usize> {
@@ -101,6 +105,12 @@ impl Task {
         non_negative("balance.kp", self.balance.kp)?;
         non_negative("balance.kd", self.balance.kd)?;
         positive("search.sigma0", self.search.sigma0)?;
+        if self.search.sigma0 > MAX_SIGMA {
+            return Err(self.invalid(format!(
+                "search.sigma0 is {:e}, at most {MAX_SIGMA} (rad)",
+                self.search.sigma0
+            )));
+        }
         if let Some(t) = self.search.target_cost {
             finite("search.target_cost", t)?;
         }
