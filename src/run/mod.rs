@@ -37,6 +37,7 @@ pub use replay::{Replay, replay_in_world, replay_params};
 pub use robustness::{RobustnessReport, evaluate_robustness};
 pub use worlds::{draw_worlds, generation_worlds, success_rates};
 
+use replay::write_best;
 use stats::{median, stalled};
 use worlds::{holdout_ranges, write_holdout};
 
@@ -457,51 +458,4 @@ fn run_loop(
         report,
         robustness,
     })
-}
-
-/// Writes `best.json` and `best_trajectory.csv` for the chosen candidate; returns its report.
-fn write_best(
-    dir: &Path,
-    problem: &Problem,
-    ck: &Checkpoint,
-    backend: &mut dyn Backend,
-) -> Result<Option<SuccessReport>, RunError> {
-    let Some(chosen) = &ck.chosen else {
-        return Ok(None);
-    };
-    let replayed = replay_params(
-        backend,
-        problem,
-        &chosen.params,
-        problem.task.success.balance_seconds.unwrap_or(0.0),
-    )?;
-    let best = BestFile {
-        task: problem.task.name.clone(),
-        cost: chosen.cost,
-        success: replayed.report.success,
-        rollouts: chosen.rollouts,
-        generation: chosen.generation,
-        params: chosen.params.clone(),
-        policy: problem.system.policy.clone(),
-        map: problem.system.map.clone(),
-        joint_names: problem.prelude.joint_names.clone(),
-        joint_weights: problem.system.map.joint_weights(&chosen.params),
-        kp: problem.task.policy.kp,
-        kd: problem.task.policy.kd,
-        dt: problem.system.cfg.dt as f64,
-        summary: chosen.summary.clone(),
-        stop_reason: ck.stop_reason.clone(),
-        first_success_rollouts: ck.first_success_rollouts,
-        success_rate: chosen.success_rate,
-    };
-    write_atomic(
-        &dir.join("best.json"),
-        serde_json::to_string_pretty(&best).unwrap().as_bytes(),
-    )?;
-    let path = dir.join("best_trajectory.csv");
-    replayed
-        .trajectory
-        .write_csv(&path)
-        .map_err(|source| RunError::Write { path, source })?;
-    Ok(Some(replayed.report))
 }

@@ -1,7 +1,10 @@
 //! A run's candidate simulated again from the very start, recorded step by step.
 
 use crate::backend::{Backend, BackendError, TracedRollout};
+use std::path::Path;
+
 use crate::run::RunError;
+use crate::run::files::{BestFile, Checkpoint, write_atomic};
 use crate::sim::Trajectory;
 use crate::task::problem::Problem;
 use crate::task::robust::WorldParams;
@@ -101,4 +104,51 @@ fn replay_in(
         balance: balance_outcome,
         report,
     })
+}
+
+/// Writes `best.json` and `best_trajectory.csv` for the chosen candidate; returns its report.
+pub(crate) fn write_best(
+    dir: &Path,
+    problem: &Problem,
+    ck: &Checkpoint,
+    backend: &mut dyn Backend,
+) -> Result<Option<SuccessReport>, RunError> {
+    let Some(chosen) = &ck.chosen else {
+        return Ok(None);
+    };
+    let replayed = replay_params(
+        backend,
+        problem,
+        &chosen.params,
+        problem.task.success.balance_seconds.unwrap_or(0.0),
+    )?;
+    let best = BestFile {
+        task: problem.task.name.clone(),
+        cost: chosen.cost,
+        success: replayed.report.success,
+        rollouts: chosen.rollouts,
+        generation: chosen.generation,
+        params: chosen.params.clone(),
+        policy: problem.system.policy.clone(),
+        map: problem.system.map.clone(),
+        joint_names: problem.prelude.joint_names.clone(),
+        joint_weights: problem.system.map.joint_weights(&chosen.params),
+        kp: problem.task.policy.kp,
+        kd: problem.task.policy.kd,
+        dt: problem.system.cfg.dt as f64,
+        summary: chosen.summary.clone(),
+        stop_reason: ck.stop_reason.clone(),
+        first_success_rollouts: ck.first_success_rollouts,
+        success_rate: chosen.success_rate,
+    };
+    write_atomic(
+        &dir.join("best.json"),
+        serde_json::to_string_pretty(&best).unwrap().as_bytes(),
+    )?;
+    let path = dir.join("best_trajectory.csv");
+    replayed
+        .trajectory
+        .write_csv(&path)
+        .map_err(|source| RunError::Write { path, source })?;
+    Ok(Some(replayed.report))
 }
