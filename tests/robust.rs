@@ -407,6 +407,17 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     assert!(dir.join("plots/robustness.png").is_file());
 }
 
+/// `optimize --task FILE --out OUT` on the CPU, expected to fail: its exit code and stderr.
+fn optimize_task_file(file: &std::path::Path, out: &std::path::Path) -> (i32, String) {
+    failure_of(
+        hyq()
+            .args(["optimize", "--backend", "cpu", "--task"])
+            .arg(file)
+            .arg("--out")
+            .arg(out),
+    )
+}
+
 #[test]
 fn bad_robust_tables_exit_2_naming_the_field_and_its_line_and_write_nothing() {
     let d = tmpdir("robust-bad");
@@ -439,13 +450,7 @@ fn bad_robust_tables_exit_2_naming_the_field_and_its_line_and_write_nothing() {
         let line = text.lines().count();
         std::fs::write(&file, &text).unwrap();
         let out = d.join("run");
-        let (code, err) = failure_of(
-            hyq()
-                .args(["optimize", "--backend", "cpu", "--task"])
-                .arg(&file)
-                .arg("--out")
-                .arg(&out),
-        );
+        let (code, err) = optimize_task_file(&file, &out);
         assert_eq!(code, 2, "{table}: {err}");
         assert!(err.contains(field), "{table}: {err}");
         assert!(
@@ -763,13 +768,7 @@ fn a_negative_still_window_or_limit_margin_or_a_window_past_the_horizon_exits_2_
         let file = d.join("task.toml");
         std::fs::write(&file, task.to_toml()).unwrap();
         let out = d.join("run");
-        let (code, err) = failure_of(
-            hyq()
-                .args(["optimize", "--backend", "cpu", "--task"])
-                .arg(&file)
-                .arg("--out")
-                .arg(&out),
-        );
+        let (code, err) = optimize_task_file(&file, &out);
         assert_eq!(code, 2, "{field}: {err}");
         assert!(err.contains(field), "{field}: {err}");
         assert!(!out.exists(), "{field}: a run directory was written");
