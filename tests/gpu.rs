@@ -473,6 +473,12 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
     });
 }
 
+/// The median, 90th percentile and largest of sorted errors.
+fn median_p90_max(sorted: &[f64]) -> (f64, f64, f64) {
+    let n = sorted.len();
+    (sorted[n / 2], sorted[n * 9 / 10], sorted[n - 1])
+}
+
 #[test]
 fn rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend() {
     with_gpu(
@@ -532,21 +538,17 @@ fn rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend() {
                     .collect();
                 still_errs.sort_by(f64::total_cmp);
                 let still_within = still_errs.iter().filter(|e| **e <= 1e-2).count();
+                let (median, p90, max) = median_p90_max(&still_errs);
                 eprintln!(
-                    "{task}: still-window peak rel err median {:.1e}, p90 {:.1e}, max {:.1e}; {still_within}/{n} within 1e-2",
-                    still_errs[n / 2],
-                    still_errs[n * 9 / 10],
-                    still_errs[n - 1]
+                    "{task}: still-window peak rel err median {median:.1e}, p90 {p90:.1e}, max {max:.1e}; {still_within}/{n} within 1e-2"
                 );
                 assert!(
                     still_within * 100 >= 95 * n,
                     "{task}: only {still_within}/{n} still-window peaks within 1e-2"
                 );
+                let (median, p90, max) = median_p90_max(&errs);
                 eprintln!(
-                    "{task}, {k} randomised worlds x 16 candidates: first 100 steps: configuration worst rel {max_config:.1e}, {states_within}/{n} states within 1e-4; cost rel err median {:.1e}, p90 {:.1e}, max {:.1e}; {within}/{n} within 1e-3",
-                    errs[n / 2],
-                    errs[n * 9 / 10],
-                    errs[n - 1]
+                    "{task}, {k} randomised worlds x 16 candidates: first 100 steps: configuration worst rel {max_config:.1e}, {states_within}/{n} states within 1e-4; cost rel err median {median:.1e}, p90 {p90:.1e}, max {max:.1e}; {within}/{n} within 1e-3"
                 );
                 assert!(
                     max_config <= 1e-4,

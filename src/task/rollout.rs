@@ -188,16 +188,19 @@ impl RunningCost {
                 }
             }
         }
-        if k + system.settle_steps() >= system.steps {
+        // The trunk's twist in the world frame, once, where a window at the horizon's end needs it.
+        let in_settle = k + system.settle_steps() >= system.steps;
+        let in_still = k + system.still_steps >= system.steps;
+        if in_settle || in_still {
             let v = state.base_linear_velocity_world();
             let w = state.base_angular_velocity_world();
-            self.settle += v.norm_squared() + w.norm_squared();
-        }
-        if k + system.still_steps >= system.steps {
-            let v = state.base_linear_velocity_world();
-            let w = state.base_angular_velocity_world();
-            self.still_speed = self.still_speed.max(v.norm());
-            self.still_angular_speed = self.still_angular_speed.max(w.norm());
+            if in_settle {
+                self.settle += v.norm_squared() + w.norm_squared();
+            }
+            if in_still {
+                self.still_speed = self.still_speed.max(v.norm());
+                self.still_angular_speed = self.still_angular_speed.max(w.norm());
+            }
         }
         let ngeom = system.cfg.terrain.ngeom();
         for &s in &system.feet {

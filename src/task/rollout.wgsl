@@ -95,16 +95,20 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
             }
         }
     }
-    if k + params.settle_steps >= params.steps {
+    // The trunk's twist in the world frame, once, where a window at the horizon's end needs it.
+    let in_settle = k + params.settle_steps >= params.steps;
+    let in_still = k + params.still_steps >= params.steps;
+    if in_settle || in_still {
         let rot = quat_to_mat3(base_quat);
         let v = rot * base_vel.lin;
         let w = rot * base_vel.ang;
-        (*a).settle += dot(v, v) + dot(w, w);
-    }
-    if k + params.still_steps >= params.steps {
-        let rot = quat_to_mat3(base_quat);
-        (*a).still_speed = max((*a).still_speed, length(rot * base_vel.lin));
-        (*a).still_angular_speed = max((*a).still_angular_speed, length(rot * base_vel.ang));
+        if in_settle {
+            (*a).settle += dot(v, v) + dot(w, w);
+        }
+        if in_still {
+            (*a).still_speed = max((*a).still_speed, length(v));
+            (*a).still_angular_speed = max((*a).still_angular_speed, length(w));
+        }
     }
     var trunk = false;
     for (var s = 0u; s < NSPHERE; s++) {
