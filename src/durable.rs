@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub const KILL_AT_ENV: &str = "HYQ_GPU_KILL_AT_FILE_OP";
 
 /// Counts kill points and aborts at the one `KILL_AT_ENV` names.
-fn kill_point() {
+pub(crate) fn kill_point() {
     static AT: OnceLock<Option<usize>> = OnceLock::new();
     static SEEN: AtomicUsize = AtomicUsize::new(0);
     if let Some(at) = *AT.get_or_init(|| std::env::var(KILL_AT_ENV).ok()?.parse().ok())
@@ -71,11 +71,22 @@ pub fn remove_stale_temporaries(dir: &Path) {
     };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().to_string();
-        let temporary = name.starts_with('.')
-            && (name.ends_with(".tmp") || name.rsplit_once(".tmp.").is_some());
-        if temporary && e.file_type().is_ok_and(|t| t.is_file()) {
+        if is_temporary(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
             let _ = std::fs::remove_file(e.path());
         }
+    }
+}
+
+/// Whether `name` is a temporary file of [`write_with`] (`.NAME.XXXXXX.tmp[.ext]`).
+pub fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && (name.ends_with(".tmp") || name.rsplit_once(".tmp.").is_some())
+}
+
+/// Flushes the directory that holds `path` (a rename of `path`) to disk.
+pub fn sync_parent(path: &Path) -> io::Result<()> {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => sync_dir(p),
+        _ => sync_dir(Path::new(".")),
     }
 }
 

@@ -10,6 +10,7 @@ mod cross_check;
 mod gpu;
 mod gpu_spatial;
 mod house;
+mod kill_points;
 mod model_file;
 mod optimize;
 mod pinocchio;

@@ -20,6 +20,10 @@ pub enum RunError {
         "{dir} is not a run directory ({what} is missing); `hyq-gpu optimize --out DIR` writes one"
     )]
     NotARun { dir: PathBuf, what: &'static str },
+    #[error(
+        "{dir} holds {name}, which is not a run's file; --force replaces only a run directory (move {name} away, or pick another --out)"
+    )]
+    NotOnlyARun { dir: PathBuf, name: String },
     #[error("cannot read {path}: {message}")]
     Corrupt { path: PathBuf, message: String },
     #[error("cannot write {path}")]

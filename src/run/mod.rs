@@ -13,6 +13,7 @@
 pub mod export;
 pub mod files;
 pub mod lock;
+pub mod replace;
 pub mod replay;
 pub mod robustness;
 mod stats;
@@ -119,15 +120,18 @@ pub fn optimize(
         source,
     })?;
     // One writer at a time; held until this run returns.
-    let _lock = RunLock::acquire(dir)?;
+    let dir_lock = RunLock::acquire(dir)?;
     crate::durable::remove_stale_temporaries(dir);
-    if non_empty {
-        // Every file an earlier run and its commands wrote, so none is left beside the new run.
-        for name in RUN_FILES {
-            let _ = std::fs::remove_file(dir.join(name));
-        }
-        let _ = std::fs::remove_dir_all(dir.join("plots"));
-    }
+    replace::remove_leftover(dir);
+    // Over an existing run (--force), the new run is built beside it and swapped in once its
+    // first checkpoint is on disk: until then the old run stays as it was.
+    let staging = if non_empty {
+        replace::check_only_run_files(dir)?;
+        Some(replace::Staging::create(dir)?)
+    } else {
+        None
+    };
+    let build_dir = staging.as_ref().map_or(dir.as_path(), |s| s.dir.as_path());
     let problem = Problem::new(&opts.task)?;
     let meta = RunMeta {
         seed: opts.seed,
@@ -152,13 +156,17 @@ pub fn optimize(
             ),
         }));
     }
-    write_atomic(&dir.join("task.toml"), opts.task.to_toml().as_bytes())?;
+    write_atomic(&build_dir.join("task.toml"), opts.task.to_toml().as_bytes())?;
     write_atomic(
-        &dir.join("run.json"),
+        &build_dir.join("run.json"),
         serde_json::to_string_pretty(&meta).unwrap().as_bytes(),
     )?;
     let checkpoint = initial_checkpoint(&opts.task, &problem, &meta);
-    save_checkpoint(dir, &checkpoint)?;
+    save_checkpoint(build_dir, &checkpoint)?;
+    let _locks = match staging {
+        Some(s) => (s.swap_into(dir)?, Some(dir_lock)),
+        None => (dir_lock, None),
+    };
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
 }
 
@@ -195,8 +203,9 @@ pub fn resume(
 ) -> Result<RunOutcome, RunError> {
     let task = load_run_task(dir)?;
     let _lock = RunLock::acquire(dir)?;
-    // What a writer killed mid-write left behind.
+    // What a writer killed mid-write, or a killed --force, left behind.
     crate::durable::remove_stale_temporaries(dir);
+    replace::remove_leftover(dir);
     let meta: RunMeta = read_json(dir, "run.json")?;
     // Killed after run.json but before the first checkpoint: the run starts from the beginning.
     let checkpoint = if dir.join("checkpoint.json").exists() {

@@ -42,6 +42,7 @@ pub fn classify_run_error(e: RunError) -> anyhow::Error {
     match e {
         RunError::Exists(_)
         | RunError::NotARun { .. }
+        | RunError::NotOnlyARun { .. }
         | RunError::Corrupt { .. }
         | RunError::Finished(..)
         | RunError::Locked { .. }
