@@ -14,6 +14,7 @@ mod kill_points;
 mod model_file;
 mod optimize;
 mod pinocchio;
+mod readers;
 mod robust;
 mod run_dir;
 mod safe_files;

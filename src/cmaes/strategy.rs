@@ -20,6 +20,8 @@ pub enum StopReason {
     TolX(f64),
     /// The covariance matrix's condition number exceeds the limit.
     ConditionNumber(f64),
+    /// An update would have made the distribution non-finite (it was not applied).
+    NotFinite,
 }
 
 impl std::fmt::Display for StopReason {
@@ -30,6 +32,7 @@ impl std::fmt::Display for StopReason {
             Self::TolFun(v) => write!(f, "tolfun: recent best costs span {v:.3e}"),
             Self::TolX(v) => write!(f, "tolx: step size times largest deviation {v:.3e}"),
             Self::ConditionNumber(v) => write!(f, "condition number {v:.3e}"),
+            Self::NotFinite => write!(f, "the distribution's update was not finite"),
         }
     }
 }
@@ -81,6 +84,9 @@ pub struct CmaState {
     pub best_x: Vec<f64>,
     #[serde_as(as = "crate::lossless::Lossless")]
     pub best_cost: f64,
+    /// Whether an update was refused for not being finite ([`StopReason::NotFinite`]).
+    #[serde(default)]
+    pub diverged: bool,
 }
 
 /// A CMA-ES run.
@@ -102,6 +108,7 @@ pub struct Cma {
     best_history: Vec<f64>,
     pub best_x: DVector<f64>,
     pub best_cost: f64,
+    diverged: bool,
 }
 
 /// Standard normal deviates by Box-Muller (deterministic for a given generator).
@@ -145,6 +152,7 @@ impl Cma {
             best_history: vec![],
             best_x: DVector::from_column_slice(x0),
             best_cost: f64::INFINITY,
+            diverged: false,
         }
     }
 
@@ -189,8 +197,43 @@ impl Cma {
     }
 
     /// Updates the distribution from the candidates of [`Cma::ask`] and their costs (lower is
-    /// better; NaN counts as +infinity).
+    /// better; NaN counts as +infinity). An update that would make the distribution non-finite
+    /// is not applied, and the run stops ([`StopReason::NotFinite`]).
     pub fn tell(&mut self, candidates: &[Vec<f64>], costs: &[f64]) {
+        let before = (
+            self.mean.clone(),
+            self.sigma,
+            self.cov.clone(),
+            self.eig_vectors.clone(),
+            self.eig_sqrt.clone(),
+            self.path_c.clone(),
+            self.path_sigma.clone(),
+        );
+        self.update(candidates, costs);
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let ok = self.sigma.is_finite()
+            && self.sigma > 0.0
+            && finite(self.mean.as_slice())
+            && finite(self.cov.as_slice())
+            && finite(self.eig_vectors.as_slice())
+            && finite(self.eig_sqrt.as_slice())
+            && finite(self.path_c.as_slice())
+            && finite(self.path_sigma.as_slice());
+        if !ok {
+            (
+                self.mean,
+                self.sigma,
+                self.cov,
+                self.eig_vectors,
+                self.eig_sqrt,
+                self.path_c,
+                self.path_sigma,
+            ) = before;
+            self.diverged = true;
+        }
+    }
+
+    fn update(&mut self, candidates: &[Vec<f64>], costs: &[f64]) {
         let p = self.params.clone();
         let n = p.n;
         assert_eq!(candidates.len(), p.lambda);
@@ -264,7 +307,22 @@ impl Cma {
 
     fn decompose(&mut self) {
         self.eig_evaluations = self.evaluations;
-        let eig = self.cov.clone().symmetric_eigen();
+        // A covariance that is not finite (or whose decomposition does not converge: nalgebra's
+        // unbounded iteration never ends on NaN) starts again from the identity, keeping sigma.
+        let n = self.cov.nrows();
+        let eig = if self.cov.iter().all(|v| v.is_finite()) {
+            self.cov
+                .clone()
+                .try_symmetric_eigen(f64::EPSILON, 1000 * n.max(1))
+        } else {
+            None
+        };
+        let Some(eig) = eig else {
+            self.cov = DMatrix::identity(n, n);
+            self.eig_vectors = DMatrix::identity(n, n);
+            self.eig_sqrt = DVector::from_element(n, 1.0);
+            return;
+        };
         self.eig_vectors = eig.eigenvectors;
         self.eig_sqrt = eig.eigenvalues.map(|v| v.max(1e-300).sqrt());
     }
@@ -284,6 +342,9 @@ impl Cma {
         }
         if self.best_cost <= s.target_cost {
             return Some(StopReason::TargetCost(self.best_cost));
+        }
+        if self.diverged {
+            return Some(StopReason::NotFinite);
         }
         let n = self.n();
         let window = 10 + (30.0 * n as f64 / self.params.lambda as f64).ceil() as usize;
@@ -326,6 +387,7 @@ impl Cma {
             best_history: self.best_history.clone(),
             best_x: self.best_x.iter().cloned().collect(),
             best_cost: self.best_cost,
+            diverged: self.diverged,
         }
     }
 
@@ -349,6 +411,7 @@ impl Cma {
             best_history: state.best_history.clone(),
             best_x: DVector::from_column_slice(&state.best_x),
             best_cost: state.best_cost,
+            diverged: state.diverged,
         }
     }
 }

@@ -51,10 +51,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
     })
 }
 
-pub(crate) fn read_json<T: for<'de> Deserialize<'de>>(
-    dir: &Path,
-    name: &'static str,
-) -> Result<T, RunError> {
+/// The text of a run directory's file `name` (a missing one: the directory is not a run).
+fn read_text(dir: &Path, name: &'static str) -> Result<(String, PathBuf), RunError> {
     let path = dir.join(name);
     if !path.exists() {
         return Err(RunError::NotARun {
@@ -66,10 +64,39 @@ pub(crate) fn read_json<T: for<'de> Deserialize<'de>>(
         path: path.clone(),
         message: e.to_string(),
     })?;
-    serde_json::from_str(&text).map_err(|e| RunError::Corrupt {
-        path,
+    Ok((text, path))
+}
+
+pub(crate) fn read_json<T: for<'de> Deserialize<'de>>(
+    dir: &Path,
+    name: &'static str,
+) -> Result<T, RunError> {
+    let (text, path) = read_text(dir, name)?;
+    parse_json(&text, &path)
+}
+
+/// Parses the JSON text of the run file at `path` (named in the error).
+pub fn parse_json<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T, RunError> {
+    serde_json::from_str(text).map_err(|e| RunError::Corrupt {
+        path: path.to_path_buf(),
         message: e.to_string(),
     })
+}
+
+/// Parses a `checkpoint.json`'s text (the reader of [`load_checkpoint`], for tests and fuzzing).
+pub fn parse_checkpoint(text: &str, path: &Path) -> Result<Checkpoint, RunError> {
+    let mut ck: Checkpoint = parse_json(text, path)?;
+    if let Some(c) = &mut ck.chosen {
+        rate_or_success(&mut c.success_rate, c.success);
+    }
+    Ok(ck)
+}
+
+/// Parses a `best.json`'s text (the reader of [`load_best`]).
+pub fn parse_best(text: &str, path: &Path) -> Result<BestFile, RunError> {
+    let mut best: BestFile = parse_json(text, path)?;
+    rate_or_success(&mut best.success_rate, best.success);
+    Ok(best)
 }
 
 /// Reads `run.json` of a run directory.
@@ -79,11 +106,8 @@ pub fn load_meta(dir: &Path) -> Result<RunMeta, RunError> {
 
 /// Reads `checkpoint.json` of a run directory (the CMA-ES state after the last generation).
 pub fn load_checkpoint(dir: &Path) -> Result<Checkpoint, RunError> {
-    let mut ck: Checkpoint = read_json(dir, "checkpoint.json")?;
-    if let Some(c) = &mut ck.chosen {
-        rate_or_success(&mut c.success_rate, c.success);
-    }
-    Ok(ck)
+    let (text, path) = read_text(dir, "checkpoint.json")?;
+    parse_checkpoint(&text, &path)
 }
 
 /// Reads the resolved `task.toml` of a run directory.
@@ -362,118 +386,8 @@ pub(crate) fn save_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), RunError
     )
 }
 
-/// A field of a loaded file that does not fit the run's task: which file, which field, why.
-fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
-    RunError::Corrupt {
-        path: dir.join(file),
-        message,
-    }
-}
-
-/// Checks a checkpoint against the task it continues: the CMA-ES state's dimensions (`dims`
-/// parameters), the population IPOP gives after its restarts (`initial` doubled each time), a
-/// finite positive step size.
-pub fn check_checkpoint(
-    dir: &Path,
-    ck: &Checkpoint,
-    dims: usize,
-    initial: usize,
-) -> Result<(), RunError> {
-    let bad = |m: String| Err(mismatch(dir, "checkpoint.json", m));
-    let c = &ck.cma;
-    for (field, len, want) in [
-        ("cma.mean", c.mean.len(), dims),
-        ("cma.cov", c.cov.len(), dims * dims),
-        ("cma.eig_vectors", c.eig_vectors.len(), dims * dims),
-        ("cma.eig_sqrt", c.eig_sqrt.len(), dims),
-        ("cma.path_c", c.path_c.len(), dims),
-        ("cma.path_sigma", c.path_sigma.len(), dims),
-    ] {
-        if len != want {
-            return bad(format!(
-                "{field} has {len} values, the task's search needs {want}"
-            ));
-        }
-    }
-    if !c.best_x.is_empty() && c.best_x.len() != dims {
-        return bad(format!(
-            "cma.best_x has {} values, the task's search needs {dims}",
-            c.best_x.len()
-        ));
-    }
-    let expected = u32::try_from(ck.restarts)
-        .ok()
-        .and_then(|r| 1usize.checked_shl(r))
-        .and_then(|f| initial.checked_mul(f));
-    if expected != Some(ck.population) {
-        return bad(format!(
-            "population is {}, but the task's {initial} after {} IPOP restarts gives {}",
-            ck.population,
-            ck.restarts,
-            expected.map_or("more than fits".to_string(), |p| p.to_string())
-        ));
-    }
-    // The step is in the parameters' units (joint angles, rad): past 1e3 the search is noise, and
-    // its square overflows the covariance update at 1e154 and beyond.
-    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= crate::task::MAX_SIGMA) {
-        return bad(format!(
-            "cma.sigma is {:e}, it must be a positive number of at most {} (rad)",
-            c.sigma,
-            crate::task::MAX_SIGMA
-        ));
-    }
-    Ok(())
-}
-
-/// Checks best.json against the run's task and model: its parameter count and joint names.
-pub fn check_best(
-    dir: &Path,
-    best: &BestFile,
-    nparams: usize,
-    joints: &[String],
-) -> Result<(), RunError> {
-    if best.params.len() != nparams {
-        return Err(mismatch(
-            dir,
-            "best.json",
-            format!(
-                "params has {} values, the task needs {nparams}",
-                best.params.len()
-            ),
-        ));
-    }
-    if best.joint_names != joints {
-        return Err(mismatch(
-            dir,
-            "best.json",
-            format!(
-                "joint_names {:?} are not the model's joints {joints:?}",
-                best.joint_names
-            ),
-        ));
-    }
-    if best.joint_weights.len() != joints.len()
-        || best
-            .joint_weights
-            .iter()
-            .any(|w| w.len() != best.policy.kernels)
-    {
-        return Err(mismatch(
-            dir,
-            "best.json",
-            format!(
-                "joint_weights must be {} joints x {} kernels",
-                joints.len(),
-                best.policy.kernels
-            ),
-        ));
-    }
-    Ok(())
-}
-
 /// Reads `best.json` of a run directory.
 pub fn load_best(dir: &Path) -> Result<BestFile, RunError> {
-    let mut best: BestFile = read_json(dir, "best.json")?;
-    rate_or_success(&mut best.success_rate, best.success);
-    Ok(best)
+    let (text, path) = read_text(dir, "best.json")?;
+    parse_best(&text, &path)
 }

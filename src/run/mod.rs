@@ -10,6 +10,7 @@
 //!   lowest cost), with what is needed to replay it;
 //! - `best_trajectory.csv`: that candidate's rollout, the phases before the policy included.
 
+pub mod checks;
 pub mod export;
 pub mod files;
 pub mod lock;
@@ -29,9 +30,10 @@ use crate::task::problem::Problem;
 use crate::task::robust::{self, RobustSpec};
 use crate::task::success::SuccessReport;
 
+pub use checks::{check_best, check_checkpoint};
 pub use files::{
-    BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, check_best, check_checkpoint,
-    load_best, load_checkpoint, load_meta, load_run_task, write_atomic,
+    BestFile, Checkpoint, Chosen, GenerationRow, RunError, RunMeta, load_best, load_checkpoint,
+    load_meta, load_run_task, parse_best, parse_checkpoint, write_atomic,
 };
 pub use lock::RunLock;
 pub use replay::{Replay, replay_in_world, replay_params};
@@ -64,7 +66,7 @@ pub struct OptimizeOptions {
 /// Reads `best.json` and checks it against the run's problem (parameter count, joint names).
 pub fn load_best_checked(dir: &Path, problem: &Problem) -> Result<BestFile, RunError> {
     let best = load_best(dir)?;
-    check_best(dir, &best, problem.nparams(), &problem.prelude.joint_names)?;
+    check_best(dir, &best, problem)?;
     Ok(best)
 }
 
@@ -240,7 +242,7 @@ pub fn resume(
         (Some(m), 0) if meta.initial_params.is_none() => m.nparams(),
         _ => problem.nparams(),
     };
-    files::check_checkpoint(dir, &checkpoint, dims, task.search.population)?;
+    checks::check_checkpoint(dir, &checkpoint, dims, task.search.population)?;
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
 }
 

@@ -1,0 +1,174 @@
+//! The checks of loaded run files against the run's task and model: a checkpoint's dimensions,
+//! population and step size, best.json's parameter count and joint names. A mismatch names the
+//! file and the field.
+
+use std::path::Path;
+
+use crate::run::files::{BestFile, Checkpoint, RunError};
+use crate::task::problem::Problem;
+
+/// The largest magnitude of a value in a checkpoint's CMA-ES state.
+pub const MAX_STATE_VALUE: f64 = 1e100;
+
+/// A field of a loaded file that does not fit the run's task: which file, which field, why.
+fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
+    RunError::Corrupt {
+        path: dir.join(file),
+        message,
+    }
+}
+
+/// Checks a checkpoint against the task it continues: the CMA-ES state's dimensions (`dims`
+/// parameters), the population IPOP gives after its restarts (`initial` doubled each time), a
+/// finite positive step size.
+pub fn check_checkpoint(
+    dir: &Path,
+    ck: &Checkpoint,
+    dims: usize,
+    initial: usize,
+) -> Result<(), RunError> {
+    let bad = |m: String| Err(mismatch(dir, "checkpoint.json", m));
+    let c = &ck.cma;
+    for (field, len, want) in [
+        ("cma.mean", c.mean.len(), dims),
+        ("cma.cov", c.cov.len(), dims * dims),
+        ("cma.eig_vectors", c.eig_vectors.len(), dims * dims),
+        ("cma.eig_sqrt", c.eig_sqrt.len(), dims),
+        ("cma.path_c", c.path_c.len(), dims),
+        ("cma.path_sigma", c.path_sigma.len(), dims),
+    ] {
+        if len != want {
+            return bad(format!(
+                "{field} has {len} values, the task's search needs {want}"
+            ));
+        }
+    }
+    // Finite and far from overflow: the covariance update multiplies entries of these, and an
+    // eigendecomposition of a non-finite matrix never ends.
+    for (field, values) in [
+        ("cma.mean", &c.mean),
+        ("cma.cov", &c.cov),
+        ("cma.eig_vectors", &c.eig_vectors),
+        ("cma.eig_sqrt", &c.eig_sqrt),
+        ("cma.path_c", &c.path_c),
+        ("cma.path_sigma", &c.path_sigma),
+        ("cma.best_x", &c.best_x),
+    ] {
+        if let Some((i, v)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.abs() <= MAX_STATE_VALUE))
+        {
+            return bad(format!(
+                "{field}[{i}] is {v:e}; every value must be finite and at most {MAX_STATE_VALUE:e} in size"
+            ));
+        }
+    }
+    if let Some(i) = (0..dims).find(|&i| !(c.cov[i * dims + i] > 0.0)) {
+        return bad(format!(
+            "cma.cov's diagonal entry {i} is {:e}, a variance must be positive",
+            c.cov[i * dims + i]
+        ));
+    }
+    if !c.best_x.is_empty() && c.best_x.len() != dims {
+        return bad(format!(
+            "cma.best_x has {} values, the task's search needs {dims}",
+            c.best_x.len()
+        ));
+    }
+    let expected = u32::try_from(ck.restarts)
+        .ok()
+        .and_then(|r| 1usize.checked_shl(r))
+        .and_then(|f| initial.checked_mul(f));
+    if expected != Some(ck.population) {
+        return bad(format!(
+            "population is {}, but the task's {initial} after {} IPOP restarts gives {}",
+            ck.population,
+            ck.restarts,
+            expected.map_or("more than fits".to_string(), |p| p.to_string())
+        ));
+    }
+    // The step is in the parameters' units (joint angles, rad): past 1e3 the search is noise, and
+    // its square overflows the covariance update at 1e154 and beyond.
+    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= crate::task::MAX_SIGMA) {
+        return bad(format!(
+            "cma.sigma is {:e}, it must be a positive number of at most {} (rad)",
+            c.sigma,
+            crate::task::MAX_SIGMA
+        ));
+    }
+    Ok(())
+}
+
+/// Checks best.json against the run's task and model: its parameter count, joint names, policy,
+/// map, gains and control step (replay and export use the task's; a best.json that disagrees
+/// belongs to another task).
+pub fn check_best(dir: &Path, best: &BestFile, problem: &Problem) -> Result<(), RunError> {
+    let nparams = problem.nparams();
+    let joints = &problem.prelude.joint_names[..];
+    let sys = &problem.system;
+    let task = &problem.task.policy;
+    let mut differs = vec![];
+    if best.policy != sys.policy {
+        differs.push(format!(
+            "policy {:?} (the task's {:?})",
+            best.policy, sys.policy
+        ));
+    }
+    if best.map != sys.map {
+        differs.push("map (not the task's)".to_string());
+    }
+    if best.kp.to_bits() != task.kp.to_bits() || best.kd.to_bits() != task.kd.to_bits() {
+        differs.push(format!(
+            "kp, kd {}, {} (the task's {}, {})",
+            best.kp, best.kd, task.kp, task.kd
+        ));
+    }
+    if best.dt.to_bits() != (sys.cfg.dt as f64).to_bits() {
+        differs.push(format!("dt {} (the task's {})", best.dt, sys.cfg.dt));
+    }
+    if !differs.is_empty() {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!("{} differ from task.toml's", differs.join(", ")),
+        ));
+    }
+    if best.params.len() != nparams {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "params has {} values, the task needs {nparams}",
+                best.params.len()
+            ),
+        ));
+    }
+    if best.joint_names != joints {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "joint_names {:?} are not the model's joints {joints:?}",
+                best.joint_names
+            ),
+        ));
+    }
+    if best.joint_weights.len() != joints.len()
+        || best
+            .joint_weights
+            .iter()
+            .any(|w| w.len() != best.policy.kernels)
+    {
+        return Err(mismatch(
+            dir,
+            "best.json",
+            format!(
+                "joint_weights must be {} joints x {} kernels",
+                joints.len(),
+                best.policy.kernels
+            ),
+        ));
+    }
+    Ok(())
+}
