@@ -37,6 +37,25 @@ pub fn write_with(
     path: &Path,
     fill: impl FnOnce(&Path, &mut File) -> io::Result<()>,
 ) -> io::Result<()> {
+    write_temporary_and_rename(path, fill).map_err(plain)
+}
+
+/// `e` without the temporary file's name that tempfile appends ("... at path \".x.tmp\""): the
+/// caller's message names the target, and the temporary file is gone.
+fn plain(e: io::Error) -> io::Error {
+    let text = e.to_string();
+    match text.split_once(" at path \"") {
+        Some((cause, _)) if e.raw_os_error().is_none() => {
+            io::Error::new(e.kind(), cause.to_string())
+        }
+        _ => e,
+    }
+}
+
+fn write_temporary_and_rename(
+    path: &Path,
+    fill: impl FnOnce(&Path, &mut File) -> io::Result<()>,
+) -> io::Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -52,6 +52,15 @@ pub enum ModelError {
     UnsupportedJoint { joint: String, kind: String },
     #[error("{element} has a non-finite number in {field}: every number must be finite")]
     NonFinite { element: String, field: String },
+    #[error(
+        "{element}: {field} holds {value:e}, beyond {max:e} in size, which no quadruped has; check the units (SI: m, kg, kg m^2, N m) or a typo"
+    )]
+    Implausible {
+        element: String,
+        field: String,
+        value: f64,
+        max: f64,
+    },
     #[error("link '{link}' has a negative mass ({mass} kg); masses must be zero or positive")]
     NegativeMass { link: String, mass: f64 },
     #[error(
@@ -59,7 +68,7 @@ pub enum ModelError {
     )]
     InertiaNotPositiveDefinite { link: String, moments: [f64; 3] },
     #[error(
-        "joint '{joint}' has {what} limit {value}: a revolute joint needs a positive <limit {what}=\"...\"> (a missing or zero limit would let its actuator do anything), and no limit is negative"
+        "joint '{joint}' has {what} limit {value}: a revolute joint needs a positive <limit {what}=\"...\"> (a missing or zero limit would let its actuator do anything), no limit is negative, and past 1e6 N m (effort) or 1e4 rad/s (velocity) a limit is a unit error"
     )]
     BadLimit {
         joint: String,

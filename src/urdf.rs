@@ -44,14 +44,41 @@ fn pose_transform(p: &urdf_rs::Pose) -> Transform<f64> {
     Transform::new(Mat3::from_rpy(r, pi, y), Vec3::from_f64(p.xyz.0))
 }
 
+/// The largest magnitude a URDF number may have, by field, in SI units: past these no quadruped
+/// is described, the f32 physics loses all precision (or overflows), and the cause is a unit or a
+/// typo (MuJoCo's compiler makes similar checks).
+fn max_magnitude(field: &str) -> f64 {
+    match field {
+        // m (and rad for an origin's rpy; a mesh's scale)
+        "origin" | "geometry" => 1e3,
+        // kg
+        "mass" => 1e5,
+        // kg m^2
+        "inertia" => 1e5,
+        // N m s/rad, N m
+        "dynamics" => 1e6,
+        // rad: far beyond any joint, but some URDFs write "no limit" as 1e16
+        "limit" => 1e30,
+        _ => 1e6,
+    }
+}
+
 fn check_finite(element: &str, field: &str, values: &[f64]) -> Result<(), ModelError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(ModelError::NonFinite {
+    if !values.iter().all(|v| v.is_finite()) {
+        return Err(ModelError::NonFinite {
             element: element.to_string(),
             field: field.to_string(),
-        })
+        });
+    }
+    let max = max_magnitude(field);
+    match values.iter().find(|v| v.abs() > max) {
+        Some(&value) => Err(ModelError::Implausible {
+            element: element.to_string(),
+            field: field.to_string(),
+            value,
+            max,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -259,8 +286,10 @@ impl<'a> Builder<'a> {
                     let l = &joint.limit;
                     // A revolute joint must carry `<limit effort velocity>` (URDF); a continuous
                     // one may leave it out, and 0 then means no limit. Negative is never valid.
-                    for (what, v) in [("effort", l.effort), ("velocity", l.velocity)] {
-                        if v < 0.0 || (!continuous && v <= 0.0) {
+                    // Past 1e6 N m or 1e4 rad/s a limit is a unit error or a typo.
+                    for (what, v, max) in [("effort", l.effort, 1e6), ("velocity", l.velocity, 1e4)]
+                    {
+                        if v.is_nan() || v > max || v < 0.0 || (!continuous && v <= 0.0) {
                             return Err(ModelError::BadLimit {
                                 joint: joint.name.clone(),
                                 what,

@@ -505,3 +505,90 @@ fn view_of_a_missing_or_corrupt_run_is_a_clear_error() {
     assert_eq!(code, 2);
     assert!(err.contains("no base_x column"), "{err}");
 }
+
+/// Regression (issue 10): a robot with no collision shapes fell through the ground for the
+/// whole run and exited 0.
+#[test]
+fn a_robot_with_no_collision_shapes_is_refused_by_optimize() {
+    let d = tmpdir("no-collisions");
+    let urdf = std::fs::read_to_string(hyq_gpu_model_path()).unwrap();
+    // Every <collision>...</collision> element removed.
+    let mut stripped = String::new();
+    let mut rest = urdf.as_str();
+    while let Some(a) = rest.find("<collision") {
+        stripped.push_str(&rest[..a]);
+        let b = rest[a..].find("</collision>").unwrap() + a + "</collision>".len();
+        rest = &rest[b..];
+    }
+    stripped.push_str(rest);
+    std::fs::write(d.join("robot.urdf"), &stripped).unwrap();
+    let task = hyq_gpu::task::Task::load("rear")
+        .unwrap()
+        .to_toml()
+        .replace("model = \"hyq2max\"", "model = \"robot.urdf\"");
+    std::fs::write(d.join("task.toml"), task).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("optimize")
+            .arg("--task")
+            .arg(d.join("task.toml"))
+            .arg("--out")
+            .arg(d.join("run")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no collision shapes"), "{err}");
+}
+
+fn hyq_gpu_model_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hyq2max.urdf")
+}
+
+/// Issue 10: a run whose one generation would take more than a day on the CPU threads it has is
+/// refused before it starts, with the estimate; the estimate is printed for every run.
+#[test]
+fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
+    let d = tmpdir("plan-time");
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.policy.horizon = 600.0;
+    std::fs::write(d.join("long.toml"), task.to_toml()).unwrap();
+    let start = std::time::Instant::now();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("optimize")
+            .arg("--task")
+            .arg(d.join("long.toml"))
+            .args(["--pop", "20000", "--max-evals", "30000", "--worlds", "1"])
+            .args(["--backend", "cpu"])
+            .args(["--threads", "1", "--out"])
+            .arg(d.join("run")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("one generation (20000 rollouts of 1200000 physics steps) would take about")
+            && err.contains("days"),
+        "{err}"
+    );
+    assert!(err.contains("plan: "), "{err}");
+    assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+    assert!(!d.join("run").join("checkpoint.json").exists());
+}
+
+/// Issue 10: the memory a run's largest generation needs is estimated and checked against what
+/// the machine has (here a machine of 1 GiB).
+#[test]
+fn a_generation_that_does_not_fit_in_memory_is_refused_with_the_estimate() {
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.search.population = 1_000_000;
+    task.search.max_evals = 1_000_000;
+    task.robust = None;
+    let problem = hyq_gpu::task::problem::Problem::new(&task).unwrap();
+    let plan = hyq_gpu::run::plan::Plan::new(&problem, 0);
+    // 1e6 candidates of 96 parameters: 2.3 GB of samples alone.
+    assert!(plan.memory_bytes > 2_000_000_000, "{plan:?}");
+    let err = plan
+        .check(&task, None, Some(1 << 30))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("of memory") && err.contains("GB"), "{err}");
+    plan.check(&task, Some(2), Some(1 << 40)).unwrap();
+}

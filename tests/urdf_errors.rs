@@ -254,3 +254,40 @@ fn impossible_limits_are_refused_and_impossible_inertias_named() {
     );
     assert!(load_from_str(&valid()).unwrap().warnings.is_empty());
 }
+
+/// Regression (issue 10): a URDF mass of 1e300 was blamed on another joint; absurd magnitudes
+/// (a unit error or a typo) are refused naming the element and the field.
+#[test]
+fn absurd_magnitudes_are_refused_naming_the_element_and_field() {
+    for (from, to, words) in [
+        (
+            r#"<mass value="1"/>"#,
+            r#"<mass value="1e300"/>"#,
+            &["link 'base'", "mass", "1e300"][..],
+        ),
+        (
+            r#"ixx="0.01" ixy="0" ixz="0" iyy="0.01""#,
+            r#"ixx="1e9" ixy="0" ixz="0" iyy="1e9""#,
+            &["link 'base'", "inertia"][..],
+        ),
+        (
+            r#"<origin xyz="0 0 0.1"/>"#,
+            r#"<origin xyz="0 0 1e7"/>"#,
+            &["joint 'j1'", "origin"][..],
+        ),
+        (
+            r#"effort="10""#,
+            r#"effort="1e12""#,
+            &["joint 'j1'", "effort"][..],
+        ),
+        (
+            r#"velocity="5""#,
+            r#"velocity="1e9""#,
+            &["joint 'j1'", "velocity"][..],
+        ),
+    ] {
+        let text = valid().replacen(from, to, 1);
+        assert_ne!(text, valid(), "{from}");
+        assert_mentions(&error_of(&text), words);
+    }
+}

@@ -32,6 +32,10 @@ impl Backend for CpuBackend {
         format!("cpu ({} threads)", self.pool.current_num_threads())
     }
 
+    fn cpu_threads(&self) -> Option<usize> {
+        Some(self.pool.current_num_threads())
+    }
+
     fn evaluate_worlds(
         &mut self,
         problem: &Problem,

@@ -36,6 +36,11 @@ pub enum BackendError {
 pub trait Backend {
     /// Human-readable name and device, e.g. "cpu (2 threads)".
     fn name(&self) -> String;
+
+    /// The CPU threads it simulates on (None: not a CPU backend).
+    fn cpu_threads(&self) -> Option<usize> {
+        None
+    }
     /// Every candidate in every world (`problem.world(..)`, or `problem.system` itself), in one
     /// go: `candidates.len() x worlds.len()` summaries and final states, candidate-major (entry
     /// `c K + w` is candidate `c` in world `w`). A rollout that goes non-finite has an infinite

@@ -57,14 +57,14 @@ pub fn check_checkpoint(
         if let Some((i, v)) = values
             .iter()
             .enumerate()
-            .find(|(_, v)| !(v.abs() <= MAX_STATE_VALUE))
+            .find(|(_, v)| !v.is_finite() || v.abs() > MAX_STATE_VALUE)
         {
             return bad(format!(
                 "{field}[{i}] is {v:e}; every value must be finite and at most {MAX_STATE_VALUE:e} in size"
             ));
         }
     }
-    if let Some(i) = (0..dims).find(|&i| !(c.cov[i * dims + i] > 0.0)) {
+    if let Some(i) = (0..dims).find(|&i| c.cov[i * dims + i] <= 0.0) {
         return bad(format!(
             "cma.cov's diagonal entry {i} is {:e}, a variance must be positive",
             c.cov[i * dims + i]

@@ -110,6 +110,15 @@ impl Problem {
     /// Loads the task's model and simulates its phases.
     pub fn new(task: &Task) -> Result<Self, TaskError> {
         let model: Model<f32> = task.load_model()?.cast();
+        if model.spheres.is_empty() {
+            // Nothing would touch the ground: every rollout falls for its whole horizon.
+            return Err(invalid(
+                task,
+                "the robot has no collision shapes, so nothing of it touches the ground; give its \
+                 feet and trunk sphere, box or cylinder <collision> shapes (meshes are skipped)"
+                    .to_string(),
+            ));
+        }
         let cfg = SimConfig::<f32> {
             terrain: Terrain::<f32> {
                 ground: true,

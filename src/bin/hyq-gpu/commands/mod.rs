@@ -16,6 +16,7 @@ use anyhow::{Context, Result};
 use hyq_gpu::Model;
 use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
+use hyq_gpu::report::ReportError;
 use hyq_gpu::run::RunError;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::urdf::load_from_file;
@@ -48,6 +49,16 @@ pub fn classify_run_error(e: RunError) -> anyhow::Error {
         | RunError::Locked { .. }
         | RunError::Task(_) => bad_input(e),
         other => other.into(),
+    }
+}
+
+/// Report errors: a failure to write (a full or read-only disk) exits 1, like every other
+/// command's; the rest (a missing or corrupt run, a bad CSV) is the user's input, exit 2.
+pub fn classify_report_error(e: ReportError) -> anyhow::Error {
+    match e {
+        ReportError::Draw { .. } => anyhow::Error::new(e),
+        ReportError::Run(r) => classify_run_error(r),
+        other => bad_input(other),
     }
 }
 

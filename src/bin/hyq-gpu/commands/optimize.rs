@@ -175,24 +175,6 @@ fn print_outcome(outcome: &run::RunOutcome) {
     println!("run directory: {}", outcome.dir.display());
 }
 
-/// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
-/// budget allows one generation of it (the backend must fit that one too).
-/// The most rollouts one generation of `task` can simulate: the largest population (IPOP doubles
-/// it at each restart while the budget allows one generation of it) in each of its worlds. The
-/// backend must fit that many.
-fn largest_batch(task: &Task) -> usize {
-    let s = &task.search;
-    let k = match &task.robust {
-        Some(r) if r.randomises() => r.scenarios,
-        _ => 1,
-    };
-    let mut p = s.population;
-    while s.restarts && p.saturating_mul(2).saturating_mul(k) <= s.max_evals {
-        p *= 2;
-    }
-    p.saturating_mul(k)
-}
-
 pub fn run(args: OptimizeArgs) -> Result<()> {
     if let Some(dir) = &args.resume {
         let task = run::load_run_task(dir).map_err(classify_run_error)?;
@@ -205,7 +187,8 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         } else {
             BackendArg::Cpu
         });
-        let mut backend = make_backend(arg, args.threads, &problem, largest_batch(&task))?;
+        let mut backend =
+            make_backend(arg, args.threads, &problem, run::plan::largest_batch(&task))?;
         drop(problem);
         // A run killed before its first checkpoint starts from the beginning (`run::resume`).
         let (done, budget) = if dir.join("checkpoint.json").exists() {
@@ -255,11 +238,20 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
     let problem_check = Problem::new(&task).map_err(bad_input)?;
+    let holdout = match &task.robust {
+        Some(r) if r.randomises() => args.holdout,
+        _ => 0,
+    };
+    // Memory first (a backend sized for a generation that cannot fit must not be made), then
+    // the time on the backend chosen.
+    let plan = run::plan::Plan::new(&problem_check, holdout);
+    plan.check(&task, None, run::plan::available_memory())
+        .map_err(bad_input)?;
     let mut backend = make_backend(
         args.backend.unwrap_or(BackendArg::Auto),
         args.threads,
         &problem_check,
-        largest_batch(&task),
+        run::plan::largest_batch(&task),
     )?;
     let worlds = match &task.robust {
         Some(r) if r.randomises() => format!(
@@ -278,6 +270,9 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         backend.name(),
         out.display()
     );
+    eprintln!("{}", plan.describe(backend.cpu_threads()));
+    plan.check(&task, backend.cpu_threads(), None)
+        .map_err(bad_input)?;
     let initial_params = match &args.init_from {
         None => None,
         Some(dir) => {

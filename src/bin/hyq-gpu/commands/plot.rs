@@ -2,16 +2,13 @@
 
 use anyhow::Result;
 
-use hyq_gpu::report::{ReportError, plots};
+use hyq_gpu::report::plots;
 
+use super::classify_report_error;
 use crate::args::PlotArgs;
-use crate::bad_input;
 
 pub fn run(args: PlotArgs) -> Result<()> {
-    let data = plots::PlotData::load(&args.path).map_err(|e| match e {
-        ReportError::Draw { .. } => anyhow::Error::new(e),
-        other => bad_input(other),
-    })?;
+    let data = plots::PlotData::load(&args.path).map_err(classify_report_error)?;
     let out = args.out.unwrap_or_else(|| {
         if args.path.is_dir() {
             args.path.join("plots")
@@ -22,7 +19,7 @@ pub fn run(args: PlotArgs) -> Result<()> {
                 .join("plots")
         }
     });
-    for f in plots::plot(&data, &out)? {
+    for f in plots::plot(&data, &out).map_err(classify_report_error)? {
         println!("wrote {}", f.display());
     }
     Ok(())

@@ -87,7 +87,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     replay
         .trajectory
         .write_csv(&out)
-        .with_context(|| format!("writing {}", out.display()))?;
+        .with_context(|| format!("cannot write {}", out.display()))?;
     let s = &replay.summary;
     println!(
         "task {} (cost {:.4}, kept at rollout {})",

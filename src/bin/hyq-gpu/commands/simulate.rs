@@ -143,7 +143,7 @@ fn report_simulation<T: Real>(
     wall: f64,
 ) -> Result<()> {
     traj.write_csv(&args.out)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
     let last = traj.samples.last().expect("at least the initial sample");
     println!(
         "simulated {:.3} s in {:.3} s ({:.0} simulated s per s); wrote {} ({} rows)",

@@ -2,16 +2,13 @@
 
 use anyhow::Result;
 
-use hyq_gpu::report::{ReportError, view};
+use hyq_gpu::report::view;
 
+use super::classify_report_error;
 use crate::args::ViewArgs;
-use crate::bad_input;
 
 pub fn run(args: ViewArgs) -> Result<()> {
-    let path = view::view(&args.path, args.out).map_err(|e| match e {
-        ReportError::Draw { .. } => anyhow::Error::new(e),
-        other => bad_input(other),
-    })?;
+    let path = view::view(&args.path, args.out).map_err(classify_report_error)?;
     println!("wrote {} (open it in a browser)", path.display());
     Ok(())
 }

@@ -1,0 +1,189 @@
+//! What a run will cost before it starts: rollouts, physics steps, memory and an estimate of the
+//! time, printed by `optimize`; a run whose largest generation would not fit in the machine's
+//! memory, or would take more than a day on the CPU backend, is refused with the estimate.
+
+use crate::task::problem::Problem;
+use crate::task::{Task, TaskError};
+
+/// Physics steps a CPU thread takes per second, for the estimate: a round figure below what
+/// BENCHMARKS.md records for HyQ2Max on a 2-core Xeon (about 237k per thread).
+pub const CPU_STEPS_PER_SECOND_PER_THREAD: f64 = 2.0e5;
+
+/// The longest one generation may take on the CPU backend, s: a checkpoint is written after each
+/// generation, so a kill loses at most one; past a day that is no longer an interruption.
+pub const MAX_GENERATION_SECONDS: f64 = 86_400.0;
+
+/// The share of the machine's available memory a run's largest generation may take.
+pub const MEMORY_SHARE: f64 = 0.8;
+
+/// The cost of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The budget, validation rollouts included, and the held-out evaluation at the end.
+    pub rollouts: usize,
+    pub holdout: usize,
+    /// Rollouts in the largest generation (IPOP's largest population, in every world).
+    pub largest_generation: usize,
+    /// Physics steps of one rollout (the policy's control steps times the substeps).
+    pub steps_per_rollout: u64,
+    /// Memory the largest generation takes, bytes (CMA-ES's samples and matrices, the rollouts'
+    /// states and results).
+    pub memory_bytes: u64,
+}
+
+/// The most rollouts one generation of `task` can simulate: the largest population (IPOP doubles
+/// it at each restart while the budget allows one generation of it) in each of its worlds.
+pub fn largest_batch(task: &Task) -> usize {
+    let s = &task.search;
+    let k = match &task.robust {
+        Some(r) if r.randomises() => r.scenarios,
+        _ => 1,
+    };
+    let mut p = s.population;
+    while s.restarts && p.saturating_mul(2).saturating_mul(k) <= s.max_evals {
+        p *= 2;
+    }
+    p.saturating_mul(k)
+}
+
+/// Bytes per rollout in flight: its state, scratch, summary and final state, as the backends
+/// hold them (about 2 KiB for a 12-joint robot; more joints, more bytes).
+fn bytes_per_rollout(problem: &Problem) -> u64 {
+    let nq = problem.system.model.nq() as u64;
+    512 + 128 * nq
+}
+
+impl Plan {
+    pub fn new(problem: &Problem, holdout: usize) -> Self {
+        let task = &problem.task;
+        let largest = largest_batch(task);
+        let n = problem.nparams() as u64;
+        let k = match &task.robust {
+            Some(r) if r.randomises() => r.scenarios as u64,
+            _ => 1,
+        };
+        let population = largest as u64 / k.max(1);
+        // CMA-ES: each candidate's sample, step and point (f64), and C, B and two copies of them.
+        let cma = population.saturating_mul(n).saturating_mul(24) + n * n * 8 * 4;
+        let rollouts = (largest as u64).saturating_mul(bytes_per_rollout(problem));
+        Self {
+            rollouts: task.search.max_evals,
+            holdout,
+            largest_generation: largest,
+            steps_per_rollout: problem.system.steps as u64 * task.sim.substeps as u64,
+            memory_bytes: cma.saturating_add(rollouts),
+        }
+    }
+
+    /// Physics steps of the whole run.
+    pub fn physics_steps(&self) -> f64 {
+        (self.rollouts + self.holdout) as f64 * self.steps_per_rollout as f64
+    }
+
+    /// Estimated seconds of the largest generation and of the run on `threads` CPU threads.
+    pub fn cpu_seconds(&self, threads: usize) -> (f64, f64) {
+        let rate = CPU_STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64;
+        (
+            self.largest_generation as f64 * self.steps_per_rollout as f64 / rate,
+            self.physics_steps() / rate,
+        )
+    }
+
+    /// One line for the user: what the run costs, and how long it may take on `cpu_threads`
+    /// (None: a GPU backend, whose speed is not estimated).
+    pub fn describe(&self, cpu_threads: Option<usize>) -> String {
+        let time = match cpu_threads {
+            Some(t) => format!(
+                ", about {} on {t} CPU thread{}",
+                duration(self.cpu_seconds(t).1),
+                if t == 1 { "" } else { "s" }
+            ),
+            None => String::new(),
+        };
+        format!(
+            "plan: {} rollouts (+{} held out) of {} physics steps = {:.2e} steps{time}; largest generation {} rollouts, about {}",
+            self.rollouts,
+            self.holdout,
+            self.steps_per_rollout,
+            self.physics_steps(),
+            self.largest_generation,
+            bytes(self.memory_bytes),
+        )
+    }
+
+    /// Refuses a run whose largest generation would not fit in `available` bytes of memory, or
+    /// would take more than [`MAX_GENERATION_SECONDS`] on `cpu_threads`.
+    pub fn check(
+        &self,
+        task: &Task,
+        cpu_threads: Option<usize>,
+        available: Option<u64>,
+    ) -> Result<(), TaskError> {
+        let invalid = |message: String| TaskError::Invalid {
+            task: task.name.clone(),
+            message,
+        };
+        if let Some(avail) = available {
+            let limit = (avail as f64 * MEMORY_SHARE) as u64;
+            if self.memory_bytes > limit {
+                return Err(invalid(format!(
+                    "its largest generation ({} rollouts, search.population {} doubled by IPOP \
+                     restarts within search.max_evals) needs about {} of memory, more than {:.0}% \
+                     of the {} available (the limit: {}); lower search.population or search.max_evals",
+                    self.largest_generation,
+                    task.search.population,
+                    bytes(self.memory_bytes),
+                    MEMORY_SHARE * 100.0,
+                    bytes(avail),
+                    bytes(limit)
+                )));
+            }
+        }
+        if let Some(t) = cpu_threads {
+            let (generation, _) = self.cpu_seconds(t);
+            if generation > MAX_GENERATION_SECONDS {
+                return Err(invalid(format!(
+                    "one generation ({} rollouts of {} physics steps) would take about {} on {t} \
+                     CPU threads, more than the limit of {} (a checkpoint is written after each \
+                     generation); lower search.population, the worlds or policy.horizon",
+                    self.largest_generation,
+                    self.steps_per_rollout,
+                    duration(generation),
+                    duration(MAX_GENERATION_SECONDS)
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The memory this machine has available now (Linux: MemAvailable in /proc/meminfo).
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+fn bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", (b / 1e3).max(1.0))
+    }
+}
+
+fn duration(s: f64) -> String {
+    if s >= 86_400.0 {
+        format!("{:.1} days", s / 86_400.0)
+    } else if s >= 3600.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else if s >= 60.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.0} s", s.max(1.0))
+    }
+}
