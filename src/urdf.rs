@@ -9,9 +9,12 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::error::ModelError;
+
+mod checks;
 use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
 use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
 use crate::spatial::{Mat3, Mat3Ext, RigidInertia, Transform, Vec3, Vec3Ext};
+use checks::{check_finite, check_inertial, check_name, pose_values};
 
 /// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
 pub const HYQ2MAX_URDF: &str = include_str!("../models/hyq2max.urdf");
@@ -42,48 +45,6 @@ pub fn load_from_str(text: &str) -> Result<Model<f64>, ModelError> {
 fn pose_transform(p: &urdf_rs::Pose) -> Transform<f64> {
     let [r, pi, y] = p.rpy.0;
     Transform::new(Mat3::from_rpy(r, pi, y), Vec3::from_f64(p.xyz.0))
-}
-
-/// The largest magnitude a URDF number may have, by field, in SI units: past these no quadruped
-/// is described, the f32 physics loses all precision (or overflows), and the cause is a unit or a
-/// typo (MuJoCo's compiler makes similar checks).
-fn max_magnitude(field: &str) -> f64 {
-    match field {
-        // m (and rad for an origin's rpy; a mesh's scale)
-        "origin" | "geometry" => 1e3,
-        // kg
-        "mass" => 1e5,
-        // kg m^2
-        "inertia" => 1e5,
-        // N m s/rad, N m
-        "dynamics" => 1e6,
-        // rad: far beyond any joint, but some URDFs write "no limit" as 1e16
-        "limit" => 1e30,
-        _ => 1e6,
-    }
-}
-
-fn check_finite(element: &str, field: &str, values: &[f64]) -> Result<(), ModelError> {
-    if !values.iter().all(|v| v.is_finite()) {
-        return Err(ModelError::NonFinite {
-            element: element.to_string(),
-            field: field.to_string(),
-        });
-    }
-    let max = max_magnitude(field);
-    match values.iter().find(|v| v.abs() > max) {
-        Some(&value) => Err(ModelError::Implausible {
-            element: element.to_string(),
-            field: field.to_string(),
-            value,
-            max,
-        }),
-        None => Ok(()),
-    }
-}
-
-fn pose_values(p: &urdf_rs::Pose) -> Vec<f64> {
-    p.xyz.0.iter().chain(p.rpy.0.iter()).cloned().collect()
 }
 
 fn shape_of(g: &urdf_rs::Geometry, element: &str) -> Result<Shape, ModelError> {
@@ -124,52 +85,6 @@ fn shape_of(g: &urdf_rs::Geometry, element: &str) -> Result<Shape, ModelError> {
         return Err(bad("geometry sizes must be positive"));
     }
     Ok(shape)
-}
-
-/// Checks a link's inertial: finite, non-negative mass, physically valid inertia.
-/// Checks a link's inertial; returns a warning when its principal moments break the triangle
-/// inequality (I1 + I2 >= I3). No rigid body has such an inertia and MuJoCo's compiler refuses
-/// it, but shipped URDFs carry them (ANYmal C's front depth camera by 6.9e-4 kg m^2, ANYmal B's
-/// base placeholder by 3e-6): refusing would turn those robots away, so the loader says which link
-/// and by how much, and keeps it.
-fn check_inertial(link: &urdf_rs::Link) -> Result<Option<String>, ModelError> {
-    let el = format!("link '{}' <inertial>", link.name);
-    let i = &link.inertial;
-    check_finite(&el, "origin", &pose_values(&i.origin))?;
-    check_finite(&el, "mass", &[i.mass.value])?;
-    let t = &i.inertia;
-    check_finite(&el, "inertia", &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz])?;
-    if i.mass.value < 0.0 {
-        return Err(ModelError::NegativeMass {
-            link: link.name.clone(),
-            mass: i.mass.value,
-        });
-    }
-    let m = nalgebra::Matrix3::new(
-        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
-    );
-    let eig = m.symmetric_eigen().eigenvalues;
-    let mut e = [eig[0], eig[1], eig[2]];
-    e.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    // Rotational inertia must be positive semi-definite; whether a body needs a positive-definite
-    // one depends on what it carries, which the joint-space check after building decides.
-    let tol = 1e-9 * e[2].abs() + 1e-12;
-    if e[0] < -tol {
-        return Err(ModelError::InertiaNotPositiveDefinite {
-            link: link.name.clone(),
-            moments: e,
-        });
-    }
-    // A rigid body's principal moments obey the triangle inequality (I1 + I2 >= I3): MuJoCo's
-    // compiler refuses inertias that do not, and no mass distribution has them.
-    let violation = e[2] - (e[0] + e[1]);
-    if violation > tol {
-        return Ok(Some(format!(
-            "link '{}' has principal moments of inertia {e:?} that break the triangle inequality by {violation:.1e} kg m^2 (no rigid body has them; MuJoCo's compiler refuses them): check its ixx, iyy, izz",
-            link.name
-        )));
-    }
-    Ok(None)
 }
 
 fn link_inertia(link: &urdf_rs::Link) -> RigidInertia<f64> {
@@ -330,26 +245,6 @@ impl<'a> Builder<'a> {
         }
         Ok(())
     }
-}
-
-/// A name must be printable: not empty, no control characters (newlines, tabs, escapes). Anything
-/// else is accepted and written safely wherever names go (CSV quoting, HTML as text).
-fn check_name(element: &str, name: &str) -> Result<(), ModelError> {
-    if name.is_empty() {
-        return Err(ModelError::BadName {
-            element: element.to_string(),
-            name: name.to_string(),
-            why: "it is empty",
-        });
-    }
-    if name.chars().any(char::is_control) {
-        return Err(ModelError::BadName {
-            element: element.to_string(),
-            name: name.escape_debug().to_string(),
-            why: "it has a control character (a newline, tab or escape)",
-        });
-    }
-    Ok(())
 }
 
 fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {

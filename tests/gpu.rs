@@ -679,14 +679,14 @@ fn a_population_too_big_for_the_device_is_a_clear_error_with_exit_code_2() {
         return;
     }
     let out = hyq()
-        .args(["optimize", "--backend", "gpu", "--pop", "5000000", "--out"])
+        .args(["optimize", "--backend", "gpu", "--pop", "200000", "--out"])
         .arg(tmpdir("gpu-too-big").join("run"))
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("40000000 rollouts at once") && stderr.contains("use a smaller --pop"),
+        stderr.contains("1600000 rollouts at once") && stderr.contains("use a smaller --pop"),
         "{stderr}"
     );
 }

@@ -255,7 +255,7 @@ fn a_kill_at_any_point_of_force_leaves_the_old_run_or_a_resumable_new_one() {
 
 /// Issue 10: 20 kill -9 at random instants of one longer run (pop 8, 2 worlds, a budget of 960
 /// rollouts), each followed by `--resume`, end in exactly the files of the run
-/// that was never interrupted.
+/// that was never interrupted; so does a double Ctrl-C (exit 130 at once) after them.
 #[test]
 fn twenty_random_kill_9_of_a_run_resume_to_the_uninterrupted_result() {
     let d = tmpdir("kill9");
@@ -321,6 +321,44 @@ fn twenty_random_kill_9_of_a_run_resume_to_the_uninterrupted_result() {
         }
     }
     if !finished {
+        // And a double Ctrl-C: the second exits at once (130), without finishing the generation,
+        // and leaves the directory resumable too.
+        let mut child = hyq_gpu()
+            .args(["optimize", "--no-progress-bar", "--resume"])
+            .arg(&killed)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Its handlers are installed right after it says where it resumes.
+        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        while !line.starts_with("resuming") {
+            line.clear();
+            assert!(std::io::BufRead::read_line(&mut stderr, &mut line).unwrap() > 0);
+        }
+        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        let pid = child.id() as libc::pid_t;
+        // SAFETY: kill(2) on the pid of a child this test spawned and has not waited for.
+        unsafe {
+            libc::kill(pid, libc::SIGINT);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        let second = std::time::Instant::now();
+        unsafe {
+            libc::kill(pid, libc::SIGINT);
+        }
+        let status = child.wait().unwrap();
+        eprintln!("double Ctrl-C: {status}");
+        if status.code() != Some(0) {
+            assert_eq!(status.code(), Some(130), "{status}");
+            assert!(
+                second.elapsed().as_secs_f64() < 1.0,
+                "the second Ctrl-C took {:?} to exit",
+                second.elapsed()
+            );
+        }
         let resumed = resume(&killed);
         assert!(
             resumed.status.success(),

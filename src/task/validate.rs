@@ -17,9 +17,6 @@ pub const MAX_EVALS: usize = 1_000_000_000;
 /// The largest CMA-ES step size, rad (the task's `sigma0`, a checkpoint's sigma): the step is in
 /// joint angles; past this the search is noise.
 pub const MAX_SIGMA: f64 = 1e3;
-/// The smallest starting step size, rad: CMA-ES stops when its step falls below 1e-11 (tolx), so
-/// a start near that stops, or restarts, before it has searched.
-pub const MIN_SIGMA0: f64 = 1e-9;
 
 /// The 1-based line of `field` (`table.key`, as validation messages name it) in a task file's
 /// text: the key's line inside its `[table]`, or the table's header for a field not written.
@@ -108,9 +105,9 @@ impl Task {
         non_negative("balance.kp", self.balance.kp)?;
         non_negative("balance.kd", self.balance.kd)?;
         positive("search.sigma0", self.search.sigma0)?;
-        if !(MIN_SIGMA0..=MAX_SIGMA).contains(&self.search.sigma0) {
+        if self.search.sigma0 > MAX_SIGMA {
             return Err(self.invalid(format!(
-                "search.sigma0 is {:e}, must be between {MIN_SIGMA0:e} and {MAX_SIGMA} (rad)",
+                "search.sigma0 is {:e}, at most {MAX_SIGMA} (rad)",
                 self.search.sigma0
             )));
         }
