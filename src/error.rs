@@ -15,6 +15,10 @@ pub enum ModelError {
     #[error("the URDF has no links; a robot needs at least one <link>")]
     NoLinks,
     #[error(
+        "the robot's collision shapes make {count} contact spheres, at most {max} (each is checked against the ground at every physics step): use fewer or simpler <collision> shapes"
+    )]
+    TooManySpheres { count: usize, max: usize },
+    #[error(
         "{element} has the name \"{name}\", which is not allowed: {why}; give it a printable name"
     )]
     BadName {

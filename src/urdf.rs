@@ -384,8 +384,18 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
         assert!(p < i, "bodies are built parent-before-child");
     }
     check_dynamically_valid(&model)?;
+    if model.spheres.len() > MAX_SPHERES {
+        return Err(ModelError::TooManySpheres {
+            count: model.spheres.len(),
+            max: MAX_SPHERES,
+        });
+    }
     Ok(model)
 }
+
+/// The most contact spheres a robot may have: every one is checked against the ground and each
+/// box at every physics step (HyQ2Max has 21, ANYmal C 282).
+pub const MAX_SPHERES: usize = 4096;
 
 /// Every joint must move something with inertia about its axis, and the floating base with
 /// everything attached must have mass: otherwise the articulated-body algorithm divides by zero.

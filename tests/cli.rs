@@ -592,3 +592,72 @@ fn a_generation_that_does_not_fit_in_memory_is_refused_with_the_estimate() {
     assert!(err.contains("of memory") && err.contains("GB"), "{err}");
     plan.check(&task, Some(2), Some(1 << 40)).unwrap();
 }
+
+/// Regression (issue 10): IPOP restarts overspent the budget (40 asked, 56 run); a run now starts
+/// a generation only while rollouts remain, so it overspends by less than its last generation.
+#[test]
+fn ipop_restarts_overspend_the_budget_by_less_than_one_generation() {
+    let d = tmpdir("ipop-budget");
+    for budget in [24usize, 40, 100] {
+        let run = d.join(format!("run-{budget}"));
+        // sigma0 1e-13: every CMA-ES run stops at once (tolx), so IPOP restarts every generation.
+        stdout_of(
+            hyq()
+                .args(["optimize", "--task", "rear", "--pop", "4", "--worlds", "1"])
+                .args(["--holdout", "2", "--sigma0", "1e-13", "--backend", "cpu"])
+                .args([
+                    "--no-progress-bar",
+                    "--max-evals",
+                    &budget.to_string(),
+                    "--out",
+                ])
+                .arg(&run),
+        );
+        let text = std::fs::read_to_string(run.join("generations.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect())
+            .collect();
+        let spent: usize = rows.last().unwrap()[1].parse().unwrap();
+        let last: usize = rows.last().unwrap()[12].parse().unwrap();
+        let before: usize = if rows.len() > 1 {
+            rows[rows.len() - 2][1].parse().unwrap()
+        } else {
+            0
+        };
+        assert!(
+            before < budget,
+            "budget {budget}: a generation began after it was spent"
+        );
+        assert!(
+            spent < budget + last,
+            "budget {budget}: {spent} rollouts, the last generation {last}"
+        );
+    }
+}
+
+/// Issue 10: a task's terrain boxes are bounded (every sphere meets every box at each step).
+#[test]
+fn a_task_with_too_many_boxes_is_refused() {
+    let d = tmpdir("many-boxes");
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.scenario.boxes = (0..300)
+        .map(|i| hyq_gpu::task::BoxSpec {
+            center: [i as f64 + 10.0, 5.0, 0.05],
+            size: [0.5, 0.5, 0.1],
+        })
+        .collect();
+    let task = task.to_toml();
+    std::fs::write(d.join("boxes.toml"), task).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("optimize")
+            .arg("--task")
+            .arg(d.join("boxes.toml"))
+            .arg("--out")
+            .arg(d.join("run")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("300 boxes, at most 256"), "{err}");
+}

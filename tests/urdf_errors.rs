@@ -291,3 +291,18 @@ fn absurd_magnitudes_are_refused_naming_the_element_and_field() {
         assert_mentions(&error_of(&text), words);
     }
 }
+
+/// Issue 10: the contact spheres a robot's shapes make are bounded (each costs every step).
+#[test]
+fn a_robot_with_thousands_of_contact_spheres_is_refused() {
+    let plate = r#"<collision><geometry><box size="10 10 0.1"/></geometry></collision>"#;
+    let base = LINK
+        .replace("NAME", "base")
+        .replace("</inertial>", &format!("</inertial>{}", plate.repeat(120)));
+    let text = robot(&format!(
+        "{base}{}{}",
+        link("arm"),
+        joint("j1", "revolute", "base", "arm")
+    ));
+    assert_mentions(&error_of(&text), &["4320 contact spheres", "at most 4096"]);
+}

@@ -17,6 +17,8 @@ pub const MAX_EVALS: usize = 1_000_000_000;
 /// The largest CMA-ES step size, rad (the task's `sigma0`, a checkpoint's sigma): the step is in
 /// joint angles; past this the search is noise.
 pub const MAX_SIGMA: f64 = 1e3;
+/// The most terrain boxes a task may place.
+pub const MAX_BOXES: usize = 256;
 
 /// The 1-based line of `field` (`table.key`, as validation messages name it) in a task file's
 /// text: the key's line inside its `[table]`, or the table's header for a field not written.
@@ -163,6 +165,12 @@ impl Task {
             non_negative(&format!("scenario.phases[{i}].duration"), p.duration)?;
             non_negative(&format!("scenario.phases[{i}].kp"), p.kp)?;
             non_negative(&format!("scenario.phases[{i}].kd"), p.kd)?;
+        }
+        if self.scenario.boxes.len() > MAX_BOXES {
+            return Err(self.invalid(format!(
+                "scenario.boxes has {} boxes, at most {MAX_BOXES} (every contact sphere meets every box at each physics step)",
+                self.scenario.boxes.len()
+            )));
         }
         for (i, b) in self.scenario.boxes.iter().enumerate() {
             for k in 0..3 {

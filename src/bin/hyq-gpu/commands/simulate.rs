@@ -18,7 +18,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     let steps = args.duration / args.dt;
     if steps > hyq_gpu::task::MAX_CONTROL_STEPS {
         return Err(bad_input(anyhow::anyhow!(
-            "--duration {} s at --dt {} s is {steps:.0} control steps; at most {:.0}",
+            "--duration {} s at --dt {:e} s is {steps:.3e} control steps; at most {:.0}",
             args.duration,
             args.dt,
             hyq_gpu::task::MAX_CONTROL_STEPS
