@@ -315,3 +315,19 @@ fn tempdir_copy(src: &Path) -> PathBuf {
     }
     dir
 }
+
+/// Regression (found by the checkpoint fuzz target): a checkpoint whose last eigendecomposition
+/// is past its evaluations made CMA-ES subtract with overflow; refused now, naming the field.
+#[test]
+fn a_checkpoint_decomposed_after_its_evaluations_is_refused() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    let path = root.join("regressions/checkpoint/eig-evaluations-past-evaluations.json");
+    let ck = run::parse_checkpoint(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    let err = run::check_checkpoint(&root, &ck, 6, 4)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("checkpoint.json") && err.contains("cma.eig_evaluations (19)"),
+        "{err}"
+    );
+}

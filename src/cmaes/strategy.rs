@@ -242,7 +242,7 @@ impl Cma {
         let mut order: Vec<usize> = (0..p.lambda).collect();
         // Stable sort: ties keep sampling order, so the ranking is deterministic.
         order.sort_by(|&a, &b| key(costs[a]).total_cmp(&key(costs[b])));
-        self.evaluations += p.lambda;
+        self.evaluations = self.evaluations.saturating_add(p.lambda);
         let best = order[0];
         self.best_history.push(key(costs[best]));
         if key(costs[best]) < self.best_cost {
@@ -300,7 +300,7 @@ impl Cma {
         self.generation += 1;
         // Eigendecomposition, at most every lambda / ((c1 + c_mu) n 10) evaluations.
         let gap = (p.lambda as f64 / ((p.c1 + p.c_mu) * n as f64 * 10.0)).max(1.0);
-        if (self.evaluations - self.eig_evaluations) as f64 >= gap {
+        if self.evaluations.saturating_sub(self.eig_evaluations) as f64 >= gap {
             self.decompose();
         }
     }

@@ -76,6 +76,26 @@ pub fn check_checkpoint(
             c.best_x.len()
         ));
     }
+    // Counts: within the largest budget, and the last decomposition not after the evaluations
+    // (the run's arithmetic on them must not overflow).
+    let max = crate::task::MAX_EVALS;
+    for (field, v) in [
+        ("max_evals", ck.max_evals),
+        ("cma.evaluations", c.evaluations),
+        ("cma.generation", c.generation),
+        ("evals_before", ck.evals_before),
+        ("validation_rollouts", ck.validation_rollouts),
+    ] {
+        if v > max {
+            return bad(format!("{field} is {v}, at most {max}"));
+        }
+    }
+    if c.eig_evaluations > c.evaluations {
+        return bad(format!(
+            "cma.eig_evaluations ({}) is past cma.evaluations ({})",
+            c.eig_evaluations, c.evaluations
+        ));
+    }
     let expected = u32::try_from(ck.restarts)
         .ok()
         .and_then(|r| 1usize.checked_shl(r))
