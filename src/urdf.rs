@@ -384,6 +384,7 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
         assert!(p < i, "bodies are built parent-before-child");
     }
     check_dynamically_valid(&model)?;
+    contact_warnings(&mut model);
     if model.spheres.len() > MAX_SPHERES {
         return Err(ModelError::TooManySpheres {
             count: model.spheres.len(),
@@ -391,6 +392,27 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
         });
     }
     Ok(model)
+}
+
+/// Warns when nothing of the robot, none of its feet or not its trunk can touch the ground.
+fn contact_warnings(model: &mut Model<f64>) {
+    let advice = "give it sphere, box or cylinder <collision> shapes (meshes are skipped)";
+    if model.spheres.is_empty() {
+        model.warnings.push(format!(
+            "the robot has no contact spheres: nothing of it touches the ground, it falls through; {advice}"
+        ));
+        return;
+    }
+    if model.foot_spheres().is_empty() {
+        model.warnings.push(format!(
+            "no contact sphere is a foot (none on a link named *foot*): tasks need feet on the ground; {advice}"
+        ));
+    }
+    if !model.spheres.iter().any(|s| s.body == 0) {
+        model.warnings.push(format!(
+            "the trunk (the root link) has no contact sphere: a fall onto it goes through the ground; {advice}"
+        ));
+    }
 }
 
 /// The most contact spheres a robot may have: every one is checked against the ground and each

@@ -661,3 +661,32 @@ fn a_task_with_too_many_boxes_is_refused() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("300 boxes, at most 256"), "{err}");
 }
+
+/// Issue 11 (contact geometry): a robot whose contact spheres include no foot is refused by a
+/// task before any rollout, saying so.
+#[test]
+fn a_robot_without_foot_spheres_is_refused_by_optimize() {
+    let d = tmpdir("no-feet");
+    let urdf = std::fs::read_to_string(hyq_gpu_model_path())
+        .unwrap()
+        .replace("foot", "toe");
+    std::fs::write(d.join("robot.urdf"), urdf).unwrap();
+    let task = hyq_gpu::task::Task::load("rear")
+        .unwrap()
+        .to_toml()
+        .replace("model = \"hyq2max\"", "model = \"robot.urdf\"");
+    std::fs::write(d.join("task.toml"), task).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("optimize")
+            .arg("--task")
+            .arg(d.join("task.toml"))
+            .arg("--out")
+            .arg(d.join("run")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("no contact sphere of the robot is a foot"),
+        "{err}"
+    );
+}

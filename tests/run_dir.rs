@@ -11,6 +11,9 @@ use crate::common::{brief_optimize, failure_of, hyq, stdout_of, tmpdir};
 fn a_second_writer_on_a_run_directory_exits_2_naming_the_holder() {
     let d = tmpdir("two-writers");
     let run = d.join("run");
+    // The first writer replaces an earlier run (--force swaps its new run in): the lock it holds
+    // must be the new directory's.
+    stdout_of(brief_optimize().args(["--seed", "9", "--out"]).arg(&run));
     let mut first = std::process::Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
         .args([
             "optimize",
@@ -20,6 +23,7 @@ fn a_second_writer_on_a_run_directory_exits_2_naming_the_holder() {
             "cpu",
             "--threads",
             "1",
+            "--force",
         ])
         .args(["--max-evals", "100000", "--no-progress-bar", "--out"])
         .arg(&run)
@@ -315,4 +319,47 @@ fn a_write_error_names_the_path_and_prints_its_cause_once() {
     );
     assert_eq!(err.matches("Not a directory").count(), 1, "{err}");
     assert_ne!(code, 101, "{err}");
+}
+
+/// `--force` where the run cannot be built beside and swapped (review of issue 10): over the
+/// working directory (`--out .`) and through a symlink, the old run is replaced in place, the
+/// link stays a link, and nothing is left beside either.
+#[test]
+fn force_over_the_working_directory_or_a_symlink_replaces_the_run_in_place() {
+    let d = tmpdir("force-in-place");
+    let run = d.join("run");
+    let seed_of = |dir: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str::<serde_json::Value>(
+            &std::fs::read_to_string(dir.join("run.json")).unwrap(),
+        )
+        .unwrap()["seed"]
+            .clone()
+    };
+    stdout_of(brief_optimize().args(["--seed", "1", "--out"]).arg(&run));
+    stdout_of(
+        brief_optimize()
+            .current_dir(&run)
+            .args(["--seed", "2", "--force", "--out", "."]),
+    );
+    assert_eq!(seed_of(&run), 2);
+    let link = d.join("link");
+    std::os::unix::fs::symlink(&run, &link).unwrap();
+    stdout_of(
+        brief_optimize()
+            .args(["--seed", "3", "--force", "--out"])
+            .arg(&link),
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(seed_of(&run), 3);
+    let mut names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["link", "run"], "nothing beside the run");
 }

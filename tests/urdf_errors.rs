@@ -252,7 +252,12 @@ fn impossible_limits_are_refused_and_impossible_inertias_named() {
         "{:?}",
         m.warnings
     );
-    assert!(load_from_str(&valid()).unwrap().warnings.is_empty());
+    let fixture = load_from_str(&valid()).unwrap();
+    assert!(
+        !fixture.warnings.iter().any(|w| w.contains("triangle")),
+        "{:?}",
+        fixture.warnings
+    );
 }
 
 /// Regression (issue 10): a URDF mass of 1e300 was blamed on another joint; absurd magnitudes
@@ -305,4 +310,36 @@ fn a_robot_with_thousands_of_contact_spheres_is_refused() {
         joint("j1", "revolute", "base", "arm")
     ));
     assert_mentions(&error_of(&text), &["4320 contact spheres", "at most 4096"]);
+}
+
+/// Issue 11 (contact geometry): a robot with no contact spheres, none on a foot, or none on its
+/// trunk loads with a warning saying so; a task refuses it (tests/cli.rs).
+#[test]
+fn missing_contact_geometry_is_warned_about() {
+    let no_spheres = load_from_str(&valid()).unwrap();
+    assert!(
+        no_spheres
+            .warnings
+            .iter()
+            .any(|w| w.contains("no contact spheres")),
+        "{:?}",
+        no_spheres.warnings
+    );
+    let ball = r#"<collision><geometry><sphere radius="0.02"/></geometry></collision>"#;
+    let arm_ball = valid().replacen(
+        r#"<link name="arm"><inertial>"#,
+        &format!(r#"<link name="arm">{ball}<inertial>"#),
+        1,
+    );
+    let m = load_from_str(&arm_ball).unwrap();
+    for words in [
+        "no contact sphere is a foot",
+        "the trunk (the root link) has no contact sphere",
+    ] {
+        assert!(
+            m.warnings.iter().any(|w| w.contains(words)),
+            "{words}: {:?}",
+            m.warnings
+        );
+    }
 }

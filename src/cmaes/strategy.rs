@@ -7,6 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::cmaes::params::CmaParams;
 
+/// The largest magnitude of a value in CMA-ES's state (mean, step size, covariance, its
+/// decomposition, paths): past it the update's products near overflow. A checkpoint holding more
+/// is refused; an update that would reach it is not applied.
+pub const MAX_STATE_VALUE: f64 = 1e100;
+
 /// Why a run stopped.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum StopReason {
@@ -32,7 +37,10 @@ impl std::fmt::Display for StopReason {
             Self::TolFun(v) => write!(f, "tolfun: recent best costs span {v:.3e}"),
             Self::TolX(v) => write!(f, "tolx: step size times largest deviation {v:.3e}"),
             Self::ConditionNumber(v) => write!(f, "condition number {v:.3e}"),
-            Self::NotFinite => write!(f, "the distribution's update was not finite"),
+            Self::NotFinite => write!(
+                f,
+                "the distribution's update was not finite (or past 1e100), and was not applied"
+            ),
         }
     }
 }
@@ -196,9 +204,28 @@ impl Cma {
         &self.eig_vectors * t.component_div(&self.eig_sqrt)
     }
 
+    /// Whether the distribution is one a checkpoint may hold: every value finite and at most
+    /// [`MAX_STATE_VALUE`] in size, a positive step size and positive variances.
+    pub fn state_is_sane(&self) -> bool {
+        let sane = |v: &[f64]| {
+            v.iter()
+                .all(|x| x.is_finite() && x.abs() <= MAX_STATE_VALUE)
+        };
+        let n = self.cov.nrows();
+        self.sigma > 0.0
+            && sane(&[self.sigma])
+            && sane(self.mean.as_slice())
+            && sane(self.cov.as_slice())
+            && (0..n).all(|i| self.cov[(i, i)] > 0.0)
+            && sane(self.eig_vectors.as_slice())
+            && sane(self.eig_sqrt.as_slice())
+            && sane(self.path_c.as_slice())
+            && sane(self.path_sigma.as_slice())
+    }
+
     /// Updates the distribution from the candidates of [`Cma::ask`] and their costs (lower is
-    /// better; NaN counts as +infinity). An update that would make the distribution non-finite
-    /// is not applied, and the run stops ([`StopReason::NotFinite`]).
+    /// better; NaN counts as +infinity). An update that would leave the distribution outside
+    /// [`Cma::state_is_sane`] is not applied, and the run stops ([`StopReason::NotFinite`]).
     pub fn tell(&mut self, candidates: &[Vec<f64>], costs: &[f64]) {
         let before = (
             self.mean.clone(),
@@ -210,15 +237,7 @@ impl Cma {
             self.path_sigma.clone(),
         );
         self.update(candidates, costs);
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        let ok = self.sigma.is_finite()
-            && self.sigma > 0.0
-            && finite(self.mean.as_slice())
-            && finite(self.cov.as_slice())
-            && finite(self.eig_vectors.as_slice())
-            && finite(self.eig_sqrt.as_slice())
-            && finite(self.path_c.as_slice())
-            && finite(self.path_sigma.as_slice());
+        let ok = self.state_is_sane();
         if !ok {
             (
                 self.mean,
@@ -318,6 +337,7 @@ impl Cma {
             None
         };
         let Some(eig) = eig else {
+            self.diverged = true;
             self.cov = DMatrix::identity(n, n);
             self.eig_vectors = DMatrix::identity(n, n);
             self.eig_sqrt = DVector::from_element(n, 1.0);

@@ -4,11 +4,9 @@
 
 use std::path::Path;
 
+use crate::cmaes::MAX_STATE_VALUE;
 use crate::run::files::{BestFile, Checkpoint, RunError};
 use crate::task::problem::Problem;
-
-/// The largest magnitude of a value in a checkpoint's CMA-ES state.
-pub const MAX_STATE_VALUE: f64 = 1e100;
 
 /// A field of a loaded file that does not fit the run's task: which file, which field, why.
 fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
@@ -78,7 +76,8 @@ pub fn check_checkpoint(
     }
     // Counts: within the largest budget, and the last decomposition not after the evaluations
     // (the run's arithmetic on them must not overflow).
-    let max = crate::task::MAX_EVALS;
+    // (A generation may overshoot the budget by its population.)
+    let max = crate::task::MAX_EVALS + crate::task::MAX_POPULATION;
     for (field, v) in [
         ("max_evals", ck.max_evals),
         ("cma.evaluations", c.evaluations),
@@ -108,13 +107,12 @@ pub fn check_checkpoint(
             expected.map_or("more than fits".to_string(), |p| p.to_string())
         ));
     }
-    // The step is in the parameters' units (joint angles, rad): past 1e3 the search is noise, and
-    // its square overflows the covariance update at 1e154 and beyond.
-    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= crate::task::MAX_SIGMA) {
+    // The step is in the parameters' units (rad); its square overflows the covariance update at
+    // 1e154 and beyond. The bound is CMA-ES's own, so every checkpoint a run writes passes.
+    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= MAX_STATE_VALUE) {
         return bad(format!(
-            "cma.sigma is {:e}, it must be a positive number of at most {} (rad)",
-            c.sigma,
-            crate::task::MAX_SIGMA
+            "cma.sigma is {:e}, it must be a positive number of at most {MAX_STATE_VALUE:e} (rad)",
+            c.sigma
         ));
     }
     Ok(())

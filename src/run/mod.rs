@@ -130,7 +130,12 @@ pub fn optimize(
     // first checkpoint is on disk: until then the old run stays as it was.
     let staging = if non_empty {
         replace::check_only_run_files(dir)?;
-        Some(replace::Staging::create(dir)?)
+        let staging = replace::Staging::create(dir)?;
+        if staging.is_none() {
+            // `--out .`, a symlink, an unwritable parent: replaced in place, as before.
+            replace::clear_in_place(dir);
+        }
+        staging
     } else {
         None
     };
@@ -166,8 +171,9 @@ pub fn optimize(
     )?;
     let checkpoint = initial_checkpoint(&opts.task, &problem, &meta);
     save_checkpoint(build_dir, &checkpoint)?;
+    // Held until the run returns: `dir`'s lock, and after a swap the new run's own.
     let _locks = match staging {
-        Some(s) => (s.swap_into(dir)?, Some(dir_lock)),
+        Some(s) => (dir_lock, s.swap_into(dir)?),
         None => (dir_lock, None),
     };
     run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)

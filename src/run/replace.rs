@@ -20,16 +20,16 @@ pub fn staging_dir(dir: &Path) -> PathBuf {
 /// Refuses to replace a directory that holds anything but a run's files: `--force` swaps the
 /// whole directory out, and must not take a user's other files with it.
 pub fn check_only_run_files(dir: &Path) -> Result<(), RunError> {
-    let entries = std::fs::read_dir(dir).map_err(|source| RunError::Write {
+    let entries = std::fs::read_dir(dir).map_err(|e| RunError::Corrupt {
         path: dir.to_path_buf(),
-        source,
+        message: e.to_string(),
     })?;
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().to_string();
         let ours = RUN_FILES.contains(&name.as_str())
             || name == "plots"
             || name == lock::LOCK_FILE
-            || crate::durable::is_temporary(&name);
+            || (crate::durable::is_temporary(&name) && e.file_type().is_ok_and(|t| t.is_file()));
         if !ours {
             return Err(RunError::NotOnlyARun {
                 dir: dir.to_path_buf(),
@@ -48,42 +48,97 @@ pub struct Staging {
     swapped: bool,
 }
 
+/// Whether `dir` can be replaced by a sibling: it must have a name of its own (not `.` or `..`),
+/// not be a symlink, and not hold the working directory (which a swap would leave inside the
+/// removed old run).
+fn can_stage_beside(dir: &Path) -> bool {
+    let named = matches!(
+        dir.components().next_back(),
+        Some(std::path::Component::Normal(_))
+    );
+    let link = std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink());
+    let holds_cwd = match (std::fs::canonicalize(dir), std::env::current_dir()) {
+        (Ok(d), Ok(cwd)) => cwd.starts_with(d),
+        _ => true,
+    };
+    named && !link && !holds_cwd
+}
+
 impl Staging {
     /// Creates the staging directory beside `dir` (removing one a killed `--force` left: the
-    /// caller holds `dir`'s lock, so no live process is building in it) and locks it.
-    pub fn create(dir: &Path) -> Result<Self, RunError> {
+    /// caller holds `dir`'s lock, so no live process is building in it) and locks it. None where
+    /// `dir` cannot be staged beside (see [`can_stage_beside`], or a parent directory this
+    /// process may not write): the caller then replaces the old run in place.
+    pub fn create(dir: &Path) -> Result<Option<Self>, RunError> {
+        if !can_stage_beside(dir) {
+            return Ok(None);
+        }
         let staging = staging_dir(dir);
-        let io = |source| RunError::Write {
-            path: staging.clone(),
-            source,
-        };
         remove_leftover(dir);
-        std::fs::create_dir(&staging).map_err(io)?;
+        match std::fs::create_dir(&staging) {
+            Ok(()) => {}
+            Err(e) if e.kind() == io::ErrorKind::PermissionDenied => return Ok(None),
+            Err(source) => {
+                return Err(RunError::Write {
+                    path: staging,
+                    source,
+                });
+            }
+        }
         let mut s = Self {
             dir: staging,
             lock: None,
             swapped: false,
         };
         s.lock = Some(RunLock::acquire(&s.dir)?);
-        Ok(s)
+        Ok(Some(s))
     }
 
-    /// Puts the staged run in `dir`'s place and removes the old run. The staged directory's lock
-    /// moves with it, so the caller keeps holding the new run's lock.
-    pub fn swap_into(mut self, dir: &Path) -> Result<RunLock, RunError> {
+    /// Puts the staged run in `dir`'s place and removes the old run. Where the two directories
+    /// cannot be exchanged (another file system, a mount point, no `RENAME_EXCHANGE`), the old
+    /// run's files are removed and the staged ones moved into `dir` instead. Returns the lock the
+    /// new run's `.lock` now holds (after an exchange: the staged directory's, which moved with
+    /// it; the caller must keep it, its own lock of `dir` being on the old run's).
+    pub fn swap_into(mut self, dir: &Path) -> Result<Option<RunLock>, RunError> {
         let io = |source| RunError::Write {
             path: dir.to_path_buf(),
             source,
         };
         crate::durable::kill_point();
-        exchange(&self.dir, dir).map_err(io)?;
-        self.swapped = true;
-        crate::durable::sync_parent(dir).map_err(io)?;
-        crate::durable::kill_point();
-        // The old run now sits at the staging path.
-        let _ = std::fs::remove_dir_all(&self.dir);
-        Ok(self.lock.take().expect("locked on creation"))
+        match exchange(&self.dir, dir) {
+            Ok(()) => {
+                self.swapped = true;
+                // The swap is done; a failure to flush it only risks the rename after a power
+                // cut, and the next checkpoint's write flushes the directory again.
+                let _ = crate::durable::sync_parent(dir);
+                crate::durable::kill_point();
+                // The old run now sits at the staging path.
+                let _ = std::fs::remove_dir_all(&self.dir);
+                Ok(self.lock.take())
+            }
+            Err(e) if exchange_unsupported(&e) => {
+                clear_in_place(dir);
+                for name in RUN_FILES {
+                    let from = self.dir.join(name);
+                    if from.exists() {
+                        std::fs::rename(&from, dir.join(name)).map_err(io)?;
+                    }
+                }
+                crate::durable::sync_parent(&dir.join("run.json")).map_err(io)?;
+                Ok(None)
+            }
+            Err(e) => Err(io(e)),
+        }
     }
+}
+
+/// Removes every file of the old run in `dir` (what `optimize` and the commands run on it
+/// wrote), for a `--force` that cannot build beside it.
+pub fn clear_in_place(dir: &Path) {
+    for name in RUN_FILES {
+        let _ = std::fs::remove_file(dir.join(name));
+    }
+    let _ = std::fs::remove_dir_all(dir.join("plots"));
 }
 
 impl Drop for Staging {
@@ -104,8 +159,22 @@ pub fn remove_leftover(dir: &Path) {
     }
 }
 
-/// Swaps two directories atomically (Linux `renameat2(RENAME_EXCHANGE)`); where that is not
-/// supported, moves `target` aside, `staged` into its place, and the old one to `staged`'s name.
+/// Whether an exchange failed because the file system cannot do it (not a real failure).
+fn exchange_unsupported(e: &io::Error) -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        matches!(
+            e.raw_os_error(),
+            Some(libc::EINVAL | libc::ENOSYS | libc::EXDEV | libc::EBUSY | libc::ENOTSUP)
+        )
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        e.kind() == io::ErrorKind::Unsupported
+    }
+}
+
+/// Swaps two directories atomically (Linux `renameat2(RENAME_EXCHANGE)`).
 fn exchange(staged: &Path, target: &Path) -> io::Result<()> {
     #[cfg(target_os = "linux")]
     {
@@ -124,21 +193,14 @@ fn exchange(staged: &Path, target: &Path) -> io::Result<()> {
             )
         };
         if rc == 0 {
-            return Ok(());
-        }
-        let e = io::Error::last_os_error();
-        if !matches!(e.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOSYS)) {
-            return Err(e);
+            Ok(())
+        } else {
+            Err(io::Error::last_os_error())
         }
     }
-    let aside = target.with_file_name(format!(
-        "{}.old",
-        staged.file_name().unwrap_or_default().to_string_lossy()
-    ));
-    std::fs::rename(target, &aside)?;
-    if let Err(e) = std::fs::rename(staged, target) {
-        let _ = std::fs::rename(&aside, target);
-        return Err(e);
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = (staged, target);
+        Err(io::Error::from(io::ErrorKind::Unsupported))
     }
-    std::fs::rename(&aside, staged)
 }

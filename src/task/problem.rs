@@ -110,6 +110,14 @@ impl Problem {
     /// Loads the task's model and simulates its phases.
     pub fn new(task: &Task) -> Result<Self, TaskError> {
         let model: Model<f32> = task.load_model()?.cast();
+        if !model.spheres.is_empty() && model.foot_spheres().is_empty() {
+            return Err(invalid(
+                task,
+                "no contact sphere of the robot is a foot (none on a link named *foot*): a task \
+                 needs feet on the ground; give the feet sphere <collision> shapes"
+                    .to_string(),
+            ));
+        }
         if model.spheres.is_empty() {
             // Nothing would touch the ground: every rollout falls for its whole horizon.
             return Err(invalid(

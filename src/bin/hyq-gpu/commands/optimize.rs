@@ -238,6 +238,9 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
     let problem_check = Problem::new(&task).map_err(bad_input)?;
+    for w in &problem_check.system.model.warnings {
+        eprintln!("warning: {w}");
+    }
     let holdout = match &task.robust {
         Some(r) if r.randomises() => args.holdout,
         _ => 0,
