@@ -69,6 +69,15 @@ fn a_non_finite_rollout_gets_an_infinite_cost_and_is_counted() {
         "{:?}",
         r[0].cost
     );
+    // Issue 11: its report fails every check and shows each as non-finite, never as a number.
+    let report = hyq_gpu::task::success::judge(&unstable, &r[0], None);
+    assert!(!report.success);
+    for c in &report.checks {
+        assert!(!c.pass, "{}: {}", c.name, c.value);
+        if c.name != "finite" {
+            assert_eq!(c.value, "non-finite", "{}", c.name);
+        }
+    }
     let good = CpuBackend::new(2)
         .unwrap()
         .evaluate(&problem, &[problem.initial_params()])

@@ -290,6 +290,14 @@ pub fn judge(
             ),
         }
     }
+    // A rollout that blew up has no meaningful final state: every check fails and shows it as
+    // non-finite, never as a number.
+    if s.non_finite {
+        for c in checks.iter_mut().filter(|c| c.name != "finite") {
+            c.value = "non-finite".into();
+            c.pass = false;
+        }
+    }
     let success = checks.iter().all(|c| c.pass);
     SuccessReport { checks, success }
 }
