@@ -690,3 +690,31 @@ fn a_robot_without_foot_spheres_is_refused_by_optimize() {
         "{err}"
     );
 }
+
+/// Issue 11 (simulation settings): a settle phase that blows up at the task's step says which
+/// `[sim]` settings to change.
+#[test]
+fn a_settle_phase_that_blows_up_names_the_sim_settings_to_change() {
+    let d = tmpdir("settle-blows-up");
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.sim.dt = 0.02;
+    task.sim.substeps = 1;
+    std::fs::write(d.join("coarse.toml"), task.to_toml()).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("optimize")
+            .arg("--task")
+            .arg(d.join("coarse.toml"))
+            .arg("--out")
+            .arg(d.join("run")),
+    );
+    assert_eq!(code, 2, "{err}");
+    for words in [
+        "phase 'settle' became non-finite",
+        "sim.dt = 0.02 s",
+        "sim.substeps = 1",
+        "[sim]",
+    ] {
+        assert!(err.contains(words), "{words}: {err}");
+    }
+}

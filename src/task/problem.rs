@@ -94,7 +94,17 @@ fn scenario_start(
             if !step(model, cfg, &mut state, &control, &mut data) {
                 return Err(invalid(
                     task,
-                    format!("the simulation of phase '{}' became non-finite", phase.name),
+                    format!(
+                        "the simulation of phase '{}' became non-finite at sim.dt = {} s with \
+                         sim.substeps = {} (a physics step of {:.2e} s): the step is too long for \
+                         this robot's contact stiffness and light bodies; raise substeps or lower \
+                         dt in the task's [sim] table (`hyq-gpu simulate --urdf ... --substeps N` \
+                         shows which step stands it)",
+                        phase.name,
+                        task.sim.dt,
+                        task.sim.substeps,
+                        task.sim.dt / task.sim.substeps as f64
+                    ),
                 ));
             }
             if let Some(t) = record.as_deref_mut() {
