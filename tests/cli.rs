@@ -1,6 +1,6 @@
 //! The `hyq-gpu` binary: output, files written, error messages and exit codes.
 
-use crate::common::{failure_of, hyq, stdout_of, tmpdir};
+use crate::common::{failure_of, hyq, optimize_task_file, stdout_of, tmpdir};
 
 /// Regression: `hyq-gpu tasks | head -1` panicked in `println!` ("failed printing to stdout:
 /// Broken pipe") once the reader had gone.
@@ -521,22 +521,21 @@ fn a_robot_with_no_collision_shapes_is_refused_by_optimize() {
         rest = &rest[b..];
     }
     stripped.push_str(rest);
-    std::fs::write(d.join("robot.urdf"), &stripped).unwrap();
+    let urdf = stripped;
+    let (code, err) = optimize_task_file(&rear_on_robot(&d, &urdf), &d.join("run"));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no collision shapes"), "{err}");
+}
+
+/// The built-in rear on the robot `urdf` (written to `d/robot.urdf`), as a task file in `d`.
+fn rear_on_robot(d: &std::path::Path, urdf: &str) -> std::path::PathBuf {
+    std::fs::write(d.join("robot.urdf"), urdf).unwrap();
     let task = hyq_gpu::task::Task::load("rear")
         .unwrap()
         .to_toml()
         .replace("model = \"hyq2max\"", "model = \"robot.urdf\"");
     std::fs::write(d.join("task.toml"), task).unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("optimize")
-            .arg("--task")
-            .arg(d.join("task.toml"))
-            .arg("--out")
-            .arg(d.join("run")),
-    );
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("no collision shapes"), "{err}");
+    d.join("task.toml")
 }
 
 fn hyq_gpu_model_path() -> std::path::PathBuf {
@@ -650,14 +649,7 @@ fn a_task_with_too_many_boxes_is_refused() {
         .collect();
     let task = task.to_toml();
     std::fs::write(d.join("boxes.toml"), task).unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("optimize")
-            .arg("--task")
-            .arg(d.join("boxes.toml"))
-            .arg("--out")
-            .arg(d.join("run")),
-    );
+    let (code, err) = optimize_task_file(&d.join("boxes.toml"), &d.join("run"));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("300 boxes, at most 256"), "{err}");
 }
@@ -670,20 +662,7 @@ fn a_robot_without_foot_spheres_is_refused_by_optimize() {
     let urdf = std::fs::read_to_string(hyq_gpu_model_path())
         .unwrap()
         .replace("foot", "toe");
-    std::fs::write(d.join("robot.urdf"), urdf).unwrap();
-    let task = hyq_gpu::task::Task::load("rear")
-        .unwrap()
-        .to_toml()
-        .replace("model = \"hyq2max\"", "model = \"robot.urdf\"");
-    std::fs::write(d.join("task.toml"), task).unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("optimize")
-            .arg("--task")
-            .arg(d.join("task.toml"))
-            .arg("--out")
-            .arg(d.join("run")),
-    );
+    let (code, err) = optimize_task_file(&rear_on_robot(&d, &urdf), &d.join("run"));
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains("no contact sphere of the robot is a foot"),
@@ -700,14 +679,7 @@ fn a_settle_phase_that_blows_up_names_the_sim_settings_to_change() {
     task.sim.dt = 0.02;
     task.sim.substeps = 1;
     std::fs::write(d.join("coarse.toml"), task.to_toml()).unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("optimize")
-            .arg("--task")
-            .arg(d.join("coarse.toml"))
-            .arg("--out")
-            .arg(d.join("run")),
-    );
+    let (code, err) = optimize_task_file(&d.join("coarse.toml"), &d.join("run"));
     assert_eq!(code, 2, "{err}");
     for words in [
         "phase 'settle' became non-finite",

@@ -131,3 +131,14 @@ pub fn run_options(
         initial_params: None,
     }
 }
+
+/// `optimize --task FILE --out OUT` on the CPU, expected to fail: its exit code and stderr.
+pub fn optimize_task_file(file: &std::path::Path, out: &std::path::Path) -> (i32, String) {
+    failure_of(
+        hyq()
+            .args(["optimize", "--backend", "cpu", "--task"])
+            .arg(file)
+            .arg("--out")
+            .arg(out),
+    )
+}

@@ -111,23 +111,30 @@ fn check(stdout: &str, cause: &str) {
     assert!(matches!(rc["resume"], 1 | 2), "{stdout}");
 }
 
+/// Runs the writers on a tmpfs after `setup` (bash) and checks them against `cause`.
+fn writers_fail_after(name: &str, setup: &str, cause: &str) {
+    if let Some(stdout) = in_tmpfs(name, &format!("{setup}\n{WRITERS}")) {
+        check(&stdout, cause);
+    }
+}
+
 /// Regression (issue 10): on a full disk `--force` deleted the old run before the new one was
 /// written, and both were lost.
 #[test]
 fn a_full_disk_keeps_the_earlier_run_and_leaves_no_temporary_file() {
-    let script = format!("dd if=/dev/zero of=\"$D/filler\" bs=64k 2>/dev/null\n{WRITERS}");
-    let Some(stdout) = in_tmpfs("full-disk", &script) else {
-        return;
-    };
-    check(&stdout, "No space left on device");
+    writers_fail_after(
+        "full-disk",
+        "dd if=/dev/zero of=\"$D/filler\" bs=64k 2>/dev/null",
+        "No space left on device",
+    );
 }
 
 /// Regression (issue 10): on a read-only disk `view` exited 2 and every other command 1.
 #[test]
 fn a_read_only_disk_fails_every_writer_with_exit_1_and_changes_nothing() {
-    let script = format!("mount -o remount,ro \"$D\"\n{WRITERS}");
-    let Some(stdout) = in_tmpfs("read-only-disk", &script) else {
-        return;
-    };
-    check(&stdout, "Read-only file system");
+    writers_fail_after(
+        "read-only-disk",
+        "mount -o remount,ro \"$D\"",
+        "Read-only file system",
+    );
 }

@@ -11,8 +11,8 @@ fn hyq_gpu() -> Command {
     Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
 }
 
-/// `optimize` with `args` into `dir`, aborted at kill point `kill_at` if given.
-fn optimize(dir: &Path, args: &[&str], kill_at: Option<usize>) -> ExitStatus {
+/// `optimize` with `args` into `dir`, on the CPU, to the end of its budget.
+fn optimize_command(dir: &Path, args: &[&str]) -> Command {
     let mut c = hyq_gpu();
     c.arg("optimize")
         .args(args)
@@ -23,9 +23,22 @@ fn optimize(dir: &Path, args: &[&str], kill_at: Option<usize>) -> ExitStatus {
             "--no-progress-bar",
             "--out",
         ])
-        .arg(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
+        .arg(dir);
+    c
+}
+
+/// `optimize --resume dir`.
+fn resume_command(dir: &Path) -> Command {
+    let mut c = hyq_gpu();
+    c.args(["optimize", "--no-progress-bar", "--resume"])
+        .arg(dir);
+    c
+}
+
+/// `optimize` with `args` into `dir`, aborted at kill point `kill_at` if given.
+fn optimize(dir: &Path, args: &[&str], kill_at: Option<usize>) -> ExitStatus {
+    let mut c = optimize_command(dir, args);
+    c.stdout(Stdio::null()).stderr(Stdio::null());
     if let Some(n) = kill_at {
         c.env(hyq_gpu::durable::KILL_AT_ENV, n.to_string());
     }
@@ -33,11 +46,7 @@ fn optimize(dir: &Path, args: &[&str], kill_at: Option<usize>) -> ExitStatus {
 }
 
 fn resume(dir: &Path) -> Output {
-    hyq_gpu()
-        .args(["optimize", "--no-progress-bar", "--resume"])
-        .arg(dir)
-        .output()
-        .unwrap()
+    resume_command(dir).output().unwrap()
 }
 
 /// A short robust run: 2 generations of 4 candidates in 2 worlds, 2 held-out worlds.
@@ -288,22 +297,11 @@ fn twenty_random_kill_9_of_a_run_resume_to_the_uninterrupted_result() {
     let mut kills = 0;
     let mut finished = false;
     while kills < 20 {
-        let mut c = hyq_gpu();
-        if kills == 0 {
-            c.arg("optimize")
-                .args(args)
-                .args([
-                    "--keep-going",
-                    "--backend",
-                    "cpu",
-                    "--no-progress-bar",
-                    "--out",
-                ])
-                .arg(&killed);
+        let mut c = if kills == 0 {
+            optimize_command(&killed, &args)
         } else {
-            c.args(["optimize", "--no-progress-bar", "--resume"])
-                .arg(&killed);
-        }
+            resume_command(&killed)
+        };
         let mut child = c
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -323,9 +321,7 @@ fn twenty_random_kill_9_of_a_run_resume_to_the_uninterrupted_result() {
     if !finished {
         // And a double Ctrl-C: the second exits at once (130), without finishing the generation,
         // and leaves the directory resumable too.
-        let mut child = hyq_gpu()
-            .args(["optimize", "--no-progress-bar", "--resume"])
-            .arg(&killed)
+        let mut child = resume_command(&killed)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()

@@ -9,7 +9,9 @@ use hyq_gpu::task::robust::{Aggregate, RobustSpec, WorldParams, aggregate, world
 use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
 use hyq_gpu::task::success::judge;
 
-use crate::common::{brief_optimize, failure_of, hyq, run_options, stdout_of, tmpdir};
+use crate::common::{
+    brief_optimize, failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir,
+};
 
 /// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
 fn short_rear(robust: Option<RobustSpec>) -> Task {
@@ -405,17 +407,6 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     assert!(err.contains("holds 6 worlds"), "{err}");
     stdout_of(hyq().arg("plot").arg(&dir));
     assert!(dir.join("plots/robustness.png").is_file());
-}
-
-/// `optimize --task FILE --out OUT` on the CPU, expected to fail: its exit code and stderr.
-fn optimize_task_file(file: &std::path::Path, out: &std::path::Path) -> (i32, String) {
-    failure_of(
-        hyq()
-            .args(["optimize", "--backend", "cpu", "--task"])
-            .arg(file)
-            .arg("--out")
-            .arg(out),
-    )
 }
 
 #[test]

@@ -8,4 +8,4 @@ pub mod params;
 pub mod strategy;
 
 pub use params::CmaParams;
-pub use strategy::{Cma, CmaState, MAX_STATE_VALUE, StopReason};
+pub use strategy::{Cma, CmaState, MAX_STATE_VALUE, OutOfBounds, StopReason};

@@ -97,6 +97,63 @@ pub struct CmaState {
     pub diverged: bool,
 }
 
+/// A value of a CMA-ES state outside what a distribution may hold.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OutOfBounds {
+    /// A value of a vector or matrix field (named as in a checkpoint: `cma.cov`) at an index:
+    /// not finite, or past [`MAX_STATE_VALUE`] in size.
+    Value {
+        field: &'static str,
+        index: usize,
+        value: f64,
+    },
+    /// A variance (a diagonal entry of the covariance) that is not positive.
+    Variance { index: usize, value: f64 },
+    /// A step size that is not positive, not finite, or past [`MAX_STATE_VALUE`].
+    Sigma(f64),
+}
+
+impl CmaState {
+    /// The first value outside what a distribution may hold: every value finite and at most
+    /// [`MAX_STATE_VALUE`] in size, positive variances and step size (None: it can be continued
+    /// from). The bound of both a checkpoint's check and [`Cma::tell`].
+    pub fn out_of_bounds(&self) -> Option<OutOfBounds> {
+        for (field, values) in [
+            ("cma.mean", &self.mean),
+            ("cma.cov", &self.cov),
+            ("cma.eig_vectors", &self.eig_vectors),
+            ("cma.eig_sqrt", &self.eig_sqrt),
+            ("cma.path_c", &self.path_c),
+            ("cma.path_sigma", &self.path_sigma),
+        ] {
+            if let Some((index, &value)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !v.is_finite() || v.abs() > MAX_STATE_VALUE)
+            {
+                return Some(OutOfBounds::Value {
+                    field,
+                    index,
+                    value,
+                });
+            }
+        }
+        let n = self.mean.len();
+        if self.cov.len() == n * n
+            && let Some(index) = (0..n).find(|&i| self.cov[i * n + i] <= 0.0)
+        {
+            return Some(OutOfBounds::Variance {
+                index,
+                value: self.cov[index * n + index],
+            });
+        }
+        if !(self.sigma.is_finite() && self.sigma > 0.0 && self.sigma <= MAX_STATE_VALUE) {
+            return Some(OutOfBounds::Sigma(self.sigma));
+        }
+        None
+    }
+}
+
 /// A CMA-ES run.
 #[derive(Clone, Debug)]
 pub struct Cma {
@@ -204,23 +261,9 @@ impl Cma {
         &self.eig_vectors * t.component_div(&self.eig_sqrt)
     }
 
-    /// Whether the distribution is one a checkpoint may hold: every value finite and at most
-    /// [`MAX_STATE_VALUE`] in size, a positive step size and positive variances.
+    /// Whether the distribution is one a checkpoint may hold ([`CmaState::out_of_bounds`]).
     pub fn state_is_sane(&self) -> bool {
-        let sane = |v: &[f64]| {
-            v.iter()
-                .all(|x| x.is_finite() && x.abs() <= MAX_STATE_VALUE)
-        };
-        let n = self.cov.nrows();
-        self.sigma > 0.0
-            && sane(&[self.sigma])
-            && sane(self.mean.as_slice())
-            && sane(self.cov.as_slice())
-            && (0..n).all(|i| self.cov[(i, i)] > 0.0)
-            && sane(self.eig_vectors.as_slice())
-            && sane(self.eig_sqrt.as_slice())
-            && sane(self.path_c.as_slice())
-            && sane(self.path_sigma.as_slice())
+        self.state().out_of_bounds().is_none()
     }
 
     /// Updates the distribution from the candidates of [`Cma::ask`] and their costs (lower is

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::cmaes::MAX_STATE_VALUE;
+use crate::cmaes::{MAX_STATE_VALUE, OutOfBounds};
 use crate::run::files::{BestFile, Checkpoint, RunError};
 use crate::task::problem::Problem;
 
@@ -41,31 +41,39 @@ pub fn check_checkpoint(
             ));
         }
     }
-    // Finite and far from overflow: the covariance update multiplies entries of these, and an
-    // eigendecomposition of a non-finite matrix never ends.
-    for (field, values) in [
-        ("cma.mean", &c.mean),
-        ("cma.cov", &c.cov),
-        ("cma.eig_vectors", &c.eig_vectors),
-        ("cma.eig_sqrt", &c.eig_sqrt),
-        ("cma.path_c", &c.path_c),
-        ("cma.path_sigma", &c.path_sigma),
-        ("cma.best_x", &c.best_x),
-    ] {
-        if let Some((i, v)) = values
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite() || v.abs() > MAX_STATE_VALUE)
-        {
+    // Finite and far from overflow (the covariance update multiplies entries of these, and an
+    // eigendecomposition of a non-finite matrix never ends), positive variances and step size:
+    // CMA-ES's own bound, so every checkpoint a run writes passes.
+    match c.out_of_bounds() {
+        Some(OutOfBounds::Value {
+            field,
+            index,
+            value,
+        }) => {
             return bad(format!(
-                "{field}[{i}] is {v:e}; every value must be finite and at most {MAX_STATE_VALUE:e} in size"
+                "{field}[{index}] is {value:e}; every value must be finite and at most {MAX_STATE_VALUE:e} in size"
             ));
         }
+        Some(OutOfBounds::Variance { index, value }) => {
+            return bad(format!(
+                "cma.cov's diagonal entry {index} is {value:e}, a variance must be positive"
+            ));
+        }
+        Some(OutOfBounds::Sigma(sigma)) => {
+            return bad(format!(
+                "cma.sigma is {sigma:e}, it must be a positive number of at most {MAX_STATE_VALUE:e} (rad)"
+            ));
+        }
+        None => {}
     }
-    if let Some(i) = (0..dims).find(|&i| c.cov[i * dims + i] <= 0.0) {
+    if let Some((i, v)) = c
+        .best_x
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite() || v.abs() > MAX_STATE_VALUE)
+    {
         return bad(format!(
-            "cma.cov's diagonal entry {i} is {:e}, a variance must be positive",
-            c.cov[i * dims + i]
+            "cma.best_x[{i}] is {v:e}; every value must be finite and at most {MAX_STATE_VALUE:e} in size"
         ));
     }
     if !c.best_x.is_empty() && c.best_x.len() != dims {
@@ -105,14 +113,6 @@ pub fn check_checkpoint(
             ck.population,
             ck.restarts,
             expected.map_or("more than fits".to_string(), |p| p.to_string())
-        ));
-    }
-    // The step is in the parameters' units (rad); its square overflows the covariance update at
-    // 1e154 and beyond. The bound is CMA-ES's own, so every checkpoint a run writes passes.
-    if !(c.sigma.is_finite() && c.sigma > 0.0 && c.sigma <= MAX_STATE_VALUE) {
-        return bad(format!(
-            "cma.sigma is {:e}, it must be a positive number of at most {MAX_STATE_VALUE:e} (rad)",
-            c.sigma
         ));
     }
     Ok(())

@@ -269,11 +269,7 @@ fn run_loop(
         .unwrap_or_else(RobustSpec::nominal);
     // Rollouts per candidate evaluation: the budget (`max_evals`) and every count the run reports
     // are rollouts, CMA-ES counts candidates.
-    let k = if robust.randomises() {
-        robust.scenarios
-    } else {
-        1
-    };
+    let k = RobustSpec::worlds_per_candidate(Some(&robust));
     // The budget left to this CMA-ES run, in candidates (set again after every validation).
     let make_limits = |cma: &mut Cma, ck: &Checkpoint| {
         cma.stop_criteria.max_evals = ck

@@ -3,6 +3,7 @@
 //! memory, or would take more than a day on the CPU backend, is refused with the estimate.
 
 use crate::task::problem::Problem;
+use crate::task::robust::RobustSpec;
 use crate::task::{Task, TaskError};
 
 /// Physics steps a CPU thread takes per second, for the estimate: a round figure below what
@@ -31,19 +32,22 @@ pub struct Plan {
     pub memory_bytes: u64,
 }
 
-/// The most rollouts one generation of `task` can simulate: the largest population (IPOP doubles
-/// it at each restart while the budget allows one generation of it) in each of its worlds.
-pub fn largest_batch(task: &Task) -> usize {
+/// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
+/// budget allows one generation of it in every world.
+fn largest_population(task: &Task) -> usize {
     let s = &task.search;
-    let k = match &task.robust {
-        Some(r) if r.randomises() => r.scenarios,
-        _ => 1,
-    };
+    let k = RobustSpec::worlds_per_candidate(task.robust.as_ref());
     let mut p = s.population;
     while s.restarts && p.saturating_mul(2).saturating_mul(k) <= s.max_evals {
         p *= 2;
     }
-    p.saturating_mul(k)
+    p
+}
+
+/// The most rollouts one generation of `task` can simulate: its largest population in each of
+/// its worlds.
+pub fn largest_batch(task: &Task) -> usize {
+    largest_population(task).saturating_mul(RobustSpec::worlds_per_candidate(task.robust.as_ref()))
 }
 
 /// Bytes per rollout in flight: its state, scratch, summary and final state, as the backends
@@ -58,11 +62,7 @@ impl Plan {
         let task = &problem.task;
         let largest = largest_batch(task);
         let n = problem.nparams() as u64;
-        let k = match &task.robust {
-            Some(r) if r.randomises() => r.scenarios as u64,
-            _ => 1,
-        };
-        let population = largest as u64 / k.max(1);
+        let population = largest_population(task) as u64;
         // CMA-ES: each candidate's sample, step and point (f64), and C, B and two copies of them.
         let cma = population.saturating_mul(n).saturating_mul(24) + n * n * 8 * 4;
         let rollouts = (largest as u64).saturating_mul(bytes_per_rollout(problem));

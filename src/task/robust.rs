@@ -138,6 +138,15 @@ impl RobustSpec {
         ranges_of(self).iter().any(|(_, r)| r.is_some())
     }
 
+    /// The worlds each candidate meets per generation (K): `scenarios`, or 1 where no range is
+    /// set (every world would be the nominal one). Used for `robust = None` too.
+    pub fn worlds_per_candidate(robust: Option<&RobustSpec>) -> usize {
+        match robust {
+            Some(r) if r.randomises() => r.scenarios,
+            _ => 1,
+        }
+    }
+
     /// Checks the table: K >= 1, min <= max, scales and stiffnesses non-negative, finite values.
     /// Errors name the field (`robust.friction`); the caller adds the line.
     pub fn check(&self, horizon_steps: usize) -> Result<(), String> {
