@@ -12,6 +12,7 @@ pub mod lossless;
 pub mod model;
 pub mod policy;
 pub mod report;
+pub mod robot;
 pub mod run;
 pub mod sim;
 pub mod spatial;

@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::MirrorPair;
+
 /// The kernel layout shared by every joint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KernelPolicy {
@@ -72,50 +74,86 @@ impl KernelPolicy {
 pub enum MapKind {
     /// Every joint has its own policy (12 x M parameters on a quadruped).
     Independent,
-    /// Left and right legs share the policy of each front/hind joint (6 x M on a quadruped); the
-    /// right leg takes the left leg's values as they are (the HyQ2Max frames are mirrored already).
+    /// Left and right legs share the policy of each front/hind joint (6 x M on a quadruped), as
+    /// the robot description's mirror table pairs them: the right joint takes its partner's
+    /// values, with a sign flip where the table says so (HyQ2Max's frames are mirrored already;
+    /// ANYmal's and Solo12's HAA flip).
     MirrorLeftRight,
 }
 
-/// The map for a concrete model: which policy drives each joint.
+/// The map for a concrete model: which policy drives each joint, and with which sign.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParamMap {
     pub kind: MapKind,
     pub kernels: usize,
     /// Policy index of each joint. `[nq]`
     pub policy_of_joint: Vec<usize>,
+    /// Sign each joint takes its policy with (a right joint that mirrors its left partner with a
+    /// sign flip: -1). `[nq]`; left out (older runs): every joint +1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sign_of_joint: Vec<f64>,
     /// Number of distinct policies.
     pub npolicies: usize,
 }
 
+/// A mirrored map asked of a robot whose description does not pair every joint.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "policy.map = \"mirror-left-right\" needs every joint paired with its mirror partner, and the \
+     robot's description pairs none (give it a [mirror] table: left joint = right joint, \
+     \"-NAME\" for a sign flip) or use map = \"independent\""
+)]
+pub struct NoMirrorPairs;
+
 impl ParamMap {
-    /// Builds the map from joint names. `MirrorLeftRight` pairs `l*`/`r*` leg prefixes
-    /// (`lf`/`rf`, `lh`/`rh`, case-insensitive); a joint without a partner keeps its own policy.
-    pub fn new(kind: MapKind, joint_names: &[String], kernels: usize) -> Self {
-        let mut policy_of_joint = vec![usize::MAX; joint_names.len()];
+    /// Builds the map for `nq` joints: `MirrorLeftRight` gives each of the robot description's
+    /// pairs one policy (the right joint takes it with the pair's sign), `Independent` one
+    /// policy per joint. Policies are numbered in the order of their first joint.
+    pub fn new(
+        kind: MapKind,
+        pairs: &[MirrorPair],
+        nq: usize,
+        kernels: usize,
+    ) -> Result<Self, NoMirrorPairs> {
+        if kind == MapKind::MirrorLeftRight && pairs.is_empty() && nq > 0 {
+            return Err(NoMirrorPairs);
+        }
+        let mut policy_of_joint = vec![usize::MAX; nq];
+        let mut sign_of_joint = vec![1.0; nq];
         let mut npolicies = 0;
-        for (j, name) in joint_names.iter().enumerate() {
+        for j in 0..nq {
             if policy_of_joint[j] != usize::MAX {
                 continue;
             }
             policy_of_joint[j] = npolicies;
-            let partner = (kind == MapKind::MirrorLeftRight)
-                .then(|| mirror_name(name))
-                .flatten()
-                .and_then(|p| joint_names.iter().position(|n| n.to_lowercase() == p));
-            if let Some(k) = partner
+            let partner = pairs
+                .iter()
+                .filter(|_| kind == MapKind::MirrorLeftRight)
+                .find_map(|p| {
+                    (p.left == j)
+                        .then_some((p.right, p.sign))
+                        .or((p.right == j).then_some((p.left, p.sign)))
+                });
+            if let Some((k, sign)) = partner
                 && policy_of_joint[k] == usize::MAX
             {
                 policy_of_joint[k] = npolicies;
+                sign_of_joint[k] = sign;
             }
             npolicies += 1;
         }
-        Self {
+        Ok(Self {
             kind,
             kernels,
             policy_of_joint,
+            sign_of_joint,
             npolicies,
-        }
+        })
+    }
+
+    /// The sign of joint `j` (+1 where the map records none).
+    pub fn sign(&self, j: usize) -> f64 {
+        self.sign_of_joint.get(j).copied().unwrap_or(1.0)
     }
 
     /// Length of the parameter vector.
@@ -123,38 +161,32 @@ impl ParamMap {
         self.npolicies * self.kernels
     }
 
-    /// Per-joint kernel weights `[nq][M]` from a parameter vector.
+    /// Per-joint kernel weights `[nq][M]` from a parameter vector (times each joint's sign).
     pub fn joint_weights(&self, params: &[f64]) -> Vec<Vec<f64>> {
         self.policy_of_joint
             .iter()
-            .map(|&p| params[p * self.kernels..(p + 1) * self.kernels].to_vec())
+            .enumerate()
+            .map(|(j, &p)| {
+                let sign = self.sign(j);
+                params[p * self.kernels..(p + 1) * self.kernels]
+                    .iter()
+                    .map(|w| sign * w)
+                    .collect()
+            })
             .collect()
     }
 
-    /// The parameter vector that holds the pose `q0` (every weight of joint j = q0_j).
+    /// The parameter vector that holds the pose `q0` (every weight of joint j = q0_j, through its
+    /// sign; where partners disagree, the later joint's).
     pub fn holding(&self, q0: &[f64]) -> Vec<f64> {
         let mut params = vec![0.0; self.nparams()];
         for (j, &p) in self.policy_of_joint.iter().enumerate() {
             for i in 0..self.kernels {
-                params[p * self.kernels + i] = q0[j];
+                params[p * self.kernels + i] = self.sign(j) * q0[j];
             }
         }
         params
     }
-}
-
-/// `lf_x` -> `rf_x`, `rh_x` -> `lh_x` (lower case); `None` for names without a leg prefix.
-fn mirror_name(name: &str) -> Option<String> {
-    let n = name.to_lowercase();
-    let swapped = if let Some(rest) = n.strip_prefix('l') {
-        format!("r{rest}")
-    } else if let Some(rest) = n.strip_prefix('r') {
-        format!("l{rest}")
-    } else {
-        return None;
-    };
-    let leg = &n[..2.min(n.len())];
-    matches!(leg, "lf" | "rf" | "lh" | "rh").then_some(swapped)
 }
 
 #[cfg(test)]
@@ -189,14 +221,33 @@ mod tests {
 
     #[test]
     fn mirror_map_shares_left_and_right() {
-        let names: Vec<String> = ["lf", "rf", "lh", "rh"]
+        // HyQ2Max's joint order: lf, rf, lh, rh x haa, hfe, kfe; right HAA flipped.
+        let pairs: Vec<MirrorPair> = [(0, 3), (1, 4), (2, 5), (6, 9), (7, 10), (8, 11)]
             .iter()
-            .flat_map(|l| ["haa", "hfe", "kfe"].map(|j| format!("{l}_{j}_joint")))
+            .map(|&(left, right)| MirrorPair {
+                left,
+                right,
+                sign: if left % 3 == 0 { -1.0 } else { 1.0 },
+            })
             .collect();
-        let m = ParamMap::new(MapKind::MirrorLeftRight, &names, 16);
-        assert_eq!(m.nparams(), 96);
+        let m = ParamMap::new(MapKind::MirrorLeftRight, &pairs, 12, 2).unwrap();
+        assert_eq!(m.nparams(), 12);
         assert_eq!(m.policy_of_joint, vec![0, 1, 2, 0, 1, 2, 3, 4, 5, 3, 4, 5]);
-        let i = ParamMap::new(MapKind::Independent, &names, 16);
+        let params: Vec<f64> = (0..12).map(|i| i as f64).collect();
+        let w = m.joint_weights(&params);
+        assert_eq!(w[0], vec![0.0, 1.0]);
+        assert_eq!(w[3], vec![-0.0, -1.0]);
+        assert_eq!(w[4], w[1]);
+        // Holding a mirrored pose gives the same weights on both sides, through the sign.
+        let pose = [
+            0.1, 0.6, -1.3, -0.1, 0.6, -1.3, 0.2, -0.6, 1.3, -0.2, -0.6, 1.3,
+        ];
+        let held = m.joint_weights(&m.holding(&pose));
+        for (j, q) in pose.iter().enumerate() {
+            assert_eq!(held[j], vec![*q; 2], "joint {j}");
+        }
+        let i = ParamMap::new(MapKind::Independent, &pairs, 12, 16).unwrap();
         assert_eq!(i.nparams(), 192);
+        assert!(ParamMap::new(MapKind::MirrorLeftRight, &[], 12, 16).is_err());
     }
 }

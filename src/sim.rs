@@ -7,38 +7,10 @@ use crate::dynamics::{Control, Data, SimConfig, State, step};
 use crate::model::Model;
 use crate::spatial::{Quat, QuatExt, Real, Vec3, Vec3Ext};
 
-/// Nominal standing pose of HyQ2Max (hyq2max.md): HAA -0.075, HFE +-0.63, KFE -+1.32 (front/hind).
-/// For joints whose names do not follow the `lf_/rf_/lh_/rh_` + `haa/hfe/kfe` pattern the pose is
-/// 0, clamped into the joint's limits.
+/// The robot description's nominal standing pose (`crate::robot`; HyQ2Max: HAA -0.075,
+/// HFE +-0.63, KFE -+1.32 front/hind).
 pub fn nominal_pose<T: Real>(model: &Model<T>) -> Vec<f64> {
-    model
-        .joints
-        .iter()
-        .map(|j| {
-            let n = j.name.to_lowercase();
-            let front = n.starts_with("lf") || n.starts_with("rf");
-            let hind = n.starts_with("lh") || n.starts_with("rh");
-            let s = if front {
-                1.0
-            } else if hind {
-                -1.0
-            } else {
-                0.0
-            };
-            let v: f64 = if s == 0.0 {
-                0.0
-            } else if n.contains("haa") {
-                -0.075
-            } else if n.contains("hfe") {
-                0.63 * s
-            } else if n.contains("kfe") {
-                -1.32 * s
-            } else {
-                0.0
-            };
-            v.max(j.lower).min(j.upper)
-        })
-        .collect()
+    model.nominal_pose.clone()
 }
 
 /// Lowest point of the collision spheres, relative to the base origin, for a base at the origin

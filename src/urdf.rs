@@ -22,7 +22,12 @@ pub const HYQ2MAX_URDF: &str = include_str!("../models/hyq2max.urdf");
 impl Model<f64> {
     /// The embedded default robot (HyQ2Max).
     pub fn hyq2max() -> Self {
-        load_from_str(HYQ2MAX_URDF).expect("the embedded HyQ2Max model is valid")
+        let mut model = load_from_str(HYQ2MAX_URDF).expect("the embedded HyQ2Max model is valid");
+        crate::robot::RobotSpec::builtin("hyq2max")
+            .expect("HyQ2Max has a built-in description")
+            .apply(&mut model)
+            .expect("the built-in HyQ2Max description fits the embedded model");
+        model
     }
 }
 
@@ -371,6 +376,13 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
             spheres: vec![],
             visuals: vec![],
             warnings: inertia_warnings,
+            description: String::new(),
+            nominal_pose: vec![],
+            mirror_pairs: vec![],
+            gains: crate::model::PdGains {
+                kp: 600.0,
+                kd: 10.0,
+            },
         },
     };
     b.visit(roots[0], 0, Transform::identity())?;
@@ -384,35 +396,19 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
         assert!(p < i, "bodies are built parent-before-child");
     }
     check_dynamically_valid(&model)?;
-    contact_warnings(&mut model);
     if model.spheres.len() > MAX_SPHERES {
         return Err(ModelError::TooManySpheres {
             count: model.spheres.len(),
             max: MAX_SPHERES,
         });
     }
+    // The description a URDF without one gets (a built-in or a file replaces it).
+    let derived = crate::robot::RobotSpec::derived(&model);
+    if let Err(e) = derived.apply(&mut model) {
+        model.warnings.push(format!("{e}"));
+        model.refresh_contact_warnings();
+    }
     Ok(model)
-}
-
-/// Warns when nothing of the robot, none of its feet or not its trunk can touch the ground.
-fn contact_warnings(model: &mut Model<f64>) {
-    let advice = "give it sphere, box or cylinder <collision> shapes (meshes are skipped)";
-    if model.spheres.is_empty() {
-        model.warnings.push(format!(
-            "the robot has no contact spheres: nothing of it touches the ground, it falls through; {advice}"
-        ));
-        return;
-    }
-    if model.foot_spheres().is_empty() {
-        model.warnings.push(format!(
-            "no contact sphere is a foot (none on a link named *foot*): tasks need feet on the ground; {advice}"
-        ));
-    }
-    if !model.spheres.iter().any(|s| s.body == 0) {
-        model.warnings.push(format!(
-            "the trunk (the root link) has no contact sphere: a fall onto it goes through the ground; {advice}"
-        ));
-    }
 }
 
 /// The most contact spheres a robot may have: every one is checked against the ground and each

@@ -249,8 +249,8 @@ fn bad_optimize_input_is_a_clear_error_with_exit_code_2() {
     std::fs::write(
         &bad,
         rear.replace(
-            "kp = 600.0\nkd = 10.0\n\n[goal]",
-            "kp = \"stiff\"\nkd = 10.0\n\n[goal]",
+            "kp = { robot = 1.0 }\nkd = { robot = 1.0 }\n\n[goal]",
+            "kp = \"stiff\"\nkd = { robot = 1.0 }\n\n[goal]",
         ),
     )
     .unwrap();
@@ -670,10 +670,10 @@ fn a_robot_without_foot_spheres_is_refused_by_optimize() {
     );
 }
 
-/// Issue 11 (simulation settings): a settle phase that blows up at the task's step says which
-/// `[sim]` settings to change.
+/// Issue 11 (simulation settings): a physics step past the largest stable one for the robot (a
+/// settle phase that blew up, before) is refused up front, naming the `[sim]` settings to change.
 #[test]
-fn a_settle_phase_that_blows_up_names_the_sim_settings_to_change() {
+fn a_step_past_the_stable_one_is_refused_naming_the_sim_settings() {
     let d = tmpdir("settle-blows-up");
     let mut task = hyq_gpu::task::Task::load("rear").unwrap();
     task.sim.dt = 0.02;
@@ -682,9 +682,10 @@ fn a_settle_phase_that_blows_up_names_the_sim_settings_to_change() {
     let (code, err) = optimize_task_file(&d.join("coarse.toml"), &d.join("run"));
     assert_eq!(code, 2, "{err}");
     for words in [
-        "phase 'settle' became non-finite",
+        "past the largest stable one",
         "sim.dt = 0.02 s",
         "sim.substeps = 1",
+        "set substeps = 26 or more",
         "[sim]",
     ] {
         assert!(err.contains(words), "{words}: {err}");

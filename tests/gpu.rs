@@ -144,7 +144,7 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         );
         assert_eq!(
             strip(offsets_of_wgsl("Joint")),
-            offsets!(GpuJoint, lower, upper, effort, damping, policy)
+            offsets!(GpuJoint, lower, upper, effort, damping, policy, sign)
         );
         assert_eq!(
             strip(offsets_of_wgsl("Sphere")),

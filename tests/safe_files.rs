@@ -34,6 +34,8 @@ fn task_file(dir: &std::path::Path, urdf: &str, label: &str) -> std::path::PathB
     task.name = label.to_string();
     task.description = label.to_string();
     task.model = urdf.to_string();
+    // Renamed joints have no mirror partners by name: every joint its own policy.
+    task.policy.map = hyq_gpu::policy::MapKind::Independent;
     let path = dir.join("task.toml");
     std::fs::write(&path, task.to_toml()).unwrap();
     path

@@ -16,6 +16,7 @@ mod model_file;
 mod optimize;
 mod pinocchio;
 mod readers;
+mod robots;
 mod robust;
 mod run_dir;
 mod safe_files;

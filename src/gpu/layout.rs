@@ -44,7 +44,9 @@ pub struct GpuJoint {
     pub effort: f32,
     pub damping: f32,
     pub policy: u32,
-    pub _pad: [u32; 3],
+    /// The sign it takes its policy with (the map's mirror sign).
+    pub sign: f32,
+    pub _pad: [u32; 2],
 }
 
 /// WGSL `Sphere`.
@@ -256,13 +258,15 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
         .joints
         .iter()
         .zip(&system.map.policy_of_joint)
-        .map(|(j, &policy)| GpuJoint {
+        .enumerate()
+        .map(|(index, (j, &policy))| GpuJoint {
             lower: clamp(j.lower),
             upper: clamp(j.upper),
             effort: clamp(j.effort),
             damping: j.damping as f32,
             policy: policy as u32,
-            _pad: [0; 3],
+            sign: system.map.sign(index) as f32,
+            _pad: [0; 2],
         })
         .collect();
     let spheres: Vec<GpuSphere> = m

@@ -28,7 +28,8 @@ struct Joint {
     damping: f32,
     // Which kernel policy drives it (the parameter map).
     policy: u32,
-    _pad0: u32,
+    // The sign it takes its policy with (the map's mirror sign).
+    sign: f32,
     _pad1: u32,
     _pad2: u32,
 }

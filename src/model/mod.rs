@@ -34,6 +34,44 @@ pub struct JointInfo {
     pub damping: f64,
 }
 
+/// Two joints whose policies mirror each other: `q_right = sign * q_left`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MirrorPair {
+    pub left: usize,
+    pub right: usize,
+    /// +1 or -1.
+    pub sign: f64,
+}
+
+/// PD gains shared by every joint.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdGains {
+    /// N m/rad
+    pub kp: f64,
+    /// N m s/rad
+    pub kd: f64,
+}
+
+impl PdGains {
+    /// 5 N m/rad per N m of the weakest joint's effort limit and kd = kp/60 (HyQ2Max's 600 and
+    /// 10 on its 120 N m HAA); 600 and 10 where no joint has a finite limit.
+    pub fn from_effort<T: Real>(model: &Model<T>) -> Self {
+        let weakest = model
+            .joints
+            .iter()
+            .map(|j| j.effort)
+            .filter(|e| e.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let kp = if weakest.is_finite() {
+            5.0 * weakest
+        } else {
+            600.0
+        };
+        Self { kp, kd: kp / 60.0 }
+    }
+}
+
 /// A named frame rigidly attached to a body (every URDF link, merged ones included).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame<T: Real> {
@@ -68,6 +106,14 @@ pub struct Model<T: Real> {
     pub visuals: Vec<VisualShape>,
     /// What was skipped or approximated while loading (mesh collision shapes, for instance).
     pub warnings: Vec<String>,
+    /// The robot description applied (`crate::robot`): its name.
+    pub description: String,
+    /// Nominal (standing) joint angles, rad. `[nq]`
+    pub nominal_pose: Vec<f64>,
+    /// Left/right joint pairs of the mirrored policy map (empty: the robot has none).
+    pub mirror_pairs: Vec<MirrorPair>,
+    /// Default PD gains.
+    pub gains: PdGains,
 }
 
 impl<T: Real> Model<T> {
@@ -124,10 +170,14 @@ impl<T: Real> Model<T> {
             spheres: self.spheres.iter().map(|s| s.cast()).collect(),
             visuals: self.visuals.clone(),
             warnings: self.warnings.clone(),
+            description: self.description.clone(),
+            nominal_pose: self.nominal_pose.clone(),
+            mirror_pairs: self.mirror_pairs.clone(),
+            gains: self.gains,
         }
     }
-    /// Indices of the collision spheres tagged as feet (the sphere of a link named `*foot*`, or the
-    /// lowest sphere of each leg's last body).
+    /// Indices of the foot contact spheres: one per foot link of the robot description (its
+    /// lowest sphere in the nominal pose), in the order of the spheres.
     pub fn foot_spheres(&self) -> Vec<usize> {
         self.spheres
             .iter()
@@ -135,5 +185,34 @@ impl<T: Real> Model<T> {
             .filter(|(_, s)| s.is_foot)
             .map(|(i, _)| i)
             .collect()
+    }
+}
+
+const CONTACT_ADVICE: &str =
+    "give it sphere, box or cylinder <collision> shapes (meshes are skipped)";
+
+impl<T: Real> Model<T> {
+    /// Warns when nothing of the robot, none of its feet or not its trunk can touch the ground
+    /// (replacing the warnings of an earlier call: a description may add spheres and feet).
+    pub fn refresh_contact_warnings(&mut self) {
+        let model = self;
+        model.warnings.retain(|w| !w.ends_with(CONTACT_ADVICE));
+        let advice = CONTACT_ADVICE;
+        if model.spheres.is_empty() {
+            model.warnings.push(format!(
+                "the robot has no contact spheres: nothing of it touches the ground, it falls through; {advice}"
+            ));
+            return;
+        }
+        if model.foot_spheres().is_empty() {
+            model.warnings.push(format!(
+                "no contact sphere is a foot (none on a link named *foot*, and no robot description names the feet): tasks need feet on the ground; {advice}"
+            ));
+        }
+        if !model.spheres.iter().any(|s| s.body == 0) {
+            model.warnings.push(format!(
+                "the trunk (the root link) has no contact sphere: a fall onto it goes through the ground; {advice}"
+            ));
+        }
     }
 }

@@ -6,24 +6,25 @@
 //! plus what scoring needs; [`rollout`] simulates and scores one candidate on the CPU (its WGSL
 //! twin is `rollout.wgsl` beside it), [`success`] judges a rollout against the thresholds.
 
+mod load;
 pub mod problem;
 pub mod robust;
 pub mod rollout;
+pub mod step_check;
 pub mod success;
 pub mod system;
 mod validate;
 
+pub use load::RobotChoice;
 pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, MAX_SIGMA, line_of};
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{ContactParams, JointStopParams, SimConfig};
-use crate::model::Model;
 use crate::policy::MapKind;
-use crate::urdf::load_from_file;
 
 /// Errors from reading a task.
 #[derive(Debug, thiserror::Error)]
@@ -397,6 +398,10 @@ pub struct Task {
     #[serde(default)]
     pub balance: BalanceSpec,
     pub search: SearchSpec,
+    /// The robot description (`[robot]`, or a built-in's or a file's name, which loading replaces
+    /// by its table); None: HyQ2Max's for `model = "hyq2max"`, else one derived from the URDF.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<crate::robot::RobotSpec>,
     /// Randomised worlds (`[robust]`): None judges every candidate in the nominal world only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<robust::RobustSpec>,
@@ -411,74 +416,3 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("recover", include_str!("builtin/recover.toml")),
     ("recover-side", include_str!("builtin/recover-side.toml")),
 ];
-
-impl Task {
-    /// Parses a task from TOML; errors name the field and line.
-    pub fn from_toml(text: &str, origin: &str) -> Result<Self, TaskError> {
-        let task: Task = toml::from_str(text).map_err(|e| TaskError::Parse {
-            path: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        task.validate().map_err(|e| match e {
-            // Name the line of the field the message starts with.
-            TaskError::Invalid { message, .. } => {
-                let field = message.split_whitespace().next().unwrap_or("");
-                match line_of(text, field) {
-                    Some(line) => TaskError::Parse {
-                        path: origin.to_string(),
-                        message: format!("line {line}: {message}"),
-                    },
-                    None => TaskError::Parse {
-                        path: origin.to_string(),
-                        message,
-                    },
-                }
-            }
-            other => other,
-        })?;
-        Ok(task)
-    }
-
-    /// A built-in task by name, or a task file by path.
-    pub fn load(name_or_path: &str) -> Result<Self, TaskError> {
-        if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
-            return Self::from_toml(text, &format!("built-in task '{name_or_path}'"));
-        }
-        let path = Path::new(name_or_path);
-        if !path.exists() {
-            return Err(TaskError::Unknown(name_or_path.to_string()));
-        }
-        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mut task = Self::from_toml(&text, &path.display().to_string())?;
-        task.base_dir = path.parent().map(|p| p.to_path_buf());
-        Ok(task)
-    }
-
-    /// The task's robot: the embedded HyQ2Max for `model = "hyq2max"`, else the URDF at `model`
-    /// (relative to the task file's folder).
-    pub fn load_model(&self) -> Result<Model<f64>, TaskError> {
-        if self.model == "hyq2max" {
-            return Ok(Model::hyq2max());
-        }
-        let path = match &self.base_dir {
-            Some(dir) => dir.join(&self.model),
-            None => self.model.clone().into(),
-        };
-        load_from_file(&path).map_err(|e| self.invalid(format!("model: {e}")))
-    }
-
-    /// The task as TOML (what a run directory stores).
-    pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).expect("a task serialises")
-    }
-
-    fn invalid(&self, message: impl Into<String>) -> TaskError {
-        TaskError::Invalid {
-            task: self.name.clone(),
-            message: message.into(),
-        }
-    }
-}

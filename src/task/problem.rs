@@ -116,10 +116,40 @@ fn scenario_start(
     Ok((state, held))
 }
 
+/// A goal height the trunk cannot reach with a foot on the ground is refused with the range.
+fn check_reach(task: &Task, model: &Model<f64>) -> Result<(), TaskError> {
+    let top = crate::robot::reach::max_trunk_height(model);
+    let stand = crate::robot::reach::standing_height(model);
+    let heights = [
+        ("goal.height", Some(task.goal.height)),
+        ("success.height_min", task.success.height_min),
+    ];
+    for (field, h) in heights {
+        if let Some(h) = h
+            && !model.foot_spheres().is_empty()
+            && h > top
+        {
+            return Err(invalid(
+                task,
+                format!(
+                    "{field} = {h} m is out of the robot's reach: with a foot on the ground its \
+                     trunk is at most {top:.3} m high (its legs stretched; it stands at {stand:.3} \
+                     m); give a height in (0, {top:.3}] m, or relative to its standing height as \
+                     {{ stand = x }}"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Problem {
     /// Loads the task's model and simulates its phases.
     pub fn new(task: &Task) -> Result<Self, TaskError> {
-        let model: Model<f32> = task.load_model()?.cast();
+        let model64 = task.load_model()?;
+        crate::task::step_check::check_step(task, &model64).map_err(|m| invalid(task, m))?;
+        check_reach(task, &model64)?;
+        let model: Model<f32> = model64.cast();
         if !model.spheres.is_empty() && model.foot_spheres().is_empty() {
             return Err(invalid(
                 task,
@@ -176,18 +206,26 @@ impl Problem {
         };
         let steps = (policy.horizon / cfg.dt as f64).round() as usize;
         let basis = policy.basis_table(cfg.dt as f64, steps);
-        let map = ParamMap::new(task.policy.map, &prelude.joint_names, policy.kernels);
+        let map_for = |kind| {
+            ParamMap::new(kind, &model.mirror_pairs, model.nq(), policy.kernels)
+                .map_err(|e| invalid(task, e.to_string()))
+        };
+        let map = map_for(task.policy.map)?;
+        // A foot link's contact is its foot sphere (ANYmal's foot link carries its shank
+        // adapter's spheres too); another link's, its first sphere.
         let sphere_of = |what: &str, name: &String| {
-            model
-                .spheres
-                .iter()
-                .position(|s| &s.link == name)
-                .ok_or_else(|| {
-                    invalid(
-                        task,
-                        format!("{what} names '{name}', which has no collision sphere"),
-                    )
-                })
+            let on_link = |foot: bool| {
+                model
+                    .spheres
+                    .iter()
+                    .position(|s| &s.link == name && (s.is_foot || !foot))
+            };
+            on_link(true).or_else(|| on_link(false)).ok_or_else(|| {
+                invalid(
+                    task,
+                    format!("{what} names '{name}', which has no collision sphere"),
+                )
+            })
         };
         let goal_feet = task
             .success
@@ -204,7 +242,8 @@ impl Problem {
         let start_map = task
             .search
             .start_map
-            .map(|kind| ParamMap::new(kind, &prelude.joint_names, policy.kernels))
+            .map(map_for)
+            .transpose()?
             .filter(|m| m.policy_of_joint != map.policy_of_joint);
         Ok(Self {
             system: System {
@@ -340,7 +379,8 @@ impl Problem {
         };
         let steps = (duration / cfg.dt as f64).round() as usize;
         let joint_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
-        let map = ParamMap::new(MapKind::Independent, &joint_names, 1);
+        let map = ParamMap::new(MapKind::Independent, &[], model.nq(), 1)
+            .expect("an independent map needs no pairs");
         let data = Data::new(&model, cfg.terrain.ngeom());
         let prelude = Trajectory {
             joint_names,
@@ -399,14 +439,21 @@ impl Problem {
         };
         let m = self.system.map.kernels;
         let mut full = vec![0.0; self.nparams()];
-        for (&p, &q) in self
-            .system
-            .map
+        let map = &self.system.map;
+        for (j, (&p, &q)) in map
             .policy_of_joint
             .iter()
             .zip(&sub.policy_of_joint)
+            .enumerate()
         {
-            full[p * m..(p + 1) * m].copy_from_slice(&start[q * m..(q + 1) * m]);
+            // Joint j's weights are the same under both maps: sign_full p = sign_sub q.
+            let sign = map.sign(j) * sub.sign(j);
+            for (f, s) in full[p * m..(p + 1) * m]
+                .iter_mut()
+                .zip(&start[q * m..(q + 1) * m])
+            {
+                *f = sign * s;
+            }
         }
         full
     }

@@ -64,7 +64,7 @@ fn store_state(r: u32) {
 }
 
 // Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average),
-// with the weights of rollout r's candidate.
+// with the weights of rollout r's candidate, times the joint's mirror sign.
 fn eval_policy(r: u32, k: u32) {
     for (var j = 0u; j < NQ; j++) {
         let w0 = (r / params.worlds) * NPARAM + model.joints[j].policy * NKERNEL;
@@ -72,7 +72,7 @@ fn eval_policy(r: u32, k: u32) {
         for (var i = 0u; i < NKERNEL; i++) {
             f += weights[w0 + i] * basis[k * NKERNEL + i];
         }
-        q_target[j] = f;
+        q_target[j] = model.joints[j].sign * f;
     }
 }
 

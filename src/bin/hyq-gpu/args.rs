@@ -218,6 +218,15 @@ pub struct OptimizeArgs {
     /// Built-in task name (`hyq-gpu tasks`) or a task file (TOML).
     #[arg(long, default_value = "rear")]
     pub task: String,
+    /// The robot: a built-in description (hyq2max, hyq, anymal_c, solo12), a robot description
+    /// file (.toml) or a URDF file (its description derived from the names). Default: the
+    /// task's robot (the built-in tasks: the embedded HyQ2Max).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub robot: Option<String>,
+    /// The URDF a built-in description describes (hyq, anymal_c and solo12 are not embedded:
+    /// example-robot-data has them).
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
     /// CMA-ES population size (default: the task's).
     #[arg(long, value_parser = population)]
     pub pop: Option<usize>,
@@ -244,7 +253,7 @@ pub struct OptimizeArgs {
     #[arg(long)]
     pub force: bool,
     /// Continue the run in DIR from its last checkpoint (other options come from the run).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "pop", "sigma0", "max_evals", "seed", "out", "force", "worlds", "holdout", "init_from"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "robot", "urdf", "pop", "sigma0", "max_evals", "seed", "out", "force", "worlds", "holdout", "init_from"])]
     pub resume: Option<PathBuf>,
     /// Keep optimising after the goal is reached (until the budget or another criterion stops it).
     #[arg(long)]
@@ -396,8 +405,13 @@ pub struct ExportArgs {
 
 #[derive(Debug, Args)]
 pub struct ModelArgs {
-    /// URDF file to load (default: the embedded HyQ2Max).
+    /// URDF file to load (default: the embedded HyQ2Max); its robot description is derived from
+    /// its names unless --robot names one.
     pub urdf: Option<PathBuf>,
+    /// A robot description to apply: a built-in (hyq2max, hyq, anymal_c, solo12) or a file
+    /// (.toml).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub robot: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -423,6 +437,10 @@ pub struct SimulateArgs {
     /// URDF file to load (default: the embedded HyQ2Max).
     #[arg(long)]
     pub urdf: Option<PathBuf>,
+    /// A robot description to apply: a built-in (hyq2max, hyq, anymal_c, solo12) or a file
+    /// (.toml); it gives the nominal pose, the feet and the contact spheres.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub robot: Option<String>,
     /// How the simulation starts.
     #[arg(long, value_enum, default_value_t = ScenarioArg::Stand)]
     pub scenario: ScenarioArg,

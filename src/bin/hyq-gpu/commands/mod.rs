@@ -18,19 +18,30 @@ use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::report::ReportError;
 use hyq_gpu::run::RunError;
+use hyq_gpu::task::RobotChoice;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::urdf::load_from_file;
 
 use crate::args::BackendArg;
 use crate::bad_input;
 
-/// The URDF at `urdf`, or the embedded HyQ2Max; prints the loader's warnings.
-pub fn load_model(urdf: &Option<std::path::PathBuf>) -> Result<Model<f64>> {
-    let model = match urdf {
-        Some(path) => load_from_file(path)
+/// The URDF at `urdf` (or the embedded HyQ2Max) under the robot description `robot` (or the
+/// derived one); prints the loader's warnings.
+pub fn load_model(urdf: &Option<std::path::PathBuf>, robot: &Option<String>) -> Result<Model<f64>> {
+    let model = match (urdf, robot) {
+        (Some(path), None) => load_from_file(path)
             .map_err(bad_input)
             .with_context(|| format!("loading {}", path.display()))?,
-        None => Model::hyq2max(),
+        (None, None) => Model::hyq2max(),
+        _ => {
+            let choice = RobotChoice {
+                robot: robot.clone(),
+                urdf: urdf.clone(),
+            };
+            choice
+                .load_model()
+                .map_err(|e| bad_input(anyhow::anyhow!(e)))?
+        }
     };
     for w in &model.warnings {
         eprintln!("warning: {w}");

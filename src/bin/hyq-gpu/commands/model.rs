@@ -2,6 +2,10 @@
 
 use anyhow::Result;
 
+use hyq_gpu::SimConfig;
+use hyq_gpu::robot::reach::{max_trunk_height, standing_height};
+use hyq_gpu::robot::stability::{Springs, stable_step};
+
 use super::load_model;
 use crate::args::ModelArgs;
 
@@ -14,7 +18,7 @@ fn fmt_limit(v: f64) -> String {
 }
 
 pub fn run(args: ModelArgs) -> Result<()> {
-    let m = load_model(&args.urdf)?;
+    let m = load_model(&args.urdf, &args.robot)?;
     println!("robot '{}'", m.name);
     println!(
         "{} bodies, {} joints, {} collision spheres, total mass {:.3} kg",
@@ -22,6 +26,61 @@ pub fn run(args: ModelArgs) -> Result<()> {
         m.nq(),
         m.spheres.len(),
         m.total_mass()
+    );
+    let nominal: Vec<String> = m
+        .joints
+        .iter()
+        .zip(&m.nominal_pose)
+        .map(|(j, q)| format!("{} {q:.3}", j.name))
+        .collect();
+    println!(
+        "description '{}': standing height {:.4} m, trunk at most {:.4} m high with a foot down, \
+         PD gains kp {} N m/rad, kd {} N m s/rad",
+        if m.description.is_empty() {
+            "derived"
+        } else {
+            &m.description
+        },
+        standing_height(&m),
+        max_trunk_height(&m),
+        m.gains.kp,
+        m.gains.kd
+    );
+    println!("nominal pose (rad): {}", nominal.join(", "));
+    let sim = SimConfig::<f64>::default();
+    let limit = stable_step(
+        &m,
+        &Springs {
+            contact: &sim.contact,
+            joint_stop: &sim.joint_stop,
+            gains: &[(m.gains.kp, m.gains.kd)],
+        },
+    );
+    println!(
+        "largest stable physics step at the default contact (stiffness {:e} N/m, damping {:e} N s/m) \
+         and the description's gains: {:.3e} s, set by {} (a task's [sim] dt / substeps must not \
+         exceed it; optimize checks it in the stiffest world of the task's [robust] ranges)",
+        sim.contact.stiffness, sim.contact.damping, limit.step, limit.limited_by
+    );
+    let pairs: Vec<String> = m
+        .mirror_pairs
+        .iter()
+        .map(|p| {
+            format!(
+                "{} = {}{}",
+                m.joints[p.left].name,
+                if p.sign < 0.0 { "-" } else { "" },
+                m.joints[p.right].name
+            )
+        })
+        .collect();
+    println!(
+        "mirror pairs: {}",
+        if pairs.is_empty() {
+            "none (only the independent map)".to_string()
+        } else {
+            pairs.join(", ")
+        }
     );
     println!("\nbodies (merged links included):");
     println!(

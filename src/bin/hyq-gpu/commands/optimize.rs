@@ -8,6 +8,7 @@ use anyhow::Result;
 use signal_hook::consts::{SIGINT, SIGTERM};
 
 use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions};
+use hyq_gpu::task::RobotChoice;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
@@ -208,7 +209,11 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         print_outcome(&outcome);
         return interrupts.check(dir);
     }
-    let mut task = Task::load(&args.task).map_err(bad_input)?;
+    let choice = RobotChoice {
+        robot: args.robot.clone(),
+        urdf: args.urdf.clone(),
+    };
+    let mut task = Task::load_on(&args.task, &choice).map_err(bad_input)?;
     if let Some(p) = args.pop {
         task.search.population = p;
     }

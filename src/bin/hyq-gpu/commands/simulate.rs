@@ -30,7 +30,14 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             args.out.display()
         )));
     }
-    let model = load_model(&args.urdf)?;
+    let model = load_model(&args.urdf, &args.robot)?;
+    if model.spheres.is_empty() {
+        return Err(bad_input(anyhow::anyhow!(
+            "the robot has no contact spheres, so it would fall through the ground: give it \
+             sphere, box or cylinder <collision> shapes, or a robot description with [[spheres]] \
+             (--robot NAME|FILE; `hyq-gpu model --robot solo12 URDF` shows one)"
+        )));
+    }
     match (args.backend, args.precision) {
         (BackendArg::Gpu, PrecisionArg::F64) => Err(bad_input(anyhow::anyhow!(
             "--backend gpu computes in f32: use --precision f32 or --backend cpu"

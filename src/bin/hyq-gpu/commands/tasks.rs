@@ -11,8 +11,13 @@ pub fn run() -> Result<()> {
     for (name, text) in BUILTIN {
         let t = Task::from_toml(text, name).map_err(bad_input)?;
         let model = t.load_model().map_err(bad_input)?;
-        let joint_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
-        let map = ParamMap::new(t.policy.map, &joint_names, t.policy.kernels);
+        let map = ParamMap::new(
+            t.policy.map,
+            &model.mirror_pairs,
+            model.nq(),
+            t.policy.kernels,
+        )
+        .map_err(bad_input)?;
         println!("{name:<14} {}", t.description);
         println!(
             "{:<14} population {}, sigma0 {}, budget {} rollouts, {} parameters ({:?} map)",

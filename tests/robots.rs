@@ -1,0 +1,336 @@
+//! Robot descriptions: the built-ins apply to their URDFs, tasks in terms of the robot resolve
+//! to HyQ2Max's numbers unchanged, and a description names what it gets wrong.
+
+use hyq_gpu::Model;
+use hyq_gpu::task::Task;
+
+/// Every built-in task, written relative to the robot, resolves on HyQ2Max to the very numbers
+/// the task had when it was written in HyQ2Max's (tests/fixtures/hyq2max-tasks: the tasks before
+/// they were made relative), so HyQ2Max's runs are unchanged bit for bit.
+#[test]
+fn builtin_tasks_resolve_to_hyq2max_numbers() {
+    for name in ["rear", "recover", "recover-side"] {
+        let relative = Task::load(name).unwrap();
+        let path = format!("tests/fixtures/hyq2max-tasks/{name}.toml");
+        let mut absolute = Task::load(&path).unwrap();
+        absolute.base_dir = None;
+        let mut relative = relative;
+        assert_eq!(
+            relative.robot.as_ref().map(|r| r.name.as_str()),
+            None,
+            "{name}: the built-in task runs on the task's own robot"
+        );
+        relative.description = absolute.description.clone();
+        assert_eq!(relative, absolute, "{name}");
+    }
+}
+
+#[test]
+fn hyq2max_description_is_the_models_own() {
+    let m = Model::hyq2max();
+    assert_eq!(m.description, "hyq2max");
+    assert_eq!(m.foot_spheres().len(), 4);
+    assert_eq!(m.mirror_pairs.len(), 6);
+}
+
+use std::path::PathBuf;
+
+use hyq_gpu::dynamics::{Control, Data, SimConfig, step};
+use hyq_gpu::robot::RobotSpec;
+use hyq_gpu::robot::stability::{Springs, stable_step};
+use hyq_gpu::sim::{Scenario, initial_state};
+use hyq_gpu::task::RobotChoice;
+use hyq_gpu::task::problem::Problem;
+
+use crate::common::{example_robots, failure_of, hyq, optimize_task_file, stdout_of, tmpdir};
+
+/// The example-robot-data URDF named `name` (None where they were not fetched; CI requires them).
+fn example(name: &str) -> Option<PathBuf> {
+    example_robots()
+        .into_iter()
+        .find(|p| p.file_stem().is_some_and(|s| s == name))
+}
+
+/// A description with one field changed, applied to HyQ2Max: the error it gives.
+fn hyq2max_description_error(edit: impl Fn(&mut RobotSpec)) -> String {
+    let mut spec = RobotSpec::builtin("hyq2max").unwrap();
+    edit(&mut spec);
+    let mut model = Model::hyq2max();
+    spec.apply(&mut model).unwrap_err().to_string()
+}
+
+#[test]
+fn a_description_names_what_it_gets_wrong_with_the_valid_names() {
+    let err = hyq2max_description_error(|s| {
+        let angle = s.pose.remove("lf_haa_joint").unwrap();
+        s.pose.insert("LF_HAA_JOINT".into(), angle);
+    });
+    for words in [
+        "pose names joint 'LF_HAA_JOINT'",
+        "case-sensitive: 'lf_haa_joint' is there",
+        "its joints: lf_haa_joint, lf_hfe_joint",
+    ] {
+        assert!(err.contains(words), "{words}: {err}");
+    }
+    let err = hyq2max_description_error(|s| {
+        s.mirror.remove("lh_kfe_joint");
+    });
+    assert!(
+        err.contains("mirror has no partner for joint 'lh_kfe_joint'"),
+        "{err}"
+    );
+    let err = hyq2max_description_error(|s| s.feet[0] = "lf_toe".into());
+    assert!(
+        err.contains("feet[0] names link 'lf_toe'") && err.contains("its links: trunk"),
+        "{err}"
+    );
+    let m = Model::hyq2max();
+    let bare = m
+        .frames
+        .iter()
+        .find(|f| !m.spheres.iter().any(|s| s.link == f.name))
+        .unwrap()
+        .name
+        .clone();
+    let err = hyq2max_description_error(|s| s.feet[0] = bare.clone());
+    assert!(
+        err.contains(&format!("link '{bare}' has no contact sphere")),
+        "{err}"
+    );
+    let err = hyq2max_description_error(|s| {
+        s.pose.insert("lf_kfe_joint".into(), 0.5);
+    });
+    assert!(err.contains("outside the joint's limits"), "{err}");
+}
+
+/// The mirror signs: the parameters that hold the nominal pose give every joint its nominal
+/// angle on ANYmal C, whose right HAA joints mirror the left ones with a sign flip (a sign-free
+/// map would hold the right HAA at the left's angle, and a non-zero HAA pose rolls the robot).
+#[test]
+fn mirrored_policies_hold_each_robots_nominal_pose_through_the_signs() {
+    let Some(urdf) = example("anymal_c") else {
+        return;
+    };
+    let choice = RobotChoice {
+        robot: Some("anymal_c".into()),
+        urdf: Some(urdf),
+    };
+    let mut task = Task::load_on("rear", &choice).unwrap();
+    // A pose with the HAA joints splayed, mirrored: left +0.1, right -0.1.
+    let mut pose = std::collections::BTreeMap::new();
+    for (joint, angle) in [
+        ("LF_HAA", 0.1),
+        ("RF_HAA", -0.1),
+        ("LH_HAA", 0.1),
+        ("RH_HAA", -0.1),
+    ] {
+        pose.insert(joint.to_string(), angle);
+    }
+    task.scenario.pose = hyq_gpu::task::Pose::Joints(pose);
+    task.scenario.phases.clear();
+    let problem = Problem::new(&task).unwrap();
+    let map = &problem.system.map;
+    assert_eq!(map.nparams(), 6 * 16);
+    let weights = map.joint_weights(&problem.initial_params());
+    for (j, w) in weights.iter().enumerate() {
+        let q = problem.initial_pose[j];
+        assert!(w.iter().all(|&x| x == q), "joint {j}: {w:?} != {q}");
+    }
+    assert_eq!(problem.initial_pose[0], 0.1f32 as f64);
+    assert_eq!(problem.initial_pose[3], -0.1f32 as f64);
+}
+
+/// Regression: ANYmal C's foot links carry six spheres of the shank adapter besides the foot
+/// ball, and a task's feet took the first of them, 3.5 cm above the ball, so the hind feet of
+/// rear counted as off the ground all along. A foot is its foot sphere: the lowest in the nominal
+/// pose.
+#[test]
+fn anymal_feet_are_its_foot_balls_not_its_shank_adapter() {
+    let Some(urdf) = example("anymal_c") else {
+        return;
+    };
+    let choice = RobotChoice {
+        robot: Some("anymal_c".into()),
+        urdf: Some(urdf),
+    };
+    let task = Task::load_on("rear", &choice).unwrap();
+    let problem = Problem::new(&task).unwrap();
+    let model = &problem.system.model;
+    assert_eq!(model.foot_spheres().len(), 4);
+    for &s in &problem.system.support_feet {
+        let sphere = &model.spheres[s];
+        assert!(sphere.is_foot && sphere.radius == 0.03, "{sphere:?}");
+    }
+    // Standing, the support feet touch the ground (within 1 mm).
+    let clearance = problem
+        .system
+        .sphere_clearance(&problem.system.start, &mut Data::new(model, 1));
+    for &s in &problem.system.support_feet {
+        assert!(clearance[s] < 1e-3, "sphere {s}: {} m up", clearance[s]);
+    }
+}
+
+/// The stable-step estimate against the simulation itself: Solo12 (its light feet set the limit)
+/// comes to rest at 95% of the estimated step and chatters at 150% of it.
+#[test]
+fn the_stable_step_estimate_separates_steps_at_rest_from_steps_that_chatter() {
+    let Some(urdf) = example("solo12") else {
+        return;
+    };
+    let choice = RobotChoice {
+        robot: Some("solo12".into()),
+        urdf: Some(urdf),
+    };
+    let model = choice.load_model().unwrap();
+    let cfg = SimConfig::<f64>::default();
+    let gains = (model.gains.kp, model.gains.kd);
+    let limit = stable_step(
+        &model,
+        &Springs {
+            contact: &cfg.contact,
+            joint_stop: &cfg.joint_stop,
+            gains: &[gains],
+        },
+    );
+    assert!(limit.limited_by.contains("FOOT"), "{}", limit.limited_by);
+    // The largest step-to-step change of the total normal force over the last 0.2 s, as a share
+    // of the weight: a stable stance is at rest, an unstable contact chatters (a unilateral
+    // spring cannot grow without bound: the foot bounces off instead).
+    let weight = model.total_mass() * 9.81;
+    let chatter = |h: f64| {
+        let cfg = SimConfig::<f64> {
+            dt: h,
+            substeps: 1,
+            ..SimConfig::default()
+        };
+        let (mut state, pose) = initial_state(&model, &cfg, Scenario::Drop { height: 0.005 });
+        let control = Control::pd(pose, gains.0, gains.1);
+        let mut data = Data::new(&model, 1);
+        let steps = (1.0 / h) as usize;
+        let (mut last, mut worst) = (0.0f64, 0.0f64);
+        for k in 0..steps {
+            if !step(&model, &cfg, &mut state, &control, &mut data) {
+                return f64::INFINITY;
+            }
+            let f = data.total_normal_force;
+            if k * 5 >= steps * 4 {
+                worst = worst.max((f - last).abs() / weight);
+            }
+            last = f;
+        }
+        worst
+    };
+    assert!(
+        chatter(0.95 * limit.step) < 1e-3,
+        "at 0.95 x {:.3e} s",
+        limit.step
+    );
+    assert!(
+        chatter(1.5 * limit.step) > 0.1,
+        "at 1.5 x {:.3e} s",
+        limit.step
+    );
+}
+
+#[test]
+fn robot_choices_that_cannot_run_are_refused_with_exit_code_2() {
+    let d = tmpdir("robot-choices");
+    // A built-in description of a robot that is not embedded, without its URDF.
+    let (code, err) = failure_of(hyq().args(["optimize", "--robot", "anymal_c"]));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("give its path with --urdf PATH"), "{err}");
+    // An unknown robot.
+    let (code, err) = failure_of(hyq().args(["optimize", "--robot", "spot"]));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("unknown robot 'spot'") && err.contains("hyq2max, hyq, anymal_c, solo12"),
+        "{err}"
+    );
+    // A goal out of reach: 2 m on HyQ2Max, whose trunk reaches 1.33 m at most.
+    let mut task = Task::load("rear").unwrap();
+    task.goal.height = 2.0;
+    std::fs::write(d.join("high.toml"), task.to_toml()).unwrap();
+    let (code, err) = optimize_task_file(&d.join("high.toml"), &d.join("run"));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("goal.height = 2 m is out of the robot's reach")
+            && err.contains("give a height in (0, 1.333] m"),
+        "{err}"
+    );
+    // A relative quantity where it does not belong.
+    let text = hyq_gpu::task::BUILTIN[0]
+        .1
+        .replace("sigma = 0.1\n", "sigma = { robot = 1.0 }\n");
+    std::fs::write(d.join("sigma.toml"), text).unwrap();
+    let (code, err) = optimize_task_file(&d.join("sigma.toml"), &d.join("run"));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("policy.sigma = { robot = 1 }"), "{err}");
+    // A mesh-only robot without a description: the warning, and the refusal to simulate or
+    // optimise (not a fall through the floor).
+    let Some(solo) = example("solo12") else {
+        return;
+    };
+    let (code, err) = failure_of(
+        hyq()
+            .args(["simulate", "--out"])
+            .arg(d.join("s.csv"))
+            .arg("--urdf")
+            .arg(&solo),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("the robot has no contact spheres") && err.contains("--robot"),
+        "{err}"
+    );
+    let (code, err) = failure_of(
+        hyq()
+            .args(["optimize", "--backend", "cpu", "--out"])
+            .arg(d.join("solo"))
+            .arg("--robot")
+            .arg(&solo),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("has no feet") && err.contains("--robot"),
+        "{err}"
+    );
+}
+
+/// The built-in tasks run on every built-in robot: a few rollouts of rear and recover each, with
+/// the description's feet in the report and enough substeps for a stable step.
+#[test]
+fn builtin_tasks_run_on_every_builtin_robot() {
+    let d = tmpdir("every-robot");
+    for (robot, foot) in [
+        ("hyq", "lh_foot"),
+        ("anymal_c", "LH_FOOT"),
+        ("solo12", "HL_FOOT"),
+    ] {
+        let Some(urdf) = example(robot) else {
+            return;
+        };
+        for task in ["rear", "recover"] {
+            let out = d.join(format!("{robot}-{task}"));
+            let text = stdout_of(
+                crate::common::brief_optimize()
+                    .args([
+                        "--backend",
+                        "cpu",
+                        "--holdout",
+                        "0",
+                        "--task",
+                        task,
+                        "--robot",
+                        robot,
+                    ])
+                    .arg("--urdf")
+                    .arg(&urdf)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(text.contains(foot), "{robot} {task}: {text}");
+            let stored = std::fs::read_to_string(out.join("task.toml")).unwrap();
+            assert!(stored.contains(&format!("name = \"{robot}\"")), "{stored}");
+        }
+    }
+}
