@@ -685,7 +685,7 @@ fn a_step_past_the_stable_one_is_refused_naming_the_sim_settings() {
         "past the largest stable one",
         "sim.dt = 0.02 s",
         "sim.substeps = 1",
-        "set substeps = 26 or more",
+        "set substeps = 29 or more",
         "[sim]",
     ] {
         assert!(err.contains(words), "{words}: {err}");

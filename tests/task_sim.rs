@@ -17,9 +17,11 @@ fn sim_defaults_are_the_engine_defaults_and_a_task_without_sim_is_unchanged() {
     let start = text.find("[sim]").unwrap();
     let end = start + text[start..].find("\n\n").unwrap();
     let without = format!("{}{}", &text[..start], &text[end..]);
-    let rear = Task::from_toml(&without, "rear without [sim]").unwrap();
+    let mut rear = Task::from_toml(&without, "rear without [sim]").unwrap();
     assert_eq!(rear.sim, SimSpec::default());
     assert_eq!(Task::load("rear").unwrap().sim.substeps, 2);
+    // In the nominal world: the stiffest of rear's [robust] worlds needs the two substeps.
+    rear.robust = None;
     let p = Problem::new(&rear).unwrap();
     let d = hyq_gpu::SimConfig::<f32>::default();
     assert_eq!(p.system.cfg.dt, d.dt);

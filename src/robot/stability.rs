@@ -48,9 +48,10 @@ pub struct Springs<'a> {
 }
 
 /// The share of the linear bound that is reported as stable: the contact is one-sided and the
-/// effective masses change with the pose, and Solo12 standing chatters from 0.95 of the bound
-/// (at 0.8 it is at rest: tests/robots.rs).
-pub const NONLINEAR_MARGIN: f64 = 0.85;
+/// effective masses change with the pose. Standing, Solo12 chatters from 0.95 of its bound (at 0.8
+/// it is at rest: tests/robots.rs); HyQ2Max's scan (`examples/stable_step.rs`: standing, dropped,
+/// on its side) chatters at 1.4 ms against a contact bound of 1.77 ms (0.79).
+pub const NONLINEAR_MARGIN: f64 = 0.75;
 
 /// The largest stable physics step for `model` in its nominal pose under `springs`: the
 /// smallest linear bound over its springs, times [`NONLINEAR_MARGIN`].
@@ -189,7 +190,7 @@ mod tests {
                     v += h * (-k * x - c * v) / m;
                     x += h * v;
                 }
-                !(x.abs() < 1.0 && v.abs() < 1.0)
+                !(x.abs() < 1.0)
             };
             assert!(!grows(limit * 0.99), "k {k} c {c} m {m}: below {limit}");
             assert!(grows(limit * 1.01), "k {k} c {c} m {m}: above {limit}");
