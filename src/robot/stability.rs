@@ -190,7 +190,7 @@ mod tests {
                     v += h * (-k * x - c * v) / m;
                     x += h * v;
                 }
-                !(x.abs() < 1.0)
+                !x.is_finite() || x.abs() >= 1.0
             };
             assert!(!grows(limit * 0.99), "k {k} c {c} m {m}: below {limit}");
             assert!(grows(limit * 1.01), "k {k} c {c} m {m}: above {limit}");
