@@ -82,7 +82,7 @@ pub enum MapKind {
 }
 
 /// The map for a concrete model: which policy drives each joint, and with which sign.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ParamMap {
     pub kind: MapKind,
     pub kernels: usize,
@@ -90,7 +90,7 @@ pub struct ParamMap {
     pub policy_of_joint: Vec<usize>,
     /// Sign each joint takes its policy with (a right joint that mirrors its left partner with a
     /// sign flip: -1). `[nq]`; left out (older runs): every joint +1.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "all_positive")]
     pub sign_of_joint: Vec<f64>,
     /// Number of distinct policies.
     pub npolicies: usize,
@@ -104,6 +104,22 @@ pub struct ParamMap {
      \"-NAME\" for a sign flip) or use map = \"independent\""
 )]
 pub struct NoMirrorPairs;
+
+/// Maps are equal when they drive every joint alike (signs left out are +1).
+impl PartialEq for ParamMap {
+    fn eq(&self, other: &Self) -> bool {
+        self.kind == other.kind
+            && self.kernels == other.kernels
+            && self.policy_of_joint == other.policy_of_joint
+            && self.npolicies == other.npolicies
+            && (0..self.policy_of_joint.len()).all(|j| self.sign(j) == other.sign(j))
+    }
+}
+
+/// Whether every sign is +1 (then the map is stored without them, as before signs existed).
+fn all_positive(signs: &[f64]) -> bool {
+    signs.iter().all(|&s| s == 1.0)
+}
 
 impl ParamMap {
     /// Builds the map for `nq` joints: `MirrorLeftRight` gives each of the robot description's

@@ -334,3 +334,43 @@ fn builtin_tasks_run_on_every_builtin_robot() {
         }
     }
 }
+
+/// A run on a URDF file keeps a copy of it (and the description in task.toml): replay and export
+/// work after the run directory is moved and the URDF deleted, from another working directory;
+/// an edited copy is refused.
+#[test]
+fn a_run_directory_keeps_its_robot_and_works_after_a_move() {
+    let d = tmpdir("self-contained");
+    let urdf = d.join("my_robot.urdf");
+    std::fs::write(&urdf, hyq_gpu::urdf::HYQ2MAX_URDF).unwrap();
+    let first = d.join("first");
+    stdout_of(
+        crate::common::brief_optimize()
+            .args(["--backend", "cpu", "--holdout", "0", "--robot"])
+            .arg(&urdf)
+            .arg("--out")
+            .arg(&first),
+    );
+    let stored = std::fs::read_to_string(first.join("task.toml")).unwrap();
+    assert!(stored.contains("model = \"robot.urdf\""), "{stored}");
+    let moved = d.join("elsewhere/moved");
+    std::fs::create_dir_all(moved.parent().unwrap()).unwrap();
+    std::fs::rename(&first, &moved).unwrap();
+    std::fs::remove_file(&urdf).unwrap();
+    let cwd = d.join("cwd");
+    std::fs::create_dir_all(&cwd).unwrap();
+    for command in ["replay", "export"] {
+        stdout_of(hyq().current_dir(&cwd).arg(command).arg(&moved));
+    }
+    assert!(moved.join("references.csv").exists());
+    // An edited copy is refused like an edited task.toml.
+    let copy = moved.join("robot.urdf");
+    let text = std::fs::read_to_string(&copy).unwrap();
+    std::fs::write(&copy, format!("{text}<!-- edited -->\n")).unwrap();
+    let (code, err) = failure_of(hyq().arg("replay").arg(&moved));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("robot.urdf") && err.contains("edited"),
+        "{err}"
+    );
+}

@@ -135,7 +135,26 @@ pub fn load_run_task(dir: &Path) -> Result<Task, RunError> {
                 .into(),
         });
     }
-    task.base_dir = meta.task_dir.map(PathBuf::from);
+    task.base_dir = match &meta.urdf_hash {
+        // The run's own URDF copy, checked like task.toml.
+        Some(hash) => {
+            let urdf = dir.join(ROBOT_URDF);
+            let text = std::fs::read_to_string(&urdf).map_err(|e| RunError::Corrupt {
+                path: urdf.clone(),
+                message: format!("the run's copy of its robot cannot be read: {e}"),
+            })?;
+            if *hash != text_hash(&text) {
+                return Err(RunError::Corrupt {
+                    path: urdf,
+                    message: "it was edited after the run started (its SHA-256 differs from \
+                              run.json's urdf_hash): restore it, or start a new run with --force"
+                        .into(),
+                });
+            }
+            Some(dir.to_path_buf())
+        }
+        None => meta.task_dir.map(PathBuf::from),
+    };
     Ok(task)
 }
 
@@ -160,6 +179,36 @@ pub struct RunMeta {
     /// task's map); None: the parameters that hold the initial pose.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_params: Option<Vec<f64>>,
+    /// SHA-256 of the run's copy of its robot's URDF (`robot.urdf`, which the stored task's
+    /// `model` names); None: the embedded HyQ2Max, or a run from before runs kept their URDF.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf_hash: Option<String>,
+}
+
+/// The run's copy of its robot's URDF.
+pub const ROBOT_URDF: &str = "robot.urdf";
+
+/// The task as a run stores it, and the URDF text it keeps beside it: a task on a URDF file gets
+/// `model = "robot.urdf"` (the copy, in the run directory); one on the embedded HyQ2Max is stored
+/// as it is.
+pub fn self_contained(task: &Task) -> Result<(Task, Option<String>), RunError> {
+    if task.model == "hyq2max" {
+        return Ok((task.clone(), None));
+    }
+    let path = match &task.base_dir {
+        Some(d) => d.join(&task.model),
+        None => PathBuf::from(&task.model),
+    };
+    let text = std::fs::read_to_string(&path).map_err(|source| {
+        RunError::Task(crate::task::TaskError::Read {
+            path: path.clone(),
+            source,
+        })
+    })?;
+    let mut stored = task.clone();
+    stored.model = ROBOT_URDF.to_string();
+    stored.base_dir = None;
+    Ok((stored, Some(text)))
 }
 
 /// Hex SHA-256 of a file's text.

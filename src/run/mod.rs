@@ -73,8 +73,9 @@ pub fn load_best_checked(dir: &Path, problem: &Problem) -> Result<BestFile, RunE
 
 /// The files a run directory may hold (besides `plots/`): what `optimize` writes, and what
 /// `replay`, `export` and `view` add. `--force` removes them all.
-pub const RUN_FILES: [&str; 11] = [
+pub const RUN_FILES: [&str; 12] = [
     "checkpoint.json",
+    "robot.urdf",
     "generations.csv",
     "best.json",
     "best_trajectory.csv",
@@ -141,16 +142,23 @@ pub fn optimize(
     };
     let build_dir = staging.as_ref().map_or(dir.as_path(), |s| s.dir.as_path());
     let problem = Problem::new(&opts.task)?;
+    // The run keeps its own copy of the robot's URDF (the description is in task.toml), so it
+    // replays, exports and resumes from anywhere, also after it is moved.
+    let (stored, urdf) = files::self_contained(&opts.task)?;
     let meta = RunMeta {
         seed: opts.seed,
         backend: backend.name(),
         stop_on_success: opts.stop_on_success,
         active_cma: opts.active_cma,
-        task_dir: opts.task.base_dir.as_ref().map(|d| d.display().to_string()),
+        task_dir: match &urdf {
+            Some(_) => None,
+            None => opts.task.base_dir.as_ref().map(|d| d.display().to_string()),
+        },
         version: env!("CARGO_PKG_VERSION").to_string(),
-        task_hash: Some(files::text_hash(&opts.task.to_toml())),
+        task_hash: Some(files::text_hash(&stored.to_toml())),
         holdout: opts.holdout,
         initial_params: opts.initial_params.clone(),
+        urdf_hash: urdf.as_deref().map(files::text_hash),
     };
     if let Some(x) = &opts.initial_params
         && x.len() != problem.nparams()
@@ -164,7 +172,10 @@ pub fn optimize(
             ),
         }));
     }
-    write_atomic(&build_dir.join("task.toml"), opts.task.to_toml().as_bytes())?;
+    if let Some(text) = &urdf {
+        write_atomic(&build_dir.join(files::ROBOT_URDF), text.as_bytes())?;
+    }
+    write_atomic(&build_dir.join("task.toml"), stored.to_toml().as_bytes())?;
     write_atomic(
         &build_dir.join("run.json"),
         serde_json::to_string_pretty(&meta).unwrap().as_bytes(),
