@@ -374,3 +374,58 @@ fn a_run_directory_keeps_its_robot_and_works_after_a_move() {
         "{err}"
     );
 }
+
+/// The GPU backend on a robot with hundreds of spheres: refused before dispatch with the count
+/// and the limit (ANYmal C's 282 spheres ran for minutes on lavapipe without a word); and a GPU
+/// that does not finish a dispatch in time is an error naming the time-out, not a silent hang.
+#[test]
+fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message() {
+    let mut available = false;
+    crate::gpu::with_gpu("gpu-limits", |_| available = true);
+    if !available {
+        return;
+    }
+    let d = tmpdir("gpu-limits");
+    if let Some(urdf) = example("anymal_c") {
+        let (code, err) = failure_of(
+            hyq()
+                .args([
+                    "optimize",
+                    "--backend",
+                    "gpu",
+                    "--robot",
+                    "anymal_c",
+                    "--urdf",
+                ])
+                .arg(&urdf)
+                .arg("--out")
+                .arg(d.join("anymal")),
+        );
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains("282 contact pairs") && err.contains("at most 256"),
+            "{err}"
+        );
+    }
+    // 2048 x 8 rollouts of 100 physics steps in one dispatch take lavapipe seconds.
+    let (code, err) = failure_of(
+        hyq()
+            .env("HYQ_GPU_WAIT_TIMEOUT_S", "1")
+            .args([
+                "optimize",
+                "--backend",
+                "gpu",
+                "--pop",
+                "2048",
+                "--no-progress-bar",
+                "--out",
+            ])
+            .arg(d.join("slow")),
+    );
+    assert_ne!(code, 0, "{err}");
+    assert!(
+        err.contains("did not finish a batch of 16384 rollouts within 1 s")
+            && err.contains("HYQ_GPU_WAIT_TIMEOUT_S"),
+        "{err}"
+    );
+}

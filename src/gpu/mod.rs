@@ -26,12 +26,30 @@ pub use error::GpuError;
 pub use probe::StageProbe;
 pub use rollout::GpuRollout;
 
-/// What the shaders cannot size: a model without collision spheres.
+/// The most contact pairs (spheres x terrain geometries) the shader keeps: each invocation holds
+/// every pair's contact state (anchor, force, depth: 40 bytes) in private arrays, which past this
+/// outgrow any GPU's registers and a software driver's stack (ANYmal C's 282 spheres made lavapipe
+/// run 17 rollouts for minutes).
+pub const MAX_CONTACT_PAIRS: usize = 256;
+
+/// What the shaders cannot size: a model without collision spheres, or with more contact pairs
+/// than [`MAX_CONTACT_PAIRS`].
 fn check_model(system: &System) -> Result<(), GpuError> {
     if system.model.spheres.is_empty() {
         return Err(GpuError::Unsupported(
             "the model has no collision spheres (the GPU backend needs at least one)".into(),
         ));
+    }
+    let ngeom = system.cfg.terrain.ngeom();
+    let pairs = system.model.spheres.len() * ngeom;
+    if pairs > MAX_CONTACT_PAIRS {
+        return Err(GpuError::Unsupported(format!(
+            "the robot's {} contact spheres x {ngeom} terrain geometries make {pairs} contact \
+             pairs, and the shader keeps at most {MAX_CONTACT_PAIRS} per rollout: use --backend \
+             cpu, or fewer collision spheres (a robot description's [[spheres]] in place of \
+             the URDF's cylinders)",
+            system.model.spheres.len()
+        )));
     }
     Ok(())
 }

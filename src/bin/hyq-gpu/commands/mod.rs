@@ -75,6 +75,14 @@ pub fn classify_report_error(e: ReportError) -> anyhow::Error {
 
 /// The backend for `arg`. Auto takes a hardware GPU when there is one and the population fits
 /// it, else the CPU backend, and says which; an explicit `gpu` that cannot run is bad input.
+/// The GPU backend under the time-out of `crate::watchdog`.
+fn watched(gpu: Box<dyn Backend>) -> Box<dyn Backend> {
+    Box::new(crate::watchdog::Watched {
+        inner: gpu,
+        seconds: crate::watchdog::timeout_seconds(),
+    })
+}
+
 pub fn make_backend(
     arg: BackendArg,
     threads: usize,
@@ -93,13 +101,13 @@ pub fn make_backend(
                     gpu.device_description()
                 );
             }
-            Ok(Box::new(gpu))
+            Ok(watched(Box::new(gpu)))
         }
         BackendArg::Auto => {
             match GpuBackend::for_system(AdapterChoice::Hardware, &problem.system, population) {
                 Ok(gpu) => {
                     eprintln!("backend: auto -> {}", gpu.name());
-                    Ok(Box::new(gpu))
+                    Ok(watched(Box::new(gpu)))
                 }
                 Err(e) => {
                     let be = cpu()?;
