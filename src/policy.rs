@@ -99,8 +99,8 @@ pub struct ParamMap {
 /// A mirrored map asked of a robot whose description does not pair every joint.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "policy.map = \"mirror-left-right\" needs every joint paired with its mirror partner, and the \
-     robot's description pairs none (give it a [mirror] table: left joint = right joint, \
+    "a mirrored map (policy.map or search.start_map = \"mirror-left-right\") needs every joint \
+     paired with its mirror partner, and the robot's description pairs none (give it a [mirror] table: left joint = right joint, \
      \"-NAME\" for a sign flip) or use map = \"independent\""
 )]
 pub struct NoMirrorPairs;

@@ -429,3 +429,30 @@ fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message()
         "{err}"
     );
 }
+
+/// Regression: deriving a description sliced a joint's name by bytes, so a URDF with a joint
+/// named `l` and a non-ASCII letter (`lé_haa_joint`) panicked on load.
+#[test]
+fn a_non_ascii_joint_name_loads_without_a_panic() {
+    let text = hyq_gpu::urdf::HYQ2MAX_URDF.replace("\"lf_haa_joint\"", "\"lé_haa_joint\"");
+    let model = hyq_gpu::urdf::load_from_str(&text).unwrap();
+    assert!(model.joint_index("lé_haa_joint").is_some());
+}
+
+/// A derived description lists the feet front-left, front-right, hind-left, hind-right (what
+/// tasks' "front" and "hind" take), whatever order the URDF has them in.
+#[test]
+fn derived_feet_are_ordered_front_left_to_hind_right() {
+    let model = hyq_gpu::urdf::load_from_str(hyq_gpu::urdf::HYQ2MAX_URDF).unwrap();
+    assert_eq!(
+        RobotSpec::derived(&model).feet,
+        ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]
+    );
+    if let Some(urdf) = example("anymal_c") {
+        let model = hyq_gpu::urdf::load_from_file(urdf).unwrap();
+        assert_eq!(
+            RobotSpec::derived(&model).feet,
+            ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]
+        );
+    }
+}

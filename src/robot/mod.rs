@@ -156,6 +156,21 @@ impl RobotSpec {
                 feet.push(s.link.clone());
             }
         }
+        // Front-left, front-right, hind-left, hind-right, as tasks' "front" and "hind" read them:
+        // by where each foot's frame is at q = 0 (x forward, y left).
+        let mut data = Data::new(model, 1);
+        fwd_position(model, &State::new(model, 1), &mut data);
+        let at = |link: &String| {
+            let f = model.frame(link).expect("a sphere's link is a frame");
+            data.x_world_from_body[f.body].point(f.x_body_from_frame.pos)
+        };
+        if feet.len() == 4 {
+            let mid_x = feet.iter().map(|f| at(f).x).sum::<f64>() / 4.0;
+            feet.sort_by_key(|f| {
+                let p = at(f);
+                (p.x < mid_x, p.y < 0.0)
+            });
+        }
         let pose = model
             .joints
             .iter()
@@ -422,6 +437,5 @@ fn hyq_convention_angle(name: &str) -> f64 {
 /// `lf_x` -> `rf_x`, `lh_x` -> `rh_x` (lower case); `None` for names without a leg prefix.
 fn mirror_name(n: &str) -> Option<String> {
     let rest = n.strip_prefix('l')?;
-    let leg = &n[..2.min(n.len())];
-    matches!(leg, "lf" | "lh").then(|| format!("r{rest}"))
+    (n.starts_with("lf") || n.starts_with("lh")).then(|| format!("r{rest}"))
 }

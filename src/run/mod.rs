@@ -123,6 +123,12 @@ pub fn optimize(
         path: dir.clone(),
         source,
     })?;
+    // The task and the robot's URDF are read before anything of an old run is touched (a task
+    // may be that run's own, on its copy of the URDF).
+    let problem = Problem::new(&opts.task)?;
+    // The run keeps its own copy of the robot's URDF (the description is in task.toml), so it
+    // replays, exports and resumes from anywhere, also after it is moved.
+    let (stored, urdf) = files::self_contained(&opts.task)?;
     // One writer at a time; held until this run returns.
     let dir_lock = RunLock::acquire(dir)?;
     crate::durable::remove_stale_temporaries(dir);
@@ -141,10 +147,6 @@ pub fn optimize(
         None
     };
     let build_dir = staging.as_ref().map_or(dir.as_path(), |s| s.dir.as_path());
-    let problem = Problem::new(&opts.task)?;
-    // The run keeps its own copy of the robot's URDF (the description is in task.toml), so it
-    // replays, exports and resumes from anywhere, also after it is moved.
-    let (stored, urdf) = files::self_contained(&opts.task)?;
     let meta = RunMeta {
         seed: opts.seed,
         backend: backend.name(),

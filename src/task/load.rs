@@ -204,7 +204,7 @@ fn resolve_keywords(v: &mut Value, spec: &RobotSpec) -> Result<(), String> {
             for f in list {
                 let links: Vec<&String> = match f.as_str() {
                     Some("all") => spec.feet.iter().collect(),
-                    Some(_) if spec.feet.is_empty() => {
+                    Some(k) if spec.feet.is_empty() && FEET_KEYWORDS.contains(&k) => {
                         return Err(format!(
                             "success.{key}: robot '{}' has no feet (no contact sphere on a link \
                              named *foot*; its collisions may be meshes, which are skipped): give \

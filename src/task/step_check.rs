@@ -72,6 +72,12 @@ pub fn check_step(task: &Task, model: &Model<f64>) -> Result<(), String> {
     if step <= limit.step {
         return Ok(());
     }
+    if limit.step.is_nan() || limit.step <= 0.0 {
+        return Err(format!(
+            "the robot has no stable physics step: {} (check its inertias with `hyq-gpu model`)",
+            limit.limited_by
+        ));
+    }
     let substeps = (task.sim.dt / limit.step).ceil() as usize;
     Err(format!(
         "sim.dt = {} s with sim.substeps = {} makes a physics step of {:.3e} s, past the largest \

@@ -450,12 +450,12 @@ pub struct SimulateArgs {
     /// Simulated time in s.
     #[arg(long, default_value_t = 5.0, value_parser = positive)]
     pub duration: f64,
-    /// PD proportional gain, N m/rad.
-    #[arg(long, default_value_t = 600.0, value_parser = non_negative)]
-    pub kp: f64,
-    /// PD derivative gain, N m s/rad.
-    #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
-    pub kd: f64,
+    /// PD proportional gain, N m/rad (default: the robot description's; HyQ2Max's 600).
+    #[arg(long, value_parser = non_negative)]
+    pub kp: Option<f64>,
+    /// PD derivative gain, N m s/rad (default: the robot description's; HyQ2Max's 10).
+    #[arg(long, value_parser = non_negative)]
+    pub kd: Option<f64>,
     /// Control step in s.
     #[arg(long, default_value_t = 0.001, value_parser = positive)]
     pub dt: f64,

@@ -285,8 +285,11 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         None => None,
         Some(dir) => {
             let best = run::load_best(dir).map_err(classify_run_error)?;
+            // The same joints and the same map, signs included (a right HAA that flips under
+            // one description and not under another would take its weights mirrored).
             if best.joint_names != problem_check.prelude.joint_names
                 || best.params.len() != problem_check.nparams()
+                || best.map != problem_check.system.map
             {
                 return Err(bad_input(anyhow::anyhow!(
                     "--init-from {}: its motion has {} parameters for joints [{}]; task '{}' needs {} for [{}]",

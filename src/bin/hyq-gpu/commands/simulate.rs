@@ -54,8 +54,8 @@ pub fn run(args: SimulateArgs) -> Result<()> {
                 cfg,
                 state,
                 &pose,
-                args.kp,
-                args.kd,
+                args.kp.unwrap_or(model.gains.kp),
+                args.kd.unwrap_or(model.gains.kd),
                 args.duration,
             );
             let choice = if arg == BackendArg::Gpu {
@@ -136,8 +136,8 @@ fn simulate_in<T: Real>(model: &Model<T>, args: &SimulateArgs) -> Result<()> {
         &cfg,
         &mut state,
         &pose,
-        args.kp,
-        args.kd,
+        args.kp.unwrap_or(model.gains.kp),
+        args.kd.unwrap_or(model.gains.kd),
         args.duration,
     );
     report_simulation(model, args, &traj, start.elapsed().as_secs_f64())
