@@ -456,3 +456,33 @@ fn derived_feet_are_ordered_front_left_to_hind_right() {
         );
     }
 }
+
+/// `model --task` checks a task's step on the robot: rear on HyQ2Max is stable at its two
+/// substeps; at one substep on ANYmal C it names the substeps to set.
+#[test]
+fn model_checks_a_tasks_step_on_the_robot() {
+    let text = stdout_of(hyq().args(["model", "--task", "rear"]));
+    assert!(
+        text.contains("task 'rear': physics step 5.000e-4 s") && text.contains(": stable"),
+        "{text}"
+    );
+    let Some(urdf) = example("anymal_c") else {
+        return;
+    };
+    let d = tmpdir("model-task");
+    let mut task = Task::load("rear").unwrap();
+    task.sim.substeps = 1;
+    task.name = "coarse".into();
+    std::fs::write(d.join("coarse.toml"), task.to_toml()).unwrap();
+    let text = stdout_of(
+        hyq()
+            .arg("model")
+            .arg(&urdf)
+            .args(["--robot", "anymal_c", "--task"])
+            .arg(d.join("coarse.toml")),
+    );
+    assert!(
+        text.contains("task 'coarse'") && text.contains("too long, set substeps = "),
+        "{text}"
+    );
+}

@@ -412,6 +412,10 @@ pub struct ModelArgs {
     /// (.toml).
     #[arg(long, value_name = "NAME|FILE")]
     pub robot: Option<String>,
+    /// Also check a task's simulation settings on this robot: its physics step against the
+    /// largest stable one in the stiffest world of its [robust] ranges.
+    #[arg(long, value_name = "TASK")]
+    pub task: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -6,8 +6,12 @@ use hyq_gpu::SimConfig;
 use hyq_gpu::robot::reach::{max_trunk_height, standing_height};
 use hyq_gpu::robot::stability::{Springs, stable_step};
 
+use hyq_gpu::task::step_check::task_step_limit;
+use hyq_gpu::task::{RobotChoice, Task};
+
 use super::load_model;
 use crate::args::ModelArgs;
+use crate::bad_input;
 
 fn fmt_limit(v: f64) -> String {
     if v.is_finite() {
@@ -82,6 +86,33 @@ pub fn run(args: ModelArgs) -> Result<()> {
             pairs.join(", ")
         }
     );
+    if let Some(name) = &args.task {
+        let choice = RobotChoice {
+            robot: args.robot.clone(),
+            urdf: args.urdf.clone(),
+        };
+        let task = Task::load_on(name, &choice).map_err(bad_input)?;
+        let limit = task_step_limit(&task, &m);
+        let step = task.sim.dt / task.sim.substeps as f64;
+        println!(
+            "task '{}': physics step {:.3e} s (sim.dt {} s / {} substeps); the largest stable one in \
+             the stiffest world of its ranges is {:.3e} s, set by {}: {}",
+            task.name,
+            step,
+            task.sim.dt,
+            task.sim.substeps,
+            limit.step,
+            limit.limited_by,
+            if step <= limit.step {
+                "stable".to_string()
+            } else {
+                format!(
+                    "too long, set substeps = {} or more in its [sim]",
+                    (task.sim.dt / limit.step).ceil()
+                )
+            }
+        );
+    }
     println!("\nbodies (merged links included):");
     println!(
         "  {:>3} {:<28} {:<28} {:>9} {:>28}",
