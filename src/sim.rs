@@ -13,9 +13,9 @@ pub fn nominal_pose<T: Real>(model: &Model<T>) -> Vec<f64> {
     model.nominal_pose.clone()
 }
 
-/// Lowest point of the collision spheres, relative to the base origin, for a base at the origin
-/// with orientation `quat` and joint angles `q`.
-pub fn lowest_sphere_point<T: Real>(model: &Model<T>, q: &[T], quat: Quat<T>) -> T {
+/// The bottom of every collision sphere (centre z minus radius), relative to the base origin, for
+/// a base at the origin with orientation `quat` and joint angles `q`.
+pub fn sphere_bottoms<T: Real>(model: &Model<T>, q: &[T], quat: Quat<T>) -> Vec<T> {
     let mut state = State::new(model, 1);
     state.q.copy_from_slice(q);
     state.base_quat = quat;
@@ -25,6 +25,14 @@ pub fn lowest_sphere_point<T: Real>(model: &Model<T>, q: &[T], quat: Quat<T>) ->
         .spheres
         .iter()
         .map(|s| data.x_world_from_body[s.body].point(s.center).z - s.radius)
+        .collect()
+}
+
+/// Lowest point of the collision spheres, relative to the base origin, for a base at the origin
+/// with orientation `quat` and joint angles `q`.
+pub fn lowest_sphere_point<T: Real>(model: &Model<T>, q: &[T], quat: Quat<T>) -> T {
+    sphere_bottoms(model, q, quat)
+        .into_iter()
         .fold(T::infinity(), |a, b| a.min(b))
 }
 

@@ -835,3 +835,38 @@ fn simulate_on_the_gpu_backend_ends_where_the_cpu_does() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("computes in f32"));
 }
+
+/// The mirror sign stage for stage: on Solo12, whose right HAA joints take their left partners'
+/// policies with a sign flip, the GPU's rollouts (sign applied in `eval_policy`) equal the CPU's
+/// (sign applied to the expanded weights) over the first 50 control steps. HyQ2Max's signs are
+/// all +1, so the test above cannot tell a missing sign.
+#[test]
+fn mirror_signs_reach_the_gpu_policy_as_the_cpus() {
+    let Some(urdf) = crate::common::example_robots()
+        .into_iter()
+        .find(|p| p.file_stem().is_some_and(|s| s == "solo12"))
+    else {
+        return;
+    };
+    with_gpu("mirror_signs_reach_the_gpu_policy_as_the_cpus", |gpu| {
+        let choice = hyq_gpu::task::RobotChoice {
+            robot: Some("solo12".into()),
+            urdf: Some(urdf),
+        };
+        let task = hyq_gpu::task::Task::load_on("rear", &choice).unwrap();
+        let p = Problem::new(&task).unwrap();
+        assert!((0..12).any(|j| p.system.map.sign(j) < 0.0));
+        let cands = candidates(&p, 16, 0.3, 11);
+        let g = gpu
+            .run(&p.system, std::slice::from_ref(&p.system.start), &cands, 50)
+            .unwrap();
+        for (r, c) in cands.iter().enumerate() {
+            let cpu = cpu_state_after(&p, c, 50);
+            let err = rel(&state_vector(&g[r].state), &state_vector(&cpu));
+            assert!(
+                err < 1e-4,
+                "candidate {r}: GPU and CPU states differ by {err:.1e}"
+            );
+        }
+    });
+}

@@ -51,6 +51,14 @@ fn example(name: &str) -> Option<PathBuf> {
         .find(|p| p.file_stem().is_some_and(|s| s == name))
 }
 
+/// The built-in description `name` on its example-robot-data URDF (None where not fetched).
+fn example_choice(name: &str) -> Option<RobotChoice> {
+    example(name).map(|urdf| RobotChoice {
+        robot: Some(name.into()),
+        urdf: Some(urdf),
+    })
+}
+
 /// A description with one field changed, applied to HyQ2Max: the error it gives.
 fn hyq2max_description_error(edit: impl Fn(&mut RobotSpec)) -> String {
     let mut spec = RobotSpec::builtin("hyq2max").unwrap();
@@ -108,12 +116,8 @@ fn a_description_names_what_it_gets_wrong_with_the_valid_names() {
 /// map would hold the right HAA at the left's angle, and a non-zero HAA pose rolls the robot).
 #[test]
 fn mirrored_policies_hold_each_robots_nominal_pose_through_the_signs() {
-    let Some(urdf) = example("anymal_c") else {
+    let Some(choice) = example_choice("anymal_c") else {
         return;
-    };
-    let choice = RobotChoice {
-        robot: Some("anymal_c".into()),
-        urdf: Some(urdf),
     };
     let mut task = Task::load_on("rear", &choice).unwrap();
     // A pose with the HAA joints splayed, mirrored: left +0.1, right -0.1.
@@ -146,12 +150,8 @@ fn mirrored_policies_hold_each_robots_nominal_pose_through_the_signs() {
 /// pose.
 #[test]
 fn anymal_feet_are_its_foot_balls_not_its_shank_adapter() {
-    let Some(urdf) = example("anymal_c") else {
+    let Some(choice) = example_choice("anymal_c") else {
         return;
-    };
-    let choice = RobotChoice {
-        robot: Some("anymal_c".into()),
-        urdf: Some(urdf),
     };
     let task = Task::load_on("rear", &choice).unwrap();
     let problem = Problem::new(&task).unwrap();
@@ -174,12 +174,8 @@ fn anymal_feet_are_its_foot_balls_not_its_shank_adapter() {
 /// comes to rest at 95% of the estimated step and chatters at 150% of it.
 #[test]
 fn the_stable_step_estimate_separates_steps_at_rest_from_steps_that_chatter() {
-    let Some(urdf) = example("solo12") else {
+    let Some(choice) = example_choice("solo12") else {
         return;
-    };
-    let choice = RobotChoice {
-        robot: Some("solo12".into()),
-        urdf: Some(urdf),
     };
     let model = choice.load_model().unwrap();
     let cfg = SimConfig::<f64>::default();

@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::{Data, State};
 use crate::model::{CollisionSphere, MirrorPair, Model, PdGains};
-use crate::spatial::{Vec3, Vec3Ext};
+use crate::sim::sphere_bottoms;
+use crate::spatial::{Quat, Vec3, Vec3Ext};
 
 /// The built-in descriptions: (name, TOML text).
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -320,7 +321,7 @@ impl RobotSpec {
         for s in &mut model.spheres {
             s.is_foot = false;
         }
-        let heights = sphere_bottoms(model);
+        let heights = sphere_bottoms(model, &model.nominal_pose, Quat::identity());
         for (i, foot) in self.feet.iter().enumerate() {
             self.link(model, &format!("feet[{i}]"), foot)?;
             let lowest = (0..model.spheres.len())
@@ -393,22 +394,6 @@ fn case_note(name: &str, names: &[&str]) -> String {
         Some(n) => format!(" (names are case-sensitive: '{n}' is there)"),
         None => String::new(),
     }
-}
-
-/// The bottom of every sphere (centre z minus radius) in the base frame, at the nominal pose (or
-/// 0 for joints without one yet).
-fn sphere_bottoms(model: &Model<f64>) -> Vec<f64> {
-    let mut state = State::new(model, 1);
-    for (q, &p) in state.q.iter_mut().zip(&model.nominal_pose) {
-        *q = if p.is_finite() { p } else { 0.0 };
-    }
-    let mut data = Data::new(model, 1);
-    fwd_position(model, &state, &mut data);
-    model
-        .spheres
-        .iter()
-        .map(|s| data.x_world_from_body[s.body].point(s.center).z - s.radius)
-        .collect()
 }
 
 /// HyQ2Max's standing angle for a joint named by HyQ's convention, 0 otherwise.
