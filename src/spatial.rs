@@ -10,16 +10,22 @@
 //! spatial types. `src/spatial.wgsl` is the WGSL twin of both, function by function.
 
 mod algebra;
+mod lane;
 mod vectors;
 
 pub use algebra::{Force, Motion, RigidInertia, SpatialMat, Transform};
+pub use lane::{
+    F32x4, F32x8, F32x16, Lane, M32x4, M32x8, M32x16, norm, select_vec, set_vec_lane, splat_mat,
+    splat_transform, splat_vec, vec_lane,
+};
 pub use vectors::{Mat3, Mat3Ext, Quat, QuatExt, Vec3, Vec3Ext};
 
 /// The floating-point type dynamics are computed in: `f32` (what the GPU computes in) or `f64`
-/// (the accuracy reference). Real maths comes from nalgebra's `RealField`.
-pub trait Real: nalgebra::RealField + Copy + Default + Send + Sync + 'static {
-    /// Converts an `f64` constant into this scalar.
-    fn of(x: f64) -> Self;
+/// (the accuracy reference). Real maths comes from nalgebra's `RealField`; constants come in
+/// through [`Lane::of`] (one number is one lane).
+pub trait Real:
+    nalgebra::RealField + Lane<Elem = Self, Mask = bool> + Copy + Default + Send + Sync + 'static
+{
     /// Converts this scalar into `f64`.
     fn as_f64(self) -> f64;
     fn infinity() -> Self;
@@ -27,10 +33,6 @@ pub trait Real: nalgebra::RealField + Copy + Default + Send + Sync + 'static {
 }
 
 impl Real for f32 {
-    #[inline(always)]
-    fn of(x: f64) -> Self {
-        x as f32
-    }
     #[inline(always)]
     fn as_f64(self) -> f64 {
         self as f64
@@ -44,10 +46,6 @@ impl Real for f32 {
 }
 
 impl Real for f64 {
-    #[inline(always)]
-    fn of(x: f64) -> Self {
-        x
-    }
     #[inline(always)]
     fn as_f64(self) -> f64 {
         self

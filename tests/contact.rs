@@ -227,11 +227,11 @@ fn box_query_finds_the_nearest_face_inside_and_the_closest_point_outside() {
         center: Vec3::new(0.0f64, 0.0, 0.0),
         half_extents: Vec3::new(1.0, 2.0, 0.5),
     };
-    let above = box_hit(&b, Vec3::new(0.2, 0.3, 0.8));
+    let above = box_hit::<f64>(&b, Vec3::new(0.2, 0.3, 0.8));
     assert!((above.distance - 0.3).abs() < 1e-12 && (above.normal.z - 1.0).abs() < 1e-12);
-    let corner = box_hit(&b, Vec3::new(2.0, 3.0, 0.5));
+    let corner = box_hit::<f64>(&b, Vec3::new(2.0, 3.0, 0.5));
     assert!((corner.distance - 2f64.sqrt()).abs() < 1e-12);
-    let inside = box_hit(&b, Vec3::new(0.9, 0.0, 0.0));
+    let inside = box_hit::<f64>(&b, Vec3::new(0.9, 0.0, 0.0));
     assert!((inside.distance + 0.1).abs() < 1e-12 && (inside.normal.x - 1.0).abs() < 1e-12);
 }
 

@@ -1,21 +1,30 @@
-//! The CPU backend: one rollout per candidate, candidates spread over every core with rayon.
-//! Each rollout is sequential and independent, so results do not depend on the thread count.
+//! The CPU backend: candidates stepped in groups of lanes (`crate::backend::lanes`), the groups
+//! spread over every core with rayon. Each rollout is sequential and independent, and a lane's
+//! bits do not depend on its neighbours, so results depend neither on the thread count nor on
+//! the lane width.
 
 use rayon::prelude::*;
 
+use crate::backend::lanes::LaneWidth;
 use crate::backend::{Backend, BackendError};
 use crate::dynamics::State;
 use crate::task::problem::Problem;
-use crate::task::rollout::{RolloutSummary, rollout_in};
+use crate::task::rollout::RolloutSummary;
 use crate::task::system::System;
 
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
+    lanes: LaneWidth,
 }
 
 impl CpuBackend {
-    /// `threads = 0` uses every core.
+    /// `threads = 0` uses every core; the widest lanes the processor has.
     pub fn new(threads: usize) -> Result<Self, BackendError> {
+        Self::with_lanes(threads, LaneWidth::detect())
+    }
+
+    /// `threads = 0` uses every core.
+    pub fn with_lanes(threads: usize, lanes: LaneWidth) -> Result<Self, BackendError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -23,13 +32,21 @@ impl CpuBackend {
                 threads,
                 message: e.to_string(),
             })?;
-        Ok(Self { pool })
+        Ok(Self { pool, lanes })
+    }
+
+    pub fn lanes(&self) -> LaneWidth {
+        self.lanes
     }
 }
 
 impl Backend for CpuBackend {
     fn name(&self) -> String {
-        format!("cpu ({} threads)", self.pool.current_num_threads())
+        format!(
+            "cpu ({} threads, {} lanes)",
+            self.pool.current_num_threads(),
+            self.lanes
+        )
     }
 
     fn cpu_threads(&self) -> Option<usize> {
@@ -43,11 +60,33 @@ impl Backend for CpuBackend {
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let k = worlds.len();
-        Ok(self.pool.install(|| {
-            (0..candidates.len() * k)
-                .into_par_iter()
-                .map(|r| rollout_in(problem, &worlds[r % k], &candidates[r / k], None))
+        let width = self.lanes.count();
+        // Groups of up to `width` candidates, each in one world.
+        let groups: Vec<(usize, usize)> = (0..k)
+            .flat_map(|w| (0..candidates.len()).step_by(width).map(move |c| (w, c)))
+            .collect();
+        let lanes = self.lanes;
+        let results: Vec<Vec<_>> = self.pool.install(|| {
+            groups
+                .par_iter()
+                .map(|&(w, c)| {
+                    let end = (c + width).min(candidates.len());
+                    let params: Vec<&[f64]> =
+                        candidates[c..end].iter().map(|p| p.as_slice()).collect();
+                    lanes.rollouts(problem, &worlds[w], &params)
+                })
                 .collect()
-        }))
+        });
+        // Candidate-major: entry c K + w.
+        let mut out = vec![None; candidates.len() * k];
+        for (&(w, c), group) in groups.iter().zip(results) {
+            for (i, r) in group.into_iter().enumerate() {
+                out[(c + i) * k + w] = Some(r);
+            }
+        }
+        Ok(out
+            .into_iter()
+            .map(|r| r.expect("every rollout ran"))
+            .collect())
     }
 }

@@ -4,9 +4,11 @@
 
 pub mod cpu;
 pub mod gpu;
+pub mod lanes;
 
 pub use crate::gpu::GpuBackend;
 pub use cpu::CpuBackend;
+pub use lanes::LaneWidth;
 
 use crate::dynamics::State;
 use crate::sim::{Sample, Trajectory};

@@ -7,36 +7,43 @@ use crate::dynamics::config::SimConfig;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
 use crate::model::Model;
-use crate::spatial::{Force, Mat3Ext, Motion, Real, SpatialMat, Vec3};
+use crate::spatial::{
+    Force, Lane, Mat3, Mat3Ext, Motion, Real, RigidInertia, SpatialMat, Vec3, splat_mat, splat_vec,
+};
 
 /// Spatial inertia of body `i` about its frame origin.
 #[inline(always)]
-pub fn body_spatial_inertia<T: Real>(model: &Model<T>, i: usize) -> SpatialMat<T> {
+pub fn body_spatial_inertia<L: Lane>(model: &Model<L::Elem>, i: usize) -> SpatialMat<L> {
     let b = &model.body_inertia[i];
     SpatialMat {
-        a: model.body_inertia_origin[i],
-        b: crate::spatial::Mat3::skew(b.com) * b.mass,
-        c: crate::spatial::Mat3::identity() * b.mass,
+        a: splat_mat(&model.body_inertia_origin[i]),
+        b: splat_mat(&(Mat3::skew(b.com) * b.mass)),
+        c: splat_mat(&(Mat3::identity() * b.mass)),
     }
 }
 
 /// Passes 1 and 2: articulated inertias `ia` and bias forces `pa`, from the leaves to the base.
 #[inline(always)]
-fn articulated_backward<T: Real>(model: &Model<T>, data: &mut Data<T>) {
+fn articulated_backward<L: Lane>(model: &Model<L::Elem>, data: &mut Data<L>) {
     let nb = model.nbody();
     for i in 0..nb {
-        let inertia = &model.body_inertia[i];
+        let b = &model.body_inertia[i];
+        let inertia = RigidInertia {
+            mass: L::splat(b.mass),
+            com: splat_vec(b.com),
+            inertia_com: Mat3::zeros(),
+        };
         let v = data.body_vel[i];
         data.ia[i] = body_spatial_inertia(model, i);
         // p_i = v x* (I v) - f_ext
-        let h = inertia.mul_motion(&model.body_inertia_origin[i], v);
+        let h = inertia.mul_motion(&data.ia[i].a, v);
         data.pa[i] = v.cross_force(h) - data.body_ext_force[i];
     }
     for i in (1..nb).rev() {
-        let s = model.body_axis[i];
+        let s = splat_vec(model.body_axis[i]);
         let u_force = data.ia[i].mul_angular(s); // U = I^A S
         let d = s.dot(&u_force.ang); // D = S^T U
-        let d_inv = T::one() / d;
+        let d_inv = L::one() / d;
         let u = data.tau[i - 1] - s.dot(&data.pa[i].ang); // u = tau - S^T p^A
         data.u_force[i] = u_force;
         data.d_inv[i] = d_inv;
@@ -56,19 +63,23 @@ fn articulated_backward<T: Real>(model: &Model<T>, data: &mut Data<T>) {
 /// Stage `fwd_acceleration`: base spatial acceleration (`data.base_acc`, base frame) and joint
 /// accelerations (`data.qdd`) from the joint torques `data.tau` and external forces
 /// `data.body_ext_force`. Needs the outputs of `fwd_position` and `fwd_velocity`.
-/// Returns false if the base's articulated inertia is singular (a non-finite state).
-pub fn fwd_acceleration<T: Real>(
-    model: &Model<T>,
-    cfg: &SimConfig<T>,
-    state: &State<T>,
-    data: &mut Data<T>,
+/// Returns false if the base's articulated inertia is singular in every lane (a non-finite
+/// state); a lane where it alone is singular gets non-finite accelerations.
+#[inline(always)]
+pub fn fwd_acceleration<L: Lane>(
+    model: &Model<L::Elem>,
+    cfg: &SimConfig<L::Elem>,
+    state: &State<L>,
+    data: &mut Data<L>,
 ) -> bool {
     articulated_backward(model, data);
     // Pass 3: I^A_0 a'_0 + p^A_0 = 0 for the free base.
-    let Some(a0) = data.ia[0].solve(Force::zero() - data.pa[0]) else {
-        data.base_acc = Motion::new(Vec3::zeros(), Vec3::new(T::nan(), T::nan(), T::nan()));
+    let (a0, invertible) = data.ia[0].solve_lanes(Force::zero() - data.pa[0]);
+    if !L::any(invertible) {
+        let nan = L::of(f64::NAN);
+        data.base_acc = Motion::new(Vec3::zeros(), Vec3::new(nan, nan, nan));
         return false;
-    };
+    }
     data.acc[0] = a0;
     for i in 1..model.nbody() {
         let parent = model.body_parent[i];
@@ -78,10 +89,10 @@ pub fn fwd_acceleration<T: Real>(
         let uf = data.u_force[i];
         let qdd = (data.u[i] - (uf.ang.dot(&a.ang) + uf.lin.dot(&a.lin))) * data.d_inv[i];
         data.qdd[i - 1] = qdd;
-        data.acc[i] = Motion::new(a.ang + model.body_axis[i].scale(qdd), a.lin);
+        data.acc[i] = Motion::new(a.ang + splat_vec::<L>(model.body_axis[i]) * qdd, a.lin);
     }
     // Back from proper to true acceleration: a_0 = a'_0 + [0; R^T g].
-    let g_base = state.base_rot().tr_mul_vec(cfg.gravity);
+    let g_base = state.base_rot().tr_mul_vec(splat_vec(cfg.gravity));
     data.base_acc = Motion::new(a0.ang, a0.lin + g_base);
     true
 }

@@ -3,38 +3,37 @@
 use crate::dynamics::config::SimConfig;
 use crate::dynamics::state::{Control, Data, State};
 use crate::model::Model;
-use crate::spatial::Real;
+use crate::spatial::Lane;
 
 /// Stage `fwd_actuation`:
 /// `tau_j = clamp(Kp (q*_j - q_j) - Kd qd_j, -tau_max_j, tau_max_j) - b_j qd_j + tau_stop_j`,
 /// with `b_j` the joint damping and `tau_stop_j` a one-sided spring-damper beyond the limits
 /// (it pushes back, never pulls).
-pub fn fwd_actuation<T: Real>(
-    model: &Model<T>,
-    cfg: &SimConfig<T>,
-    state: &State<T>,
-    control: &Control<T>,
-    data: &mut Data<T>,
+#[inline(always)]
+pub fn fwd_actuation<L: Lane>(
+    model: &Model<L::Elem>,
+    cfg: &SimConfig<L::Elem>,
+    state: &State<L>,
+    control: &Control<L>,
+    data: &mut Data<L>,
 ) {
-    let ks = cfg.joint_stop.stiffness;
-    let ds = cfg.joint_stop.damping;
+    let ks = L::splat(cfg.joint_stop.stiffness);
+    let ds = L::splat(cfg.joint_stop.damping);
+    let zero = L::zero();
     for (j, joint) in model.joints.iter().enumerate() {
         let q = state.q[j];
         let qd = state.qd[j];
         let demand = control.kp[j] * (control.q_target[j] - q) - control.kd[j] * qd;
-        let effort = T::of(joint.effort);
-        let actuator = demand.max(-effort).min(effort);
-        let lower = T::of(joint.lower);
-        let upper = T::of(joint.upper);
-        let stop = if q > upper {
-            (-ks * (q - upper) - ds * qd).min(T::zero())
-        } else if q < lower {
-            (ks * (lower - q) - ds * qd).max(T::zero())
-        } else {
-            T::zero()
-        };
+        let effort = L::of(joint.effort);
+        let actuator = demand.vmax(-effort).vmin(effort);
+        let lower = L::of(joint.lower);
+        let upper = L::of(joint.upper);
+        // Beyond the upper limit the stop only pushes down, beyond the lower one only up.
+        let above = (-ks * (q - upper) - ds * qd).vmin(zero);
+        let below = (ks * (lower - q) - ds * qd).vmax(zero);
+        let stop = L::select(q.vgt(upper), above, L::select(q.vlt(lower), below, zero));
         data.tau_demand[j] = demand;
         data.tau_actuator[j] = actuator;
-        data.tau[j] = actuator - T::of(joint.damping) * qd + stop;
+        data.tau[j] = actuator - L::of(joint.damping) * qd + stop;
     }
 }

@@ -26,4 +26,4 @@ pub mod step;
 
 pub use config::{ContactParams, JointStopParams, SimConfig, Terrain, TerrainBox};
 pub use state::{Anchor, Control, Data, Push, State};
-pub use step::{step, step_batch};
+pub use step::{advance, step, step_batch};

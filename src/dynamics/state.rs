@@ -2,19 +2,21 @@
 
 use crate::model::Model;
 use crate::spatial::{
-    Force, Mat3, Mat3Ext, Motion, Quat, QuatExt, Real, SpatialMat, Transform, Vec3, Vec3Ext,
+    Force, Lane, Mat3, Mat3Ext, Motion, Quat, QuatExt, Real, SpatialMat, Transform, Vec3, Vec3Ext,
+    splat_vec, vec_lane,
 };
 
 /// Anchor of a contact's tangential (stiction) spring, in world coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Anchor<T: Real> {
+pub struct Anchor<T: Lane> {
     pub point: Vec3<T>,
-    pub active: bool,
+    /// Whether the pair touches (one truth value per lane).
+    pub active: T::Mask,
 }
 
 /// The state of one rollout.
 #[derive(Clone, Debug, PartialEq)]
-pub struct State<T: Real> {
+pub struct State<T: Lane> {
     /// Simulated time in s.
     pub time: f64,
     /// Position of the base frame's origin in the world.
@@ -49,10 +51,6 @@ impl<T: Real> State<T> {
             anchors: vec![Anchor::default(); model.spheres.len() * ngeom],
         }
     }
-    /// Rotation base -> world.
-    pub fn base_rot(&self) -> Mat3<T> {
-        self.base_quat.to_mat3()
-    }
     /// Roll, pitch, yaw of the base (Z-Y-X Euler angles).
     pub fn base_rpy(&self) -> Vec3<T> {
         self.base_rot().to_rpy()
@@ -73,24 +71,105 @@ impl<T: Real> State<T> {
             && self.q.iter().all(|v| v.is_finite())
             && self.qd.iter().all(|v| v.is_finite())
     }
+}
+
+impl<T: Lane> State<T> {
+    /// Rotation base -> world.
+    #[inline(always)]
+    pub fn base_rot(&self) -> Mat3<T> {
+        self.base_quat.to_mat3()
+    }
     /// Clears every stiction anchor (after teleporting the robot, say).
     pub fn reset_contacts(&mut self) {
         for a in &mut self.anchors {
-            a.active = false;
+            a.active = T::mask(false);
+        }
+    }
+    /// Per lane: whether the pose and velocities are all finite.
+    #[inline(always)]
+    pub fn finite_mask(&self) -> T::Mask {
+        let mut m = T::mask(true);
+        let b = &self.base_pos;
+        let q = self.base_quat.as_ref().coords;
+        let (w, v) = (&self.base_vel.ang, &self.base_vel.lin);
+        for x in [
+            b.x, b.y, b.z, q.x, q.y, q.z, q.w, w.x, w.y, w.z, v.x, v.y, v.z,
+        ] {
+            m = m & x.visfinite();
+        }
+        for x in self.q.iter().chain(&self.qd) {
+            m = m & x.visfinite();
+        }
+        m
+    }
+    /// The same one-lane state in every lane.
+    pub fn splat(one: &State<T::Elem>) -> Self {
+        let s = |x: &[T::Elem]| x.iter().map(|&v| T::splat(v)).collect();
+        let [x, y, z, w] = one.base_quat.xyzw();
+        Self {
+            time: one.time,
+            base_pos: splat_vec(one.base_pos),
+            base_quat: Quat::from_xyzw(T::splat(x), T::splat(y), T::splat(z), T::splat(w)),
+            base_vel: Motion::new(splat_vec(one.base_vel.ang), splat_vec(one.base_vel.lin)),
+            q: s(&one.q),
+            qd: s(&one.qd),
+            anchors: one
+                .anchors
+                .iter()
+                .map(|a| Anchor {
+                    point: splat_vec(a.point),
+                    active: T::mask(a.active),
+                })
+                .collect(),
+        }
+    }
+    /// Lane `i` as a state of its own.
+    pub fn lane(&self, i: usize) -> State<T::Elem> {
+        let mut one = State {
+            time: self.time,
+            base_pos: Vec3::zeros(),
+            base_quat: Quat::identity(),
+            base_vel: Motion::zero(),
+            q: vec![<T::Elem as Lane>::of(0.0); self.q.len()],
+            qd: vec![<T::Elem as Lane>::of(0.0); self.qd.len()],
+            anchors: vec![Anchor::default(); self.anchors.len()],
+        };
+        self.lane_into(i, &mut one);
+        one
+    }
+    /// Copies lane `i` into `out` (of the same model and terrain).
+    pub fn lane_into(&self, i: usize, out: &mut State<T::Elem>) {
+        let c = self.base_quat.as_ref().coords;
+        out.time = self.time;
+        out.base_pos = vec_lane(&self.base_pos, i);
+        out.base_quat = Quat::from_xyzw(c.x.lane(i), c.y.lane(i), c.z.lane(i), c.w.lane(i));
+        out.base_vel = Motion::new(
+            vec_lane(&self.base_vel.ang, i),
+            vec_lane(&self.base_vel.lin, i),
+        );
+        for (o, v) in out.q.iter_mut().zip(&self.q) {
+            *o = v.lane(i);
+        }
+        for (o, v) in out.qd.iter_mut().zip(&self.qd) {
+            *o = v.lane(i);
+        }
+        for (o, a) in out.anchors.iter_mut().zip(&self.anchors) {
+            o.point = vec_lane(&a.point, i);
+            o.active = T::mask_lane(a.active, i);
         }
     }
 }
 
 /// An external force on the base: `force` (world frame, N) applied at the world point `point`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Push<T: Real> {
+pub struct Push<T: Lane> {
     pub force: Vec3<T>,
     pub point: Vec3<T>,
 }
 
 /// Joint-space PD targets and gains for one control step.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Control<T: Real> {
+pub struct Control<T: Lane> {
     /// Desired joint angles. `[nq]`
     pub q_target: Vec<T>,
     /// Proportional gains in N m/rad. `[nq]`
@@ -101,7 +180,7 @@ pub struct Control<T: Real> {
     pub push: Option<Push<T>>,
 }
 
-impl<T: Real> Control<T> {
+impl<T: Lane> Control<T> {
     /// PD towards `q_target` with the same gains on every joint.
     pub fn pd(q_target: Vec<T>, kp: T, kd: T) -> Self {
         let n = q_target.len();
@@ -120,7 +199,7 @@ impl<T: Real> Control<T> {
 
 /// Scratch data of one step (Pinocchio's `Data`), reused between steps.
 #[derive(Clone, Debug)]
-pub struct Data<T: Real> {
+pub struct Data<T: Lane> {
     /// `[nbody]`
     pub x_parent_from_body: Vec<Transform<T>>,
     /// `[nbody]`
@@ -156,8 +235,8 @@ pub struct Data<T: Real> {
     pub(crate) acc: Vec<Motion<T>>,
 }
 
-impl<T: Real> Data<T> {
-    pub fn new(model: &Model<T>, ngeom: usize) -> Self {
+impl<T: Lane> Data<T> {
+    pub fn new(model: &Model<T::Elem>, ngeom: usize) -> Self {
         let nb = model.nbody();
         let nq = model.nq();
         let npair = model.spheres.len() * ngeom;
@@ -182,5 +261,25 @@ impl<T: Real> Data<T> {
             u: vec![T::zero(); nb],
             acc: vec![Motion::zero(); nb],
         }
+    }
+}
+
+impl<T: Lane> Data<T> {
+    /// Copies lane `i` of what the running cost reads (torques, contact forces and depths) into
+    /// the one-lane `out`.
+    pub fn lane_into(&self, i: usize, out: &mut Data<T::Elem>) {
+        for (o, v) in out.tau_actuator.iter_mut().zip(&self.tau_actuator) {
+            *o = v.lane(i);
+        }
+        for (o, v) in out.tau_demand.iter_mut().zip(&self.tau_demand) {
+            *o = v.lane(i);
+        }
+        for (o, v) in out.contact_force.iter_mut().zip(&self.contact_force) {
+            *o = vec_lane(v, i);
+        }
+        for (o, v) in out.contact_depth.iter_mut().zip(&self.contact_depth) {
+            *o = v.lane(i);
+        }
+        out.total_normal_force = self.total_normal_force.lane(i);
     }
 }

@@ -10,8 +10,7 @@ use crate::dynamics::integrate::integrate;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Control, Data, State};
 use crate::model::Model;
-use crate::spatial::Mat3Ext;
-use crate::spatial::{Force, Real};
+use crate::spatial::{Force, Lane, Mat3Ext, Real};
 
 /// Advances `state` by one control step `cfg.dt` (`cfg.substeps` physics steps), holding the
 /// control's targets. `data` is scratch space (its contents afterwards describe the last substep).
@@ -23,6 +22,20 @@ pub fn step<T: Real>(
     control: &Control<T>,
     data: &mut Data<T>,
 ) -> bool {
+    advance(model, cfg, state, control, data);
+    state.is_finite()
+}
+
+/// [`step`] for one value of lanes (one rollout per lane), without the finiteness check: the
+/// stage chain itself, the same for one number and for a vector of lanes.
+#[inline(always)]
+pub fn advance<L: Lane>(
+    model: &Model<L::Elem>,
+    cfg: &SimConfig<L::Elem>,
+    state: &mut State<L>,
+    control: &Control<L>,
+    data: &mut Data<L>,
+) {
     let h = cfg.physics_dt();
     for _ in 0..cfg.substeps.max(1) {
         fwd_position(model, state, data);
@@ -38,7 +51,6 @@ pub fn step<T: Real>(
         fwd_acceleration(model, cfg, state, data);
         integrate(state, data, h);
     }
-    state.is_finite()
 }
 
 /// Steps a batch of rollouts, each with its own control, on every core. Each rollout is independent,

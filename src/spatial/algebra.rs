@@ -3,32 +3,37 @@
 
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
-use crate::spatial::{Mat3, Mat3Ext, Real, Vec3, Vec3Ext};
+use crate::spatial::{Lane, Mat3, Mat3Ext, Real, Vec3, Vec3Ext};
 
 /// A rigid transform `x_a_from_b`: `p_a = rot * p_b + pos`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Transform<T: Real> {
+pub struct Transform<T: Lane> {
     pub rot: Mat3<T>,
     pub pos: Vec3<T>,
 }
 
-impl<T: Real> Default for Transform<T> {
+impl<T: Lane> Default for Transform<T> {
     fn default() -> Self {
         Self::identity()
     }
 }
 
-impl<T: Real> Transform<T> {
+impl<T: Lane> Transform<T> {
+    #[inline(always)]
     pub fn identity() -> Self {
         Self {
             rot: Mat3::identity(),
             pos: Vec3::zeros(),
         }
     }
+    #[inline(always)]
     pub fn new(rot: Mat3<T>, pos: Vec3<T>) -> Self {
         Self { rot, pos }
     }
-    pub fn cast<U: Real>(self) -> Transform<U> {
+    pub fn cast<U: Real>(self) -> Transform<U>
+    where
+        T: Real,
+    {
         Transform {
             rot: self.rot.cast_to(),
             pos: self.pos.cast_to(),
@@ -38,12 +43,13 @@ impl<T: Real> Transform<T> {
     #[inline(always)]
     pub fn compose(&self, b_from_c: &Self) -> Self {
         Self {
-            rot: self.rot * b_from_c.rot,
+            rot: self.rot.mul_mat(&b_from_c.rot),
             pos: self.rot.mul_vec(b_from_c.pos) + self.pos,
         }
     }
+    #[inline(always)]
     pub fn inverse(&self) -> Self {
-        let rt = self.rot.transpose();
+        let rt = self.rot.transposed();
         Self {
             rot: rt,
             pos: -(rt.mul_vec(self.pos)),
@@ -59,7 +65,7 @@ impl<T: Real> Transform<T> {
         let ang = self.rot.mul_vec(m.ang);
         Motion {
             ang,
-            lin: self.rot.mul_vec(m.lin) + self.pos.cross(&ang),
+            lin: self.rot.mul_vec(m.lin) + self.pos.vcross(&ang),
         }
     }
     /// Motion vector from frame a to frame b: `omega_b = R^T omega_a`, `v_b = R^T (v_a - p x omega_a)`.
@@ -67,7 +73,7 @@ impl<T: Real> Transform<T> {
     pub fn motion_to_child(&self, m: Motion<T>) -> Motion<T> {
         Motion {
             ang: self.rot.tr_mul_vec(m.ang),
-            lin: self.rot.tr_mul_vec(m.lin - self.pos.cross(&m.ang)),
+            lin: self.rot.tr_mul_vec(m.lin - self.pos.vcross(&m.ang)),
         }
     }
     /// Force vector from frame b to frame a: `f_a = R f_b`, `n_a = R n_b + p x f_a`.
@@ -75,7 +81,7 @@ impl<T: Real> Transform<T> {
     pub fn force_to_parent(&self, f: Force<T>) -> Force<T> {
         let lin = self.rot.mul_vec(f.lin);
         Force {
-            ang: self.rot.mul_vec(f.ang) + self.pos.cross(&lin),
+            ang: self.rot.mul_vec(f.ang) + self.pos.vcross(&lin),
             lin,
         }
     }
@@ -83,7 +89,7 @@ impl<T: Real> Transform<T> {
     #[inline(always)]
     pub fn force_to_child(&self, f: Force<T>) -> Force<T> {
         Force {
-            ang: self.rot.tr_mul_vec(f.ang - self.pos.cross(&f.lin)),
+            ang: self.rot.tr_mul_vec(f.ang - self.pos.vcross(&f.lin)),
             lin: self.rot.tr_mul_vec(f.lin),
         }
     }
@@ -91,25 +97,27 @@ impl<T: Real> Transform<T> {
 
 /// A spatial motion vector `[omega; v]` (velocity or acceleration).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Motion<T: Real> {
+pub struct Motion<T: Lane> {
     pub ang: Vec3<T>,
     pub lin: Vec3<T>,
 }
 
 /// A spatial force vector `[n; f]` (moment about the frame origin, force).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Force<T: Real> {
+pub struct Force<T: Lane> {
     pub ang: Vec3<T>,
     pub lin: Vec3<T>,
 }
 
-impl<T: Real> Motion<T> {
+impl<T: Lane> Motion<T> {
+    #[inline(always)]
     pub fn zero() -> Self {
         Self {
             ang: Vec3::zeros(),
             lin: Vec3::zeros(),
         }
     }
+    #[inline(always)]
     pub fn new(ang: Vec3<T>, lin: Vec3<T>) -> Self {
         Self { ang, lin }
     }
@@ -117,31 +125,32 @@ impl<T: Real> Motion<T> {
     #[inline(always)]
     pub fn cross_motion(&self, m: Motion<T>) -> Motion<T> {
         Motion {
-            ang: self.ang.cross(&m.ang),
-            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
+            ang: self.ang.vcross(&m.ang),
+            lin: self.ang.vcross(&m.lin) + self.lin.vcross(&m.ang),
         }
     }
     /// Force cross product `self x_f f = [w x n + v x f; w x f]`.
     #[inline(always)]
     pub fn cross_force(&self, f: Force<T>) -> Force<T> {
         Force {
-            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
-            lin: self.ang.cross(&f.lin),
+            ang: self.ang.vcross(&f.ang) + self.lin.vcross(&f.lin),
+            lin: self.ang.vcross(&f.lin),
         }
     }
     #[inline(always)]
     pub fn dot(&self, f: Force<T>) -> T {
         self.ang.dot(&f.ang) + self.lin.dot(&f.lin)
     }
+    #[inline(always)]
     pub fn scale(&self, s: T) -> Self {
         Self {
-            ang: self.ang.scale(s),
-            lin: self.lin.scale(s),
+            ang: (self.ang * s),
+            lin: (self.lin * s),
         }
     }
 }
 
-impl<T: Real> Add for Motion<T> {
+impl<T: Lane> Add for Motion<T> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -151,7 +160,7 @@ impl<T: Real> Add for Motion<T> {
         }
     }
 }
-impl<T: Real> Sub for Motion<T> {
+impl<T: Lane> Sub for Motion<T> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -162,7 +171,8 @@ impl<T: Real> Sub for Motion<T> {
     }
 }
 
-impl<T: Real> Force<T> {
+impl<T: Lane> Force<T> {
+    #[inline(always)]
     pub fn zero() -> Self {
         Self {
             ang: Vec3::zeros(),
@@ -173,19 +183,20 @@ impl<T: Real> Force<T> {
     #[inline(always)]
     pub fn at_point(f: Vec3<T>, p: Vec3<T>) -> Self {
         Self {
-            ang: p.cross(&f),
+            ang: p.vcross(&f),
             lin: f,
         }
     }
+    #[inline(always)]
     pub fn scale(&self, s: T) -> Self {
         Self {
-            ang: self.ang.scale(s),
-            lin: self.lin.scale(s),
+            ang: (self.ang * s),
+            lin: (self.lin * s),
         }
     }
 }
 
-impl<T: Real> Add for Force<T> {
+impl<T: Lane> Add for Force<T> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -195,7 +206,7 @@ impl<T: Real> Add for Force<T> {
         }
     }
 }
-impl<T: Real> Sub for Force<T> {
+impl<T: Lane> Sub for Force<T> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -205,13 +216,13 @@ impl<T: Real> Sub for Force<T> {
         }
     }
 }
-impl<T: Real> AddAssign for Force<T> {
+impl<T: Lane> AddAssign for Force<T> {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
-impl<T: Real> SubAssign for Force<T> {
+impl<T: Lane> SubAssign for Force<T> {
     #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
         *self = *self - o;
@@ -221,13 +232,14 @@ impl<T: Real> SubAssign for Force<T> {
 /// Rigid-body inertia: mass, centre of mass `com` and rotational inertia `inertia_com` about the COM,
 /// both in the body frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RigidInertia<T: Real> {
+pub struct RigidInertia<T: Lane> {
     pub mass: T,
     pub com: Vec3<T>,
     pub inertia_com: Mat3<T>,
 }
 
-impl<T: Real> RigidInertia<T> {
+impl<T: Lane> RigidInertia<T> {
+    #[inline(always)]
     pub fn zero() -> Self {
         Self {
             mass: T::zero(),
@@ -235,7 +247,10 @@ impl<T: Real> RigidInertia<T> {
             inertia_com: Mat3::zeros(),
         }
     }
-    pub fn cast<U: Real>(self) -> RigidInertia<U> {
+    pub fn cast<U: Real>(self) -> RigidInertia<U>
+    where
+        T: Real,
+    {
         RigidInertia {
             mass: U::of(self.mass.as_f64()),
             com: self.com.cast_to(),
@@ -243,17 +258,20 @@ impl<T: Real> RigidInertia<T> {
         }
     }
     /// Rotational inertia about the frame origin: `I_o = I_c + m (|c|^2 1 - c c^T)` (parallel axes).
-    pub fn inertia_origin(&self) -> Mat3<T> {
+    pub fn inertia_origin(&self) -> Mat3<T>
+    where
+        T: Real,
+    {
         let c = self.com;
         self.inertia_com + (Mat3::identity() * c.norm_squared() - Mat3::outer(c, c)) * self.mass
     }
     /// Momentum `I v = [I_o w + m c x v; m (v - c x w)]`.
     #[inline(always)]
     pub fn mul_motion(&self, io: &Mat3<T>, v: Motion<T>) -> Force<T> {
-        let mc = self.com.scale(self.mass);
+        let mc = self.com * self.mass;
         Force {
-            ang: io.mul_vec(v.ang) + mc.cross(&v.lin),
-            lin: v.lin.scale(self.mass) - mc.cross(&v.ang),
+            ang: io.mul_vec(v.ang) + mc.vcross(&v.lin),
+            lin: (v.lin * self.mass) - mc.vcross(&v.ang),
         }
     }
     /// The same inertia seen from the frame `x_a_from_b` maps into (this inertia given in frame b).
@@ -266,7 +284,10 @@ impl<T: Real> RigidInertia<T> {
         }
     }
     /// Sum of two inertias given in the same frame.
-    pub fn combined(&self, o: &Self) -> Self {
+    pub fn combined(&self, o: &Self) -> Self
+    where
+        T: Real,
+    {
         let m = self.mass + o.mass;
         if m <= T::zero() {
             return Self {
@@ -275,7 +296,7 @@ impl<T: Real> RigidInertia<T> {
                 inertia_com: self.inertia_com + o.inertia_com,
             };
         }
-        let com = (self.com.scale(self.mass) + o.com.scale(o.mass)).scale(T::one() / m);
+        let com = ((self.com * self.mass) + o.com.scale(o.mass)).scale(T::one() / m);
         let shift = |i: &Self| {
             let d = i.com - com;
             i.inertia_com + (Mat3::identity() * d.norm_squared() - Mat3::outer(d, d)) * i.mass
@@ -287,7 +308,10 @@ impl<T: Real> RigidInertia<T> {
         }
     }
     /// As a 6x6 spatial inertia about the frame origin.
-    pub fn to_spatial(&self) -> SpatialMat<T> {
+    pub fn to_spatial(&self) -> SpatialMat<T>
+    where
+        T: Real,
+    {
         let mcx = Mat3::skew(self.com) * self.mass;
         SpatialMat {
             a: self.inertia_origin(),
@@ -300,13 +324,14 @@ impl<T: Real> RigidInertia<T> {
 /// A symmetric 6x6 spatial matrix (a spatial or articulated-body inertia) in 3x3 blocks
 /// `[[a, b], [b^T, c]]`, angular rows and columns first.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SpatialMat<T: Real> {
+pub struct SpatialMat<T: Lane> {
     pub a: Mat3<T>,
     pub b: Mat3<T>,
     pub c: Mat3<T>,
 }
 
-impl<T: Real> SpatialMat<T> {
+impl<T: Lane> SpatialMat<T> {
+    #[inline(always)]
     pub fn zero() -> Self {
         Self {
             a: Mat3::zeros(),
@@ -333,8 +358,8 @@ impl<T: Real> SpatialMat<T> {
     /// `M - u u^T / d` for a force vector `u` (ABA's articulated-inertia update).
     #[inline(always)]
     pub fn sub_outer_scaled(&self, u: Force<T>, inv_d: T) -> Self {
-        let ua = u.ang.scale(inv_d);
-        let ul = u.lin.scale(inv_d);
+        let ua = u.ang * inv_d;
+        let ul = u.lin * inv_d;
         Self {
             a: self.a - Mat3::outer(ua, u.ang),
             b: self.b - Mat3::outer(ua, u.lin),
@@ -346,16 +371,16 @@ impl<T: Real> SpatialMat<T> {
     #[inline(always)]
     pub fn to_parent(&self, x: &Transform<T>) -> Self {
         let r = x.rot;
-        let rt = r.transpose();
-        let a = r * self.a * rt;
-        let b = r * self.b * rt;
-        let c = r * self.c * rt;
+        let rt = r.transposed();
+        let a = r.mul_mat(&self.a).mul_mat(&rt);
+        let b = r.mul_mat(&self.b).mul_mat(&rt);
+        let c = r.mul_mat(&self.c).mul_mat(&rt);
         let p = Mat3::skew(x.pos);
-        let pc = p * c;
-        let bp = b * p;
+        let pc = p.mul_mat(&c);
+        let bp = b.mul_mat(&p);
         // [[a + P b^T - b P - P c P, b + P c], [., c]]
         Self {
-            a: a + p * b.transpose() - bp - pc * p,
+            a: a + p.mul_mat(&b.transposed()) - bp - pc.mul_mat(&p),
             b: b + pc,
             c,
         }
@@ -367,6 +392,7 @@ impl<T: Real> SpatialMat<T> {
         self.c += o.c;
     }
     /// Dense 6x6 copy, `[angular; linear]` order.
+    #[inline(always)]
     pub fn to_dense(&self) -> [[T; 6]; 6] {
         let mut d = [[T::zero(); 6]; 6];
         for i in 0..3 {
@@ -381,18 +407,27 @@ impl<T: Real> SpatialMat<T> {
     }
     /// Solves `M x = f` for this symmetric positive-definite matrix (Cholesky); `None` if it is not
     /// positive definite.
-    pub fn solve(&self, f: Force<T>) -> Option<Motion<T>> {
+    pub fn solve(&self, f: Force<T>) -> Option<Motion<T>>
+    where
+        T: Real,
+    {
+        let (x, positive_definite) = self.solve_lanes(f);
+        positive_definite.then_some(x)
+    }
+    /// [`SpatialMat::solve`] lane by lane: the solution, and per lane whether the matrix is
+    /// positive definite (where it is not, the solution is not finite or not meaningful).
+    #[inline(always)]
+    pub fn solve_lanes(&self, f: Force<T>) -> (Motion<T>, T::Mask) {
         let mut l = self.to_dense();
         let n = 6;
+        let mut positive_definite = T::mask(true);
         for j in 0..n {
             let mut d = l[j][j];
             for k in 0..j {
                 d -= l[j][k] * l[j][k];
             }
-            if d.partial_cmp(&T::zero()) != Some(std::cmp::Ordering::Greater) {
-                return None;
-            }
-            let d = d.sqrt();
+            positive_definite = positive_definite & d.vgt(T::zero());
+            let d = d.vsqrt();
             l[j][j] = d;
             for i in (j + 1)..n {
                 let mut s = l[i][j];
@@ -419,9 +454,10 @@ impl<T: Real> SpatialMat<T> {
             }
             x[i] = s / l[i][i];
         }
-        Some(Motion {
+        let x = Motion {
             ang: Vec3::new(x[0], x[1], x[2]),
             lin: Vec3::new(x[3], x[4], x[5]),
-        })
+        };
+        (x, positive_definite)
     }
 }

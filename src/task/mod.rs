@@ -6,6 +6,7 @@
 //! plus what scoring needs; [`rollout`] simulates and scores one candidate on the CPU (its WGSL
 //! twin is `rollout.wgsl` beside it), [`success`] judges a rollout against the thresholds.
 
+pub mod lanes;
 mod load;
 pub mod problem;
 pub mod robust;

@@ -70,6 +70,12 @@ fn threads(s: &str) -> Result<usize, String> {
     bounded(s, 0, 1024)
 }
 
+/// Rollouts per core stepped together in SIMD lanes (0: the widest this processor has).
+fn lanes(s: &str) -> Result<hyq_gpu::backend::LaneWidth, String> {
+    let n = bounded(s, 0, 16)?;
+    hyq_gpu::backend::LaneWidth::from_count(n).map_err(|e| e.to_string())
+}
+
 /// Physics substeps per control step.
 fn substeps(s: &str) -> Result<usize, String> {
     bounded(s, 1, hyq_gpu::task::MAX_SUBSTEPS)
@@ -152,6 +158,11 @@ pub struct BenchArgs {
     /// Backends to measure.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [BenchBackend::Cpu1, BenchBackend::Cpu, BenchBackend::Gpu])]
     pub backends: Vec<BenchBackend>,
+    /// Lane widths the CPU backends are measured with: 1 is one rollout at a time in scalar
+    /// f32, 4, 8 and 16 step that many rollouts per core in SIMD lanes, 0 the widest this
+    /// processor has.
+    #[arg(long, value_delimiter = ',', default_values_t = [1, 0], value_parser = clap::value_parser!(usize))]
+    pub lanes: Vec<usize>,
     /// Timed repetitions per measurement (the median is reported).
     #[arg(long, default_value_t = 3, value_parser = at_least_one)]
     pub repeat: usize,
@@ -246,6 +257,10 @@ pub struct OptimizeArgs {
     /// Worker threads of the CPU backend (0: every core).
     #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
+    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
+    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
+    #[arg(long, default_value = "0", value_parser = lanes)]
+    pub lanes: hyq_gpu::backend::LaneWidth,
     /// Run directory (default: runs/TASK-seedS).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -322,6 +337,10 @@ pub struct EvaluateArgs {
     /// Worker threads of the CPU backend (0: every core).
     #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
+    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
+    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
+    #[arg(long, default_value = "0", value_parser = lanes)]
+    pub lanes: hyq_gpu::backend::LaneWidth,
 }
 
 #[derive(Debug, Args)]
@@ -340,6 +359,10 @@ pub struct ReplayArgs {
     /// Worker threads of the CPU backend (0: every core).
     #[arg(long, default_value_t = 0, value_parser = threads)]
     pub threads: usize,
+    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
+    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
+    #[arg(long, default_value = "0", value_parser = lanes)]
+    pub lanes: hyq_gpu::backend::LaneWidth,
     #[command(flatten)]
     pub world: WorldArgs,
 }

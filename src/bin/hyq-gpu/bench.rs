@@ -4,16 +4,14 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::args::{BenchArgs, BenchBackend};
-use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
-use hyq_gpu::task::rollout::rollout_steps;
 
 /// Simulates a batch of candidates once.
 type Measure<'a> = Box<dyn FnMut(&[Vec<f64>]) -> Result<()> + 'a>;
@@ -87,40 +85,51 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut rows = vec![];
     let mut gpu: Option<GpuBackend> = None;
     println!(
-        "{:<6} {:<44} {:>7} {:>14} {:>12} {:>12}",
+        "{:<9} {:<44} {:>7} {:>14} {:>12} {:>12}",
         "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
     );
+    let lanes = args
+        .lanes
+        .iter()
+        .map(|&n| LaneWidth::from_count(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut measured = vec![];
     for &backend in &args.backends {
-        let name = backend.label();
-        let (device, mut measure): (String, Measure) = match backend {
-            BenchBackend::Cpu1 | BenchBackend::Cpu => {
+        match backend {
+            BenchBackend::Gpu => measured.push((backend, None)),
+            _ => measured.extend(lanes.iter().map(|&l| (backend, Some(l)))),
+        }
+    }
+    for (backend, lanes) in measured {
+        let name = match lanes {
+            Some(l) => format!("{} x{l}", backend.label()),
+            None => backend.label().to_string(),
+        };
+        let name = name.as_str();
+        let (device, mut measure): (String, Measure) = match (backend, lanes) {
+            (BenchBackend::Cpu1 | BenchBackend::Cpu, Some(lanes)) => {
                 let threads = if backend == BenchBackend::Cpu1 { 1 } else { 0 };
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()?;
+                let mut cpu = CpuBackend::with_lanes(threads, lanes)?;
                 let device = format!(
-                    "{} thread(s) of {}",
-                    pool.current_num_threads(),
+                    "{} thread(s), {lanes} lane(s), of {}",
+                    cpu.cpu_threads().unwrap_or(1),
                     machine().replace("(R)", "")
                 );
                 let p = &problem;
                 (
                     device,
                     Box::new(move |c: &[Vec<f64>]| {
-                        pool.install(|| {
-                            c.par_iter().for_each(|params| {
-                                std::hint::black_box(rollout_steps(&p.system, params, steps, None));
-                            })
-                        });
+                        std::hint::black_box(cpu.evaluate(p, c)?);
                         Ok(())
                     }),
                 )
             }
-            BenchBackend::Gpu => {
+            (BenchBackend::Cpu1 | BenchBackend::Cpu, None) => unreachable!("CPU rows have lanes"),
+            (BenchBackend::Gpu, _) => {
                 let g = match GpuBackend::new(AdapterChoice::Any) {
                     Ok(g) => g,
                     Err(e) => {
-                        println!("{:<6} skipped: {e}", "gpu");
+                        println!("{:<9} skipped: {e}", "gpu");
                         continue;
                     }
                 };
@@ -161,7 +170,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     / (secs * problem_steps(&task, dt) as f64),
             };
             println!(
-                "{:<6} {:<44} {:>7} {:>14.3e} {:>12.0} {:>12.1}",
+                "{:<9} {:<44} {:>7} {:>14.3e} {:>12.0} {:>12.1}",
                 row.backend,
                 truncate(&row.device, 44),
                 row.batch,

@@ -85,7 +85,13 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         )),
         None => args.dir.join("robustness.json"),
     });
-    let mut backend = make_backend(args.backend, args.threads, &problem, args.worlds)?;
+    let mut backend = make_backend(
+        args.backend,
+        args.threads,
+        args.lanes,
+        &problem,
+        args.worlds,
+    )?;
     eprintln!(
         "judging the kept motion of {} in {} worlds (seed {seed}) on {}",
         args.dir.display(),

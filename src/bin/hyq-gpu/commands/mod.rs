@@ -14,7 +14,7 @@ pub mod view;
 use anyhow::{Context, Result};
 
 use hyq_gpu::Model;
-use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::report::ReportError;
 use hyq_gpu::run::RunError;
@@ -86,10 +86,12 @@ fn watched(gpu: Box<dyn Backend>) -> Box<dyn Backend> {
 pub fn make_backend(
     arg: BackendArg,
     threads: usize,
+    lanes: LaneWidth,
     problem: &Problem,
     population: usize,
 ) -> Result<Box<dyn Backend>> {
-    let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::new(threads)?)) };
+    let cpu =
+        || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::with_lanes(threads, lanes)?)) };
     match arg {
         BackendArg::Cpu => cpu(),
         BackendArg::Gpu => {

@@ -188,8 +188,13 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         } else {
             BackendArg::Cpu
         });
-        let mut backend =
-            make_backend(arg, args.threads, &problem, run::plan::largest_batch(&task))?;
+        let mut backend = make_backend(
+            arg,
+            args.threads,
+            args.lanes,
+            &problem,
+            run::plan::largest_batch(&task),
+        )?;
         drop(problem);
         // A run killed before its first checkpoint starts from the beginning (`run::resume`).
         let (done, budget) = if dir.join("checkpoint.json").exists() {
@@ -258,6 +263,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     let mut backend = make_backend(
         args.backend.unwrap_or(BackendArg::Auto),
         args.threads,
+        args.lanes,
         &problem_check,
         run::plan::largest_batch(&task),
     )?;

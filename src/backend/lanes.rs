@@ -1,0 +1,164 @@
+//! Which lane vector the CPU backend steps rollouts in, and the functions compiled for each
+//! processor's vector width. The lane code is generic and inlined into one function per width,
+//! compiled with that width's instructions enabled (`#[target_feature]`); the width is chosen at
+//! run time from what the processor reports, so one binary runs everywhere.
+
+use std::fmt;
+
+use crate::dynamics::State;
+use crate::spatial::{F32x4, F32x8, F32x16};
+use crate::task::lanes::rollout_lanes;
+use crate::task::problem::Problem;
+use crate::task::rollout::{RolloutSummary, rollout_in};
+use crate::task::system::System;
+
+/// Rollouts stepped together on one core.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneWidth {
+    /// One rollout at a time in scalar `f32` (the path before lanes, kept for comparison).
+    One,
+    /// 4 lanes: 128-bit vectors (SSE2 on x86-64, NEON on aarch64).
+    Four,
+    /// 8 lanes: 256-bit AVX2.
+    Eight,
+    /// 16 lanes: 512-bit AVX-512.
+    Sixteen,
+}
+
+/// A lane count the processor cannot step.
+#[derive(Debug, thiserror::Error)]
+pub enum LaneError {
+    #[error("--lanes {0}: lanes are 1, 4, 8 or 16 (or 0: the widest this processor has)")]
+    Count(usize),
+    #[error(
+        "--lanes {0}: this processor has no {1} instructions; the widest it steps is --lanes {2}"
+    )]
+    Unsupported(usize, &'static str, usize),
+}
+
+impl LaneWidth {
+    pub fn count(self) -> usize {
+        match self {
+            Self::One => 1,
+            Self::Four => 4,
+            Self::Eight => 8,
+            Self::Sixteen => 16,
+        }
+    }
+
+    /// The instruction set a width needs.
+    fn instructions(self) -> &'static str {
+        match self {
+            Self::One => "scalar",
+            Self::Four => "128-bit vector",
+            Self::Eight => "AVX2",
+            Self::Sixteen => "AVX-512F",
+        }
+    }
+
+    /// Whether this processor has the width's instructions.
+    pub fn supported(self) -> bool {
+        match self {
+            Self::One | Self::Four => true,
+            #[cfg(target_arch = "x86_64")]
+            Self::Eight => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Self::Sixteen => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Self::Eight | Self::Sixteen => false,
+        }
+    }
+
+    /// The widest lanes this processor steps.
+    pub fn detect() -> Self {
+        [Self::Sixteen, Self::Eight, Self::Four]
+            .into_iter()
+            .find(|w| w.supported())
+            .unwrap_or(Self::One)
+    }
+
+    /// `--lanes N`: 0 detects the widest.
+    pub fn from_count(n: usize) -> Result<Self, LaneError> {
+        let w = match n {
+            0 => return Ok(Self::detect()),
+            1 => Self::One,
+            4 => Self::Four,
+            8 => Self::Eight,
+            16 => Self::Sixteen,
+            _ => return Err(LaneError::Count(n)),
+        };
+        if !w.supported() {
+            return Err(LaneError::Unsupported(
+                n,
+                w.instructions(),
+                Self::detect().count(),
+            ));
+        }
+        Ok(w)
+    }
+
+    /// Candidates `params` (at most [`LaneWidth::count`]) in one world, stepped together: one
+    /// summary and final state each, bit for bit what one-lane rollouts give.
+    pub fn rollouts(
+        self,
+        problem: &Problem,
+        world: &System,
+        params: &[&[f64]],
+    ) -> Vec<(RolloutSummary, State<f32>)> {
+        assert!(self.supported(), "{self} lanes on a processor without them");
+        match self {
+            Self::One => params
+                .iter()
+                .map(|p| rollout_in(problem, world, p, None))
+                .collect(),
+            Self::Four => rollout_lanes::<F32x4>(problem, world, params),
+            // SAFETY: `supported()` checked that the processor has the instructions.
+            Self::Eight => unsafe { rollouts_avx2(problem, world, params) },
+            Self::Sixteen => unsafe { rollouts_avx512(problem, world, params) },
+        }
+    }
+}
+
+impl fmt::Display for LaneWidth {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.count())
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+fn rollouts_avx2(
+    problem: &Problem,
+    world: &System,
+    params: &[&[f64]],
+) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x8>(problem, world, params)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+fn rollouts_avx512(
+    problem: &Problem,
+    world: &System,
+    params: &[&[f64]],
+) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x16>(problem, world, params)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn rollouts_avx2(
+    problem: &Problem,
+    world: &System,
+    params: &[&[f64]],
+) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x8>(problem, world, params)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn rollouts_avx512(
+    problem: &Problem,
+    world: &System,
+    params: &[&[f64]],
+) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x16>(problem, world, params)
+}
