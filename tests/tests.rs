@@ -12,6 +12,7 @@ mod gpu;
 mod gpu_spatial;
 mod house;
 mod kill_points;
+mod lanes;
 mod model_file;
 mod optimize;
 mod pinocchio;

@@ -3,7 +3,7 @@
 use crate::model::Model;
 use crate::spatial::{
     Force, Lane, Mat3, Mat3Ext, Motion, Quat, QuatExt, Real, SpatialMat, Transform, Vec3, Vec3Ext,
-    splat_vec, vec_lane,
+    set_vec_lane, splat_vec, vec_lane,
 };
 
 /// Anchor of a contact's tangential (stiction) spring, in world coordinates.
@@ -122,6 +122,32 @@ impl<T: Lane> State<T> {
                 })
                 .collect(),
         }
+    }
+    /// One state per lane (lanes past the last state repeat it).
+    pub fn from_lanes(states: &[State<T::Elem>]) -> Self {
+        let mut packed = Self::splat(&states[states.len() - 1]);
+        for (i, one) in states.iter().enumerate().take(T::LANES) {
+            let [x, y, z, w] = one.base_quat.xyzw();
+            let c = packed.base_quat.as_mut_unchecked();
+            c.coords.x.set_lane(i, x);
+            c.coords.y.set_lane(i, y);
+            c.coords.z.set_lane(i, z);
+            c.coords.w.set_lane(i, w);
+            set_vec_lane(&mut packed.base_pos, i, one.base_pos);
+            set_vec_lane(&mut packed.base_vel.ang, i, one.base_vel.ang);
+            set_vec_lane(&mut packed.base_vel.lin, i, one.base_vel.lin);
+            for (p, v) in packed.q.iter_mut().zip(&one.q) {
+                p.set_lane(i, *v);
+            }
+            for (p, v) in packed.qd.iter_mut().zip(&one.qd) {
+                p.set_lane(i, *v);
+            }
+            for (p, a) in packed.anchors.iter_mut().zip(&one.anchors) {
+                set_vec_lane(&mut p.point, i, a.point);
+                T::set_mask_lane(&mut p.active, i, a.active);
+            }
+        }
+        packed
     }
     /// Lane `i` as a state of its own.
     pub fn lane(&self, i: usize) -> State<T::Elem> {
