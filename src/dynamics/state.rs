@@ -289,23 +289,3 @@ impl<T: Lane> Data<T> {
         }
     }
 }
-
-impl<T: Lane> Data<T> {
-    /// Copies lane `i` of what the running cost reads (torques, contact forces and depths) into
-    /// the one-lane `out`.
-    pub fn lane_into(&self, i: usize, out: &mut Data<T::Elem>) {
-        for (o, v) in out.tau_actuator.iter_mut().zip(&self.tau_actuator) {
-            *o = v.lane(i);
-        }
-        for (o, v) in out.tau_demand.iter_mut().zip(&self.tau_demand) {
-            *o = v.lane(i);
-        }
-        for (o, v) in out.contact_force.iter_mut().zip(&self.contact_force) {
-            *o = vec_lane(v, i);
-        }
-        for (o, v) in out.contact_depth.iter_mut().zip(&self.contact_depth) {
-            *o = v.lane(i);
-        }
-        out.total_normal_force = self.total_normal_force.lane(i);
-    }
-}

@@ -79,11 +79,9 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
         L::splat(system.kp),
         L::splat(system.kd),
     );
-    // One lane at a time, for the running cost.
-    let mut one_state = system.start.clone();
-    let mut one_data = Data::<f32>::new(model, ngeom);
-    let mut running = vec![RunningCost::default(); n];
-    let mut finished: Vec<Option<State<f32>>> = vec![None; n];
+    let mut running = RunningCost::<L>::default();
+    // Lanes that went non-finite: their running cost and state where they stopped.
+    let mut stopped: Vec<Option<(RunningCost, State<f32>)>> = vec![None; n];
     let mut live = n;
     for k in 0..steps.min(system.steps) {
         // A delayed PD tracks the target of `delay_steps` ago (before the policy: the held one).
@@ -93,29 +91,26 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
         }
         advance(model, cfg, &mut state, &control, &mut data);
         let finite = state.finite_mask();
-        for lane in 0..n {
-            if finished[lane].is_some() {
-                continue;
-            }
+        if !L::all(finite) {
             // A lane that goes non-finite stops there, as a one-lane rollout breaks off.
-            if !L::mask_lane(finite, lane) {
-                running[lane].non_finite = true;
-                finished[lane] = Some(state.lane(lane));
-                live -= 1;
-                continue;
+            for (lane, stop) in stopped.iter_mut().enumerate() {
+                if stop.is_none() && !L::mask_lane(finite, lane) {
+                    let mut r = running.lane(lane);
+                    r.non_finite = true;
+                    *stop = Some((r, state.lane(lane)));
+                    live -= 1;
+                }
             }
-            state.lane_into(lane, &mut one_state);
-            data.lane_into(lane, &mut one_data);
-            running[lane].accumulate(system, k, &one_state, &one_data);
+            if live == 0 {
+                break;
+            }
         }
-        if live == 0 {
-            break;
-        }
+        running.accumulate(system, k, &state, &data);
     }
-    let states = finished
+    let (running, states) = stopped
         .into_iter()
         .enumerate()
-        .map(|(lane, s)| s.unwrap_or_else(|| state.lane(lane)))
-        .collect();
+        .map(|(lane, s)| s.unwrap_or_else(|| (running.lane(lane), state.lane(lane))))
+        .unzip();
     (running, states)
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{Control, Data, State, step};
 use crate::sim::{Sample, Trajectory};
-use crate::spatial::Vec3Ext;
+use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm};
 use crate::task::problem::Problem;
 use crate::task::system::System;
 
@@ -134,100 +134,128 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// The running cost of one rollout as it accumulates (f32, as the GPU computes it; the WGSL
-/// `Accum` is its twin).
+/// `Accum` is its twin), or of one rollout per lane.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct RunningCost {
+pub struct RunningCost<L: Lane = f32> {
     /// Sum of |tau| over joints and steps.
-    pub effort: f32,
+    pub effort: L,
     /// Sum of max(|tau demand| / limit - 1, 0).
-    pub excess: f32,
+    pub excess: L,
     /// Joint-steps beyond a position limit.
-    pub beyond: f32,
+    pub beyond: L,
     /// Those after the success check's grace period.
-    pub beyond_late: f32,
+    pub beyond_late: L,
     /// Joint-steps beyond a limit less the cost's margin (what the limit cost counts).
-    pub near_limit: f32,
+    pub near_limit: L,
     /// Steps with a trunk sphere touching.
-    pub trunk_steps: f32,
-    pub peak_ratio: f32,
+    pub trunk_steps: L,
+    pub peak_ratio: L,
     /// Sum of |v|^2 + |omega|^2 of the trunk over the settle window.
-    pub settle: f32,
+    pub settle: L,
     /// Sum over steps and feet of max(|F_foot| / limit - 1, 0).
-    pub foot_excess: f32,
+    pub foot_excess: L,
     /// Largest |F_foot| over steps and feet, N.
-    pub peak_foot_force: f32,
+    pub peak_foot_force: L,
     /// Foot-steps a support foot spent off the ground.
-    pub support_off: f32,
+    pub support_off: L,
     /// Sum over steps and support feet of their height above the terrain, m.
-    pub support_lift: f32,
+    pub support_lift: L,
     /// Peak |v| and |omega| of the trunk over the still window, m/s and rad/s.
-    pub still_speed: f32,
-    pub still_angular_speed: f32,
+    pub still_speed: L,
+    pub still_angular_speed: L,
     pub non_finite: bool,
 }
 
-impl RunningCost {
+impl<L: Lane<Elem = f32>> RunningCost<L> {
     /// Stage `running_cost` (the WGSL's twin): adds control step `k` (its state and the data of
-    /// its last substep).
-    pub fn accumulate(&mut self, system: &System, k: usize, state: &State<f32>, data: &Data<f32>) {
+    /// its last substep). A count adds 1 where its condition holds and 0 elsewhere (the same
+    /// numbers as adding only where it holds).
+    #[inline(always)]
+    pub fn accumulate(&mut self, system: &System, k: usize, state: &State<L>, data: &Data<L>) {
+        let (zero, one) = (L::zero(), L::one());
+        let count = |m: L::Mask| L::select(m, one, zero);
+        let margin = L::splat(system.limit_margin);
         for (j, joint) in system.model.joints.iter().enumerate() {
-            let (lower, upper, limit) =
-                (joint.lower as f32, joint.upper as f32, joint.effort as f32);
-            self.effort += data.tau_actuator[j].abs();
-            let ratio = data.tau_demand[j].abs() / limit;
-            self.excess += (ratio - 1.0).max(0.0);
-            self.peak_ratio = self.peak_ratio.max(ratio);
-            let margin = system.limit_margin;
-            if state.q[j] < lower + margin || state.q[j] > upper - margin {
-                self.near_limit += 1.0;
-            }
-            if state.q[j] < lower || state.q[j] > upper {
-                self.beyond += 1.0;
-                if k >= system.limit_grace_steps {
-                    self.beyond_late += 1.0;
-                }
+            let (lower, upper, limit) = (
+                L::splat(joint.lower as f32),
+                L::splat(joint.upper as f32),
+                L::splat(joint.effort as f32),
+            );
+            self.effort += data.tau_actuator[j].vabs();
+            let ratio = data.tau_demand[j].vabs() / limit;
+            self.excess += (ratio - one).vmax(zero);
+            self.peak_ratio = self.peak_ratio.vmax(ratio);
+            let q = state.q[j];
+            self.near_limit += count(q.vlt(lower + margin) | q.vgt(upper - margin));
+            let beyond = q.vlt(lower) | q.vgt(upper);
+            self.beyond += count(beyond);
+            if k >= system.limit_grace_steps {
+                self.beyond_late += count(beyond);
             }
         }
         // The trunk's twist in the world frame, once, where a window at the horizon's end needs it.
         let in_settle = k + system.settle_steps() >= system.steps;
         let in_still = k + system.still_steps >= system.steps;
         if in_settle || in_still {
-            let v = state.base_linear_velocity_world();
-            let w = state.base_angular_velocity_world();
+            let rot = state.base_rot();
+            let v = rot.mul_vec(state.base_vel.lin);
+            let w = rot.mul_vec(state.base_vel.ang);
             if in_settle {
-                self.settle += v.norm_squared() + w.norm_squared();
+                self.settle += v.dot(&v) + w.dot(&w);
             }
             if in_still {
-                self.still_speed = self.still_speed.max(v.norm());
-                self.still_angular_speed = self.still_angular_speed.max(w.norm());
+                self.still_speed = self.still_speed.vmax(norm(&v));
+                self.still_angular_speed = self.still_angular_speed.vmax(norm(&w));
             }
         }
         let ngeom = system.cfg.terrain.ngeom();
+        let foot_limit = L::splat(system.foot_force_limit);
         for &s in &system.feet {
-            let mut f = crate::spatial::Vec3::<f32>::zeros();
+            let mut f = Vec3::<L>::zeros();
             for g in 0..ngeom {
                 f += data.contact_force[s * ngeom + g];
             }
-            let force = f.norm();
-            self.peak_foot_force = self.peak_foot_force.max(force);
-            self.foot_excess += (force / system.foot_force_limit - 1.0).max(0.0);
+            let force = norm(&f);
+            self.peak_foot_force = self.peak_foot_force.vmax(force);
+            self.foot_excess += (force / foot_limit - one).vmax(zero);
         }
         for &s in &system.support_feet {
             // Depth is the radius minus the distance: negative when apart.
-            let depth = (0..ngeom)
-                .map(|g| data.contact_depth[s * ngeom + g])
-                .fold(f32::NEG_INFINITY, f32::max);
-            if depth <= 0.0 {
-                self.support_off += 1.0;
-                self.support_lift -= depth;
+            let mut depth = L::of(f64::NEG_INFINITY);
+            for g in 0..ngeom {
+                depth = depth.vmax(data.contact_depth[s * ngeom + g]);
+            }
+            let off = depth.vle(zero);
+            self.support_off += count(off);
+            self.support_lift -= L::select(off, depth, zero);
+        }
+        let mut trunk = L::mask(false);
+        for &s in &system.trunk_spheres {
+            for g in 0..ngeom {
+                trunk = trunk | data.contact_depth[s * ngeom + g].vgt(zero);
             }
         }
-        if system
-            .trunk_spheres
-            .iter()
-            .any(|&s| (0..ngeom).any(|g| data.contact_depth[s * ngeom + g] > 0.0))
-        {
-            self.trunk_steps += 1.0;
+        self.trunk_steps += count(trunk);
+    }
+
+    /// Lane `i`'s running cost.
+    pub fn lane(&self, i: usize) -> RunningCost {
+        RunningCost {
+            effort: self.effort.lane(i),
+            excess: self.excess.lane(i),
+            beyond: self.beyond.lane(i),
+            beyond_late: self.beyond_late.lane(i),
+            near_limit: self.near_limit.lane(i),
+            trunk_steps: self.trunk_steps.lane(i),
+            peak_ratio: self.peak_ratio.lane(i),
+            settle: self.settle.lane(i),
+            foot_excess: self.foot_excess.lane(i),
+            peak_foot_force: self.peak_foot_force.lane(i),
+            support_off: self.support_off.lane(i),
+            support_lift: self.support_lift.lane(i),
+            still_speed: self.still_speed.lane(i),
+            still_angular_speed: self.still_angular_speed.lane(i),
+            non_finite: self.non_finite,
         }
     }
 }
