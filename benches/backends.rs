@@ -1,16 +1,16 @@
 //! Backend throughput on the rear task's policy rollouts: 256 candidates x 100 control steps,
-//! the CPU backend on every core against the WGSL backend (if wgpu finds an adapter).
+//! the CPU backend on one core (scalar and in lanes) and on every core, against the WGSL backend
+//! (if wgpu finds an adapter).
 //!
 //! `cargo bench --bench backends`. For the full table over batch sizes: `hyq-gpu bench`.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
-use hyq_gpu::task::rollout::rollout_steps;
-use rayon::prelude::*;
 
 const BATCH: usize = 256;
 const STEPS: usize = 100;
@@ -21,13 +21,20 @@ fn bench_backends(c: &mut Criterion) {
     let mut group = c.benchmark_group("rear_rollouts");
     group.throughput(Throughput::Elements((BATCH * STEPS) as u64));
     group.sample_size(10);
-    group.bench_function("cpu_all_threads_256x100", |b| {
-        b.iter(|| {
-            cands.par_iter().for_each(|p| {
-                black_box(rollout_steps(&problem.system, p, STEPS, None));
-            })
-        })
-    });
+    // One core, one rollout at a time against the widest lanes (the first 100 control steps).
+    let mut prefix = problem.clone();
+    prefix.system.steps = STEPS;
+    for lanes in [LaneWidth::One, LaneWidth::detect()] {
+        let mut cpu = CpuBackend::with_lanes(1, lanes).unwrap();
+        group.bench_function(format!("cpu_1_thread_{lanes}_lanes_256x100"), |b| {
+            b.iter(|| black_box(cpu.evaluate(&prefix, &cands).unwrap()))
+        });
+    }
+    let mut cpu = CpuBackend::new(0).unwrap();
+    group.bench_function(
+        format!("cpu_all_threads_{}_lanes_256x100", cpu.lanes()),
+        |b| b.iter(|| black_box(cpu.evaluate(&prefix, &cands).unwrap())),
+    );
     match GpuBackend::new(AdapterChoice::Any) {
         Ok(mut gpu) => {
             let name = format!("gpu_256x100 ({})", gpu.device_description());

@@ -9,11 +9,13 @@ use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
 use hyq_gpu::Model;
+use hyq_gpu::backend::LaneWidth;
 use hyq_gpu::dynamics::aba::fwd_acceleration;
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
-use hyq_gpu::dynamics::{Control, Data, SimConfig, State, step, step_batch};
+use hyq_gpu::dynamics::{Control, Data, SimConfig, State, advance, step, step_batch};
 use hyq_gpu::sim::{Scenario, initial_state};
 use hyq_gpu::spatial::Real;
+use hyq_gpu::spatial::{F32x4, F32x8, F32x16, Lane};
 
 /// A standing robot settled for 1 s, and the control that holds it.
 fn settled<T: Real>(model: &Model<T>, cfg: &SimConfig<T>) -> (State<T>, Control<T>) {
@@ -61,6 +63,117 @@ fn bench_standing(c: &mut Criterion) {
     group.finish();
 }
 
+/// `L::LANES` standing robots, each a little off the settled pose (lane i: every joint +0.001 i
+/// rad), for one simulated second each.
+fn lanes_start<L: Lane<Elem = f32>>(
+    start: &State<f32>,
+    control: &Control<f32>,
+) -> (State<L>, Control<L>) {
+    let states: Vec<State<f32>> = (0..L::LANES)
+        .map(|i| {
+            let mut s = start.clone();
+            s.q.iter_mut().for_each(|q| *q += 0.001 * i as f32);
+            s
+        })
+        .collect();
+    let splat = |v: &[f32]| v.iter().map(|&x| L::splat(x)).collect::<Vec<L>>();
+    let c = Control {
+        q_target: splat(&control.q_target),
+        kp: splat(&control.kp),
+        kd: splat(&control.kd),
+        push: None,
+    };
+    (State::from_lanes(&states), c)
+}
+
+#[inline(always)]
+fn one_second_lanes<L: Lane<Elem = f32>>(
+    model: &Model<f32>,
+    cfg: &SimConfig<f32>,
+    start: &State<L>,
+    control: &Control<L>,
+    data: &mut Data<L>,
+) -> State<L> {
+    let mut state = start.clone();
+    for _ in 0..1000 {
+        advance(model, cfg, &mut state, control, data);
+    }
+    state
+}
+
+/// One simulated second of `L::LANES` robots, compiled for the width's instructions (the CPU
+/// backend's dispatch, `hyq_gpu::backend::lanes`).
+fn one_second_in_lanes<L: Lane<Elem = f32>>(
+    model: &Model<f32>,
+    cfg: &SimConfig<f32>,
+    start: &State<L>,
+    control: &Control<L>,
+    data: &mut Data<L>,
+) -> State<L> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx,avx2")]
+        fn avx2<L: Lane<Elem = f32>>(
+            m: &Model<f32>,
+            c: &SimConfig<f32>,
+            s: &State<L>,
+            u: &Control<L>,
+            d: &mut Data<L>,
+        ) -> State<L> {
+            one_second_lanes(m, c, s, u, d)
+        }
+        #[target_feature(enable = "avx,avx2,avx512f")]
+        fn avx512<L: Lane<Elem = f32>>(
+            m: &Model<f32>,
+            c: &SimConfig<f32>,
+            s: &State<L>,
+            u: &Control<L>,
+            d: &mut Data<L>,
+        ) -> State<L> {
+            one_second_lanes(m, c, s, u, d)
+        }
+        // SAFETY: each runs only where the processor reports its instructions.
+        if L::LANES == 16 && LaneWidth::Sixteen.supported() {
+            return unsafe { avx512(model, cfg, start, control, data) };
+        }
+        if L::LANES == 8 && LaneWidth::Eight.supported() {
+            return unsafe { avx2(model, cfg, start, control, data) };
+        }
+    }
+    one_second_lanes(model, cfg, start, control, data)
+}
+
+fn bench_lanes<L: Lane<Elem = f32>>(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    m: &Model<f32>,
+    cfg: &SimConfig<f32>,
+    s32: &State<f32>,
+    c32: &Control<f32>,
+) {
+    let (start, control) = lanes_start::<L>(s32, c32);
+    let mut data = Data::new(m, 1);
+    group.throughput(Throughput::Elements(1000 * L::LANES as u64));
+    group.bench_function(format!("f32_x{}_lanes_1s_each", L::LANES), |b| {
+        b.iter(|| black_box(one_second_in_lanes(m, cfg, &start, &control, &mut data)))
+    });
+}
+
+fn bench_standing_lanes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("standing_one_thread_lanes");
+    group.sample_size(30);
+    let m: Model<f32> = Model::hyq2max().cast();
+    let cfg = SimConfig::<f32>::default();
+    let (s32, c32) = settled(&m, &cfg);
+    bench_lanes::<F32x4>(&mut group, &m, &cfg, &s32, &c32);
+    if LaneWidth::Eight.supported() {
+        bench_lanes::<F32x8>(&mut group, &m, &cfg, &s32, &c32);
+    }
+    if LaneWidth::Sixteen.supported() {
+        bench_lanes::<F32x16>(&mut group, &m, &cfg, &s32, &c32);
+    }
+    group.finish();
+}
+
 fn bench_aba(c: &mut Criterion) {
     let m: Model<f32> = Model::hyq2max().cast();
     let cfg = SimConfig::<f32>::default();
@@ -94,6 +207,26 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
+/// Median simulated seconds per wall second (per lane, summed) of `L::LANES` robots at once.
+fn lanes_rate<L: Lane<Elem = f32>>(
+    m: &Model<f32>,
+    cfg: &SimConfig<f32>,
+    s32: &State<f32>,
+    c32: &Control<f32>,
+) -> f64 {
+    let (start, control) = lanes_start::<L>(s32, c32);
+    let mut data = Data::new(m, 1);
+    let mut rates: Vec<f64> = (0..31)
+        .map(|_| {
+            let t = Instant::now();
+            black_box(one_second_in_lanes(m, cfg, &start, &control, &mut data));
+            L::LANES as f64 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    rates[15]
+}
+
 /// Median simulated seconds per wall second over `runs` one-second simulations.
 fn summary() {
     let m: Model<f32> = Model::hyq2max().cast();
@@ -115,13 +248,25 @@ fn summary() {
         rates[0],
         rates[30]
     );
+    let widest = LaneWidth::detect();
+    let lanes = match widest {
+        LaneWidth::Sixteen => lanes_rate::<F32x16>(&m, &cfg, &start, &control),
+        LaneWidth::Eight => lanes_rate::<F32x8>(&m, &cfg, &start, &control),
+        _ => lanes_rate::<F32x4>(&m, &cfg, &start, &control),
+    };
+    let lanes_n = widest.count().max(4);
+    println!(
+        "summary: the same in {lanes_n} lanes, one thread: median {lanes:.0} simulated s per wall s ({:.0} steps/s), {:.2}x the scalar path",
+        lanes * 1000.0,
+        lanes / rates[15]
+    );
 }
 
 // No plots: criterion's plotters backend panics on a machine without system fonts.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = bench_standing, bench_aba, bench_batch
+    targets = bench_standing, bench_standing_lanes, bench_aba, bench_batch
 }
 
 fn main() {

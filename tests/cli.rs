@@ -589,7 +589,12 @@ fn a_generation_that_does_not_fit_in_memory_is_refused_with_the_estimate() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("of memory") && err.contains("GB"), "{err}");
-    plan.check(&task, Some(2), Some(1 << 40)).unwrap();
+    plan.check(
+        &task,
+        Some((2, hyq_gpu::backend::LaneWidth::One)),
+        Some(1 << 40),
+    )
+    .unwrap();
 }
 
 /// Regression (issue 10): IPOP restarts overspent the budget (40 asked, 56 run); a run now starts

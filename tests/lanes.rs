@@ -36,8 +36,10 @@ fn same_vec<L: Lane<Elem = f32>>(a: &Vec3<L>, i: usize, b: &Vec3<f32>, what: &st
 /// HyQ2Max in a world with a box to stand on, so that spheres hit it from outside and inside.
 fn world() -> (Model<f32>, SimConfig<f32>) {
     let model: Model<f32> = Model::hyq2max().cast();
-    let mut cfg = SimConfig::<f32>::default();
-    cfg.substeps = 2;
+    let mut cfg = SimConfig::<f32> {
+        substeps: 2,
+        ..Default::default()
+    };
     cfg.terrain.boxes.push(TerrainBox {
         center: Vec3::new(0.4, 0.0, 0.05),
         half_extents: Vec3::new(0.2, 0.5, 0.1),
@@ -413,4 +415,25 @@ fn lanes_option_refuses_a_width_that_is_not_one() {
     ]));
     assert_eq!(code, 2);
     assert!(stderr.contains("lanes are 1, 4, 8 or 16"), "{stderr}");
+}
+
+#[test]
+fn a_batch_splits_into_full_groups_and_a_remainder_that_wastes_few_lanes() {
+    let four = LaneWidth::Four;
+    let counts = |n: usize| four.split(n).iter().map(|w| w.count()).collect::<Vec<_>>();
+    assert_eq!(counts(17), [4, 4, 4, 4, 1]);
+    assert_eq!(counts(3), [4]);
+    assert_eq!(counts(0), Vec::<usize>::new());
+    assert_eq!(LaneWidth::One.split(3), [LaneWidth::One; 3]);
+    let widest = LaneWidth::detect();
+    for n in 0..100 {
+        let lanes: usize = widest.split(n).iter().map(|w| w.count()).sum();
+        assert!(
+            lanes >= n && lanes < n + widest.count(),
+            "{n}: {lanes} lanes"
+        );
+    }
+    if widest == LaneWidth::Sixteen {
+        assert_eq!(widest.split(17), [LaneWidth::Sixteen, LaneWidth::One]);
+    }
 }

@@ -53,6 +53,10 @@ impl Backend for CpuBackend {
         Some(self.pool.current_num_threads())
     }
 
+    fn cpu_lanes(&self) -> Option<LaneWidth> {
+        Some(self.lanes)
+    }
+
     fn evaluate_worlds(
         &mut self,
         problem: &Problem,
@@ -60,26 +64,33 @@ impl Backend for CpuBackend {
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let k = worlds.len();
-        let width = self.lanes.count();
-        // Groups of up to `width` candidates, each in one world.
-        let groups: Vec<(usize, usize)> = (0..k)
-            .flat_map(|w| (0..candidates.len()).step_by(width).map(move |c| (w, c)))
+        let n = candidates.len();
+        // Groups of lanes, each of candidates in one world: (world, first candidate, width).
+        let split = self.lanes.split(n);
+        let groups: Vec<(usize, usize, LaneWidth)> = (0..k)
+            .flat_map(|w| {
+                let mut c = 0;
+                split.iter().map(move |&width| {
+                    let g = (w, c, width);
+                    c += width.count();
+                    g
+                })
+            })
             .collect();
-        let lanes = self.lanes;
         let results: Vec<Vec<_>> = self.pool.install(|| {
             groups
                 .par_iter()
-                .map(|&(w, c)| {
-                    let end = (c + width).min(candidates.len());
+                .map(|&(w, c, width)| {
+                    let end = (c + width.count()).min(n);
                     let params: Vec<&[f64]> =
                         candidates[c..end].iter().map(|p| p.as_slice()).collect();
-                    lanes.rollouts(problem, &worlds[w], &params)
+                    width.rollouts(problem, &worlds[w], &params)
                 })
                 .collect()
         });
         // Candidate-major: entry c K + w.
-        let mut out = vec![None; candidates.len() * k];
-        for (&(w, c), group) in groups.iter().zip(results) {
+        let mut out = vec![None; n * k];
+        for (&(w, c, _), group) in groups.iter().zip(results) {
             for (i, r) in group.into_iter().enumerate() {
                 out[(c + i) * k + w] = Some(r);
             }

@@ -46,6 +46,60 @@ impl LaneWidth {
         }
     }
 
+    /// How many times the throughput of one lane per thread this width gives, for the plan's
+    /// estimate: round figures below BENCHMARKS.md's one-core ratios (issue 12).
+    pub fn speedup(self) -> f64 {
+        match self {
+            Self::One => 1.0,
+            Self::Four => 2.0,
+            Self::Eight => 3.0,
+            Self::Sixteen => 4.0,
+        }
+    }
+
+    /// Wall time of one group of this width, in one-lane rollouts: 16 lanes cost about 3.1
+    /// rollouts' time on the 2-core Xeon of BENCHMARKS.md (5.2x the throughput), 8 lanes 2.2, 4
+    /// lanes 2.0. Only the ratios matter: they decide how a batch splits into groups.
+    fn group_cost(self) -> f64 {
+        match self {
+            Self::One => 1.0,
+            Self::Four => 2.0,
+            Self::Eight => 2.2,
+            Self::Sixteen => 3.1,
+        }
+    }
+
+    /// How `n` rollouts of one world split into groups of lanes no wider than `self`, quickest
+    /// first: 17 on 16 lanes is a group of 16 and one rollout alone, not two groups of 16 with
+    /// 15 lanes of padding. Every width gives the same bits, so the split changes only the time.
+    pub fn split(self, n: usize) -> Vec<LaneWidth> {
+        let widths: Vec<LaneWidth> = [Self::One, Self::Four, Self::Eight, Self::Sixteen]
+            .into_iter()
+            .filter(|w| w.count() <= self.count() && w.supported())
+            .collect();
+        // cost[m]: the least time for m rollouts; last[m]: the group that ends it.
+        let mut cost = vec![0.0f64; n + 1];
+        let mut last = vec![Self::One; n + 1];
+        for m in 1..=n {
+            cost[m] = f64::INFINITY;
+            for &w in &widths {
+                let c = cost[m.saturating_sub(w.count())] + w.group_cost();
+                if c < cost[m] {
+                    cost[m] = c;
+                    last[m] = w;
+                }
+            }
+        }
+        let mut groups = vec![];
+        let mut m = n;
+        while m > 0 {
+            groups.push(last[m]);
+            m = m.saturating_sub(last[m].count());
+        }
+        groups.sort_by_key(|w| std::cmp::Reverse(w.count()));
+        groups
+    }
+
     /// The instruction set a width needs.
     fn instructions(self) -> &'static str {
         match self {

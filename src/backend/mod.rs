@@ -43,6 +43,11 @@ pub trait Backend {
     fn cpu_threads(&self) -> Option<usize> {
         None
     }
+
+    /// The lanes each of its CPU threads steps together (None: not a CPU backend).
+    fn cpu_lanes(&self) -> Option<LaneWidth> {
+        None
+    }
     /// Every candidate in every world (`problem.world(..)`, or `problem.system` itself), in one
     /// go: `candidates.len() x worlds.len()` summaries and final states, candidate-major (entry
     /// `c K + w` is candidate `c` in world `w`). A rollout that goes non-finite has an infinite

@@ -2,6 +2,7 @@
 //! time, printed by `optimize`; a run whose largest generation would not fit in the machine's
 //! memory, or would take more than a day on the CPU backend, is refused with the estimate.
 
+use crate::backend::LaneWidth;
 use crate::task::problem::Problem;
 use crate::task::robust::RobustSpec;
 use crate::task::{Task, TaskError};
@@ -80,23 +81,25 @@ impl Plan {
         (self.rollouts + self.holdout) as f64 * self.steps_per_rollout as f64
     }
 
-    /// Estimated seconds of the largest generation and of the run on `threads` CPU threads.
-    pub fn cpu_seconds(&self, threads: usize) -> (f64, f64) {
-        let rate = CPU_STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64;
+    /// Estimated seconds of the largest generation and of the run on `threads` CPU threads
+    /// stepping `lanes` rollouts each.
+    pub fn cpu_seconds(&self, threads: usize, lanes: LaneWidth) -> (f64, f64) {
+        let rate = CPU_STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64 * lanes.speedup();
         (
             self.largest_generation as f64 * self.steps_per_rollout as f64 / rate,
             self.physics_steps() / rate,
         )
     }
 
-    /// One line for the user: what the run costs, and how long it may take on `cpu_threads`
-    /// (None: a GPU backend, whose speed is not estimated).
-    pub fn describe(&self, cpu_threads: Option<usize>) -> String {
-        let time = match cpu_threads {
-            Some(t) => format!(
-                ", about {} on {t} CPU thread{}",
-                duration(self.cpu_seconds(t).1),
-                if t == 1 { "" } else { "s" }
+    /// One line for the user: what the run costs, and how long it may take on `cpu` (threads
+    /// and lanes; None: a GPU backend, whose speed is not estimated).
+    pub fn describe(&self, cpu: Option<(usize, LaneWidth)>) -> String {
+        let time = match cpu {
+            Some((t, lanes)) => format!(
+                ", about {} on {t} CPU thread{} ({lanes} lane{})",
+                duration(self.cpu_seconds(t, lanes).1),
+                if t == 1 { "" } else { "s" },
+                if lanes == LaneWidth::One { "" } else { "s" }
             ),
             None => String::new(),
         };
@@ -112,11 +115,11 @@ impl Plan {
     }
 
     /// Refuses a run whose largest generation would not fit in `available` bytes of memory, or
-    /// would take more than [`MAX_GENERATION_SECONDS`] on `cpu_threads`.
+    /// would take more than [`MAX_GENERATION_SECONDS`] on `cpu` (threads and lanes).
     pub fn check(
         &self,
         task: &Task,
-        cpu_threads: Option<usize>,
+        cpu: Option<(usize, LaneWidth)>,
         available: Option<u64>,
     ) -> Result<(), TaskError> {
         let invalid = |message: String| TaskError::Invalid {
@@ -139,8 +142,8 @@ impl Plan {
                 )));
             }
         }
-        if let Some(t) = cpu_threads {
-            let (generation, _) = self.cpu_seconds(t);
+        if let Some((t, lanes)) = cpu {
+            let (generation, _) = self.cpu_seconds(t, lanes);
             if generation > MAX_GENERATION_SECONDS {
                 return Err(invalid(format!(
                     "one generation ({} rollouts of {} physics steps) would take about {} on {t} \

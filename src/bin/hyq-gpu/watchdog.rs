@@ -56,6 +56,10 @@ impl Backend for Watched {
         self.inner.cpu_threads()
     }
 
+    fn cpu_lanes(&self) -> Option<hyq_gpu::backend::LaneWidth> {
+        self.inner.cpu_lanes()
+    }
+
     fn evaluate_worlds(
         &mut self,
         problem: &Problem,

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Result;
 use signal_hook::consts::{SIGINT, SIGTERM};
 
+use hyq_gpu::backend::LaneWidth;
 use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions};
 use hyq_gpu::task::RobotChoice;
 use hyq_gpu::task::Task;
@@ -284,9 +285,11 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         backend.name(),
         out.display()
     );
-    eprintln!("{}", plan.describe(backend.cpu_threads()));
-    plan.check(&task, backend.cpu_threads(), None)
-        .map_err(bad_input)?;
+    let cpu = backend
+        .cpu_threads()
+        .map(|t| (t, backend.cpu_lanes().unwrap_or(LaneWidth::One)));
+    eprintln!("{}", plan.describe(cpu));
+    plan.check(&task, cpu, None).map_err(bad_input)?;
     let initial_params = match &args.init_from {
         None => None,
         Some(dir) => {
