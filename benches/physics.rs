@@ -8,6 +8,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
+
+mod flops;
 use hyq_gpu::Model;
 use hyq_gpu::backend::LaneWidth;
 use hyq_gpu::dynamics::aba::fwd_acceleration;
@@ -259,6 +261,32 @@ fn summary() {
         "summary: the same in {lanes_n} lanes, one thread: median {lanes:.0} simulated s per wall s ({:.0} steps/s), {:.2}x the scalar path",
         lanes * 1000.0,
         lanes / rates[15]
+    );
+    // The arithmetic of one standing step, counted on a counting scalar.
+    let mut state = State::<flops::Counted>::splat(&start);
+    let counted = Control {
+        q_target: control
+            .q_target
+            .iter()
+            .map(|&x| flops::Counted(x))
+            .collect(),
+        kp: control.kp.iter().map(|&x| flops::Counted(x)).collect(),
+        kd: control.kd.iter().map(|&x| flops::Counted(x)).collect(),
+        push: None,
+    };
+    let mut data = Data::new(&m, 1);
+    flops::take_counts();
+    advance(&m, &cfg, &mut state, &counted, &mut data);
+    let (per_step, other, sin_cos) = flops::take_counts();
+    let (peak, how) = flops::fma_peak();
+    let achieved = |rate: f64| rate * 1000.0 * per_step as f64;
+    println!(
+        "summary: one standing step is {per_step} flops (+{other} compares, selects, min/max, abs; {sin_cos} sin/cos); one core's f32 peak {:.1} GFLOP/s ({how}, 12 independent FMA chains); scalar path {:.2} GFLOP/s = {:.1}% of peak, {lanes_n} lanes {:.2} GFLOP/s = {:.1}% of peak",
+        peak / 1e9,
+        achieved(rates[15]) / 1e9,
+        100.0 * achieved(rates[15]) / peak,
+        achieved(lanes) / 1e9,
+        100.0 * achieved(lanes) / peak,
     );
 }
 
