@@ -543,7 +543,8 @@ fn hyq_gpu_model_path() -> std::path::PathBuf {
 }
 
 /// Issue 10: a run whose one generation would take more than a day on the CPU threads it has is
-/// refused before it starts, with the estimate; the estimate is printed for every run.
+/// refused before it starts, with the estimate; the estimate is printed for every run. (80000
+/// rollouts: more than a day in 16 lanes too, which the estimate counts since issue 12.)
 #[test]
 fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
     let d = tmpdir("plan-time");
@@ -556,14 +557,14 @@ fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
             .arg("optimize")
             .arg("--task")
             .arg(d.join("long.toml"))
-            .args(["--pop", "20000", "--max-evals", "30000", "--worlds", "1"])
+            .args(["--pop", "80000", "--max-evals", "100000", "--worlds", "1"])
             .args(["--backend", "cpu"])
             .args(["--threads", "1", "--out"])
             .arg(d.join("run")),
     );
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("one generation (20000 rollouts of 1200000 physics steps) would take about")
+        err.contains("one generation (80000 rollouts of 1200000 physics steps) would take about")
             && err.contains("days"),
         "{err}"
     );

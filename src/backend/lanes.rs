@@ -29,7 +29,7 @@ pub enum LaneWidth {
 #[derive(Debug, thiserror::Error)]
 pub enum LaneError {
     #[error("--lanes {0}: lanes are 1, 4, 8 or 16 (or 0: the widest this processor has)")]
-    Count(usize),
+    Count(String),
     #[error(
         "--lanes {0}: this processor has no {1} instructions; the widest it steps is --lanes {2}"
     )]
@@ -139,7 +139,7 @@ impl LaneWidth {
             4 => Self::Four,
             8 => Self::Eight,
             16 => Self::Sixteen,
-            _ => return Err(LaneError::Count(n)),
+            _ => return Err(LaneError::Count(n.to_string())),
         };
         if !w.supported() {
             return Err(LaneError::Unsupported(
@@ -170,6 +170,18 @@ impl LaneWidth {
             Self::Eight => unsafe { rollouts_avx2(problem, world, params) },
             Self::Sixteen => unsafe { rollouts_avx512(problem, world, params) },
         }
+    }
+}
+
+/// `--lanes N` (0: the widest this processor has).
+impl std::str::FromStr for LaneWidth {
+    type Err = LaneError;
+    fn from_str(s: &str) -> Result<Self, LaneError> {
+        let n = s
+            .trim()
+            .parse()
+            .map_err(|_| LaneError::Count(s.to_string()))?;
+        Self::from_count(n)
     }
 }
 

@@ -70,12 +70,6 @@ fn threads(s: &str) -> Result<usize, String> {
     bounded(s, 0, 1024)
 }
 
-/// Rollouts per core stepped together in SIMD lanes (0: the widest this processor has).
-fn lanes(s: &str) -> Result<hyq_gpu::backend::LaneWidth, String> {
-    let n = bounded(s, 0, 16)?;
-    hyq_gpu::backend::LaneWidth::from_count(n).map_err(|e| e.to_string())
-}
-
 /// Physics substeps per control step.
 fn substeps(s: &str) -> Result<usize, String> {
     bounded(s, 1, hyq_gpu::task::MAX_SUBSTEPS)
@@ -145,6 +139,16 @@ pub enum Command {
 }
 
 #[derive(Debug, Args)]
+pub struct CpuArgs {
+    /// Worker threads of the CPU backend (0: every core).
+    #[arg(long, default_value_t = 0, value_parser = threads)]
+    pub threads: usize,
+    /// Rollouts per CPU thread in SIMD lanes: 1 (scalar), 4, 8, 16, 0 (widest); same bits at each.
+    #[arg(long, default_value = "0")]
+    pub lanes: hyq_gpu::backend::LaneWidth,
+}
+
+#[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Task whose rollouts are measured.
     #[arg(long, default_value = "rear")]
@@ -158,11 +162,9 @@ pub struct BenchArgs {
     /// Backends to measure.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [BenchBackend::Cpu1, BenchBackend::Cpu, BenchBackend::Gpu])]
     pub backends: Vec<BenchBackend>,
-    /// Lane widths the CPU backends are measured with: 1 is one rollout at a time in scalar
-    /// f32, 4, 8 and 16 step that many rollouts per core in SIMD lanes, 0 the widest this
-    /// processor has.
-    #[arg(long, value_delimiter = ',', default_values_t = [1, 0], value_parser = clap::value_parser!(usize))]
-    pub lanes: Vec<usize>,
+    /// Lane widths of the CPU backends (1: scalar, 4, 8, 16; 0: the widest there is).
+    #[arg(long, value_delimiter = ',', default_values = ["1", "0"])]
+    pub lanes: Vec<hyq_gpu::backend::LaneWidth>,
     /// Timed repetitions per measurement (the median is reported).
     #[arg(long, default_value_t = 3, value_parser = at_least_one)]
     pub repeat: usize,
@@ -254,13 +256,8 @@ pub struct OptimizeArgs {
     /// it continues exactly).
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    /// Worker threads of the CPU backend (0: every core).
-    #[arg(long, default_value_t = 0, value_parser = threads)]
-    pub threads: usize,
-    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
-    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
-    #[arg(long, default_value = "0", value_parser = lanes)]
-    pub lanes: hyq_gpu::backend::LaneWidth,
+    #[command(flatten)]
+    pub cpu: CpuArgs,
     /// Run directory (default: runs/TASK-seedS).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -334,13 +331,8 @@ pub struct EvaluateArgs {
     /// Backend that simulates the worlds.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
-    /// Worker threads of the CPU backend (0: every core).
-    #[arg(long, default_value_t = 0, value_parser = threads)]
-    pub threads: usize,
-    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
-    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
-    #[arg(long, default_value = "0", value_parser = lanes)]
-    pub lanes: hyq_gpu::backend::LaneWidth,
+    #[command(flatten)]
+    pub cpu: CpuArgs,
 }
 
 #[derive(Debug, Args)]
@@ -356,13 +348,8 @@ pub struct ReplayArgs {
     /// Backend that re-simulates the policy (the balancing hold runs on the CPU).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
-    /// Worker threads of the CPU backend (0: every core).
-    #[arg(long, default_value_t = 0, value_parser = threads)]
-    pub threads: usize,
-    /// Rollouts each CPU thread steps together in SIMD lanes: 1 (one at a time, scalar), 4, 8
-    /// or 16; 0 takes the widest this processor has. Results are the same bits at every width.
-    #[arg(long, default_value = "0", value_parser = lanes)]
-    pub lanes: hyq_gpu::backend::LaneWidth,
+    #[command(flatten)]
+    pub cpu: CpuArgs,
     #[command(flatten)]
     pub world: WorldArgs,
 }

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::args::{BenchArgs, BenchBackend};
-use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
+use hyq_gpu::backend::{Backend, CpuBackend};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::Task;
@@ -88,16 +88,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "{:<9} {:<44} {:>7} {:>14} {:>12} {:>12}",
         "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
     );
-    let lanes = args
-        .lanes
-        .iter()
-        .map(|&n| LaneWidth::from_count(n))
-        .collect::<Result<Vec<_>, _>>()?;
     let mut measured = vec![];
     for &backend in &args.backends {
         match backend {
             BenchBackend::Gpu => measured.push((backend, None)),
-            _ => measured.extend(lanes.iter().map(|&l| (backend, Some(l)))),
+            _ => measured.extend(args.lanes.iter().map(|&l| (backend, Some(l)))),
         }
     }
     for (backend, lanes) in measured {

@@ -87,8 +87,8 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     });
     let mut backend = make_backend(
         args.backend,
-        args.threads,
-        args.lanes,
+        args.cpu.threads,
+        args.cpu.lanes,
         &problem,
         args.worlds,
     )?;

@@ -191,8 +191,8 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         });
         let mut backend = make_backend(
             arg,
-            args.threads,
-            args.lanes,
+            args.cpu.threads,
+            args.cpu.lanes,
             &problem,
             run::plan::largest_batch(&task),
         )?;
@@ -263,8 +263,8 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         .map_err(bad_input)?;
     let mut backend = make_backend(
         args.backend.unwrap_or(BackendArg::Auto),
-        args.threads,
-        args.lanes,
+        args.cpu.threads,
+        args.cpu.lanes,
         &problem_check,
         run::plan::largest_batch(&task),
     )?;

@@ -65,7 +65,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     let seconds = args.balance.or(task.success.balance_seconds).unwrap_or(2.0);
     let problem = Problem::new(&task).map_err(bad_input)?;
     let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
-    let mut backend = make_backend(args.backend, args.threads, args.lanes, &problem, 1)?;
+    let mut backend = make_backend(args.backend, args.cpu.threads, args.cpu.lanes, &problem, 1)?;
     let replay = if args.world.any() {
         let world = chosen_world(&args.world, &args.dir, &problem)?;
         println!(
