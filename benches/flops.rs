@@ -153,19 +153,15 @@ impl Lane for Counted {
 
 const CHAINS: usize = 12;
 
-#[inline(always)]
-fn chains<const N: usize>(iterations: usize) -> f32 {
-    let mut acc = [[1.0f32; N]; CHAINS];
-    let b = [0.999_999f32; N];
-    let c = [1e-7f32; N];
+/// The chains in scalar f32 (a processor without AVX2).
+fn chains_scalar(iterations: usize) -> f32 {
+    let mut acc = [1.0f32; CHAINS];
     for _ in 0..iterations {
         for a in acc.iter_mut() {
-            for l in 0..N {
-                a[l] = a[l].mul_add(b[l], c[l]);
-            }
+            *a = a.mul_add(0.999_999, 1e-7);
         }
     }
-    acc.iter().flatten().sum()
+    acc.iter().sum()
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -173,7 +169,7 @@ fn chains<const N: usize>(iterations: usize) -> f32 {
 fn chains_avx512(iterations: usize) -> f32 {
     use std::arch::x86_64::*;
     let mut acc = [_mm512_set1_ps(1.0); CHAINS];
-    let b = _mm512_set1_ps(0.999_999);
+    let b = _mm512_set1_ps(std::hint::black_box(0.999_999));
     let c = _mm512_set1_ps(1e-7);
     for _ in 0..iterations {
         for a in acc.iter_mut() {
@@ -188,7 +184,7 @@ fn chains_avx512(iterations: usize) -> f32 {
 fn chains_avx2(iterations: usize) -> f32 {
     use std::arch::x86_64::*;
     let mut acc = [_mm256_set1_ps(1.0); CHAINS];
-    let b = _mm256_set1_ps(0.999_999);
+    let b = _mm256_set1_ps(std::hint::black_box(0.999_999));
     let c = _mm256_set1_ps(1e-7);
     for _ in 0..iterations {
         for a in acc.iter_mut() {
@@ -210,7 +206,8 @@ fn chains_avx2(iterations: usize) -> f32 {
 /// One core's f32 FMA peak in flop/s: `CHAINS` independent FMA chains in the widest registers
 /// (12 chains cover the FMA latency of 4 cycles on 2 ports), the best of 5 timed runs.
 pub fn fma_peak() -> (f64, &'static str) {
-    let iterations = 20_000_000;
+    // Opaque to the optimiser, so that the chains are run, not folded.
+    let iterations = std::hint::black_box(20_000_000);
     let (lanes, what): (usize, &'static str) = match LaneWidth::detect() {
         LaneWidth::Sixteen => (16, "AVX-512 FMA, 16 lanes"),
         LaneWidth::Eight => (8, "AVX2 FMA, 8 lanes"),
@@ -224,10 +221,10 @@ pub fn fma_peak() -> (f64, &'static str) {
                 // SAFETY: detect() found the instructions.
                 16 => unsafe { chains_avx512(iterations) },
                 8 => unsafe { chains_avx2(iterations) },
-                _ => chains::<1>(iterations),
+                _ => chains_scalar(iterations),
             };
             #[cfg(not(target_arch = "x86_64"))]
-            let r = chains::<1>(iterations);
+            let r = chains_scalar(iterations);
             std::hint::black_box(r);
             t.elapsed().as_secs_f64()
         })

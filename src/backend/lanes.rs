@@ -167,8 +167,13 @@ impl LaneWidth {
                 .collect(),
             Self::Four => rollout_lanes::<F32x4>(problem, world, params),
             // SAFETY: `supported()` checked that the processor has the instructions.
+            #[cfg(target_arch = "x86_64")]
             Self::Eight => unsafe { rollouts_avx2(problem, world, params) },
+            #[cfg(target_arch = "x86_64")]
             Self::Sixteen => unsafe { rollouts_avx512(problem, world, params) },
+            // Not supported elsewhere (the assert above).
+            #[cfg(not(target_arch = "x86_64"))]
+            Self::Eight | Self::Sixteen => unreachable!(),
         }
     }
 }
@@ -204,24 +209,6 @@ fn rollouts_avx2(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f")]
 fn rollouts_avx512(
-    problem: &Problem,
-    world: &System,
-    params: &[&[f64]],
-) -> Vec<(RolloutSummary, State<f32>)> {
-    rollout_lanes::<F32x16>(problem, world, params)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn rollouts_avx2(
-    problem: &Problem,
-    world: &System,
-    params: &[&[f64]],
-) -> Vec<(RolloutSummary, State<f32>)> {
-    rollout_lanes::<F32x8>(problem, world, params)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn rollouts_avx512(
     problem: &Problem,
     world: &System,
     params: &[&[f64]],
