@@ -14,7 +14,7 @@ use hyq_gpu::Model;
 use hyq_gpu::backend::LaneWidth;
 use hyq_gpu::dynamics::aba::fwd_acceleration;
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
-use hyq_gpu::dynamics::{Control, Data, SimConfig, State, advance, step, step_batch};
+use hyq_gpu::dynamics::{Control, Data, SimConfig, State, World, advance, step, step_batch};
 use hyq_gpu::sim::{Scenario, initial_state};
 use hyq_gpu::spatial::Real;
 use hyq_gpu::spatial::{F32x4, F32x8, F32x16, Lane};
@@ -97,8 +97,9 @@ fn one_second_lanes<L: Lane<Elem = f32>>(
     data: &mut Data<L>,
 ) -> State<L> {
     let mut state = start.clone();
+    let world = World::of(model, cfg);
     for _ in 0..1000 {
-        advance(model, cfg, &mut state, control, data);
+        advance(model, cfg, &world, &mut state, control, data);
     }
     state
 }
@@ -184,7 +185,8 @@ fn bench_aba(c: &mut Criterion) {
     fwd_position(&m, &state, &mut data);
     fwd_velocity(&m, &state, &mut data);
     c.bench_function("aba_f32", |b| {
-        b.iter(|| black_box(fwd_acceleration(&m, &cfg, &state, &mut data)))
+        let world = World::of(&m, &cfg);
+        b.iter(|| black_box(fwd_acceleration(&m, &cfg, &world, &state, &mut data)))
     });
 }
 
@@ -275,8 +277,9 @@ fn summary() {
         push: None,
     };
     let mut data = Data::new(&m, 1);
+    let world = World::of(&m, &cfg);
     flops::take_counts();
-    advance(&m, &cfg, &mut state, &counted, &mut data);
+    advance(&m, &cfg, &world, &mut state, &counted, &mut data);
     let (per_step, other, sin_cos) = flops::take_counts();
     let (peak, how) = flops::fma_peak();
     let achieved = |rate: f64| rate * 1000.0 * per_step as f64;

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use crate::dynamics::kinematics::fwd_position;
-use crate::dynamics::{Control, Data, SimConfig, State, step};
+use crate::dynamics::{Control, Data, SimConfig, State, World, advance};
 use crate::model::Model;
 use crate::spatial::{Quat, QuatExt, Real, Vec3, Vec3Ext};
 
@@ -193,9 +193,11 @@ pub fn simulate_with<T: Real>(
         finite: true,
     };
     traj.samples.push(Sample::record(state, &data));
+    let world = World::of(model, cfg);
     for _ in 0..steps {
         let control = control_at(state);
-        if !step(model, cfg, state, &control, &mut data) {
+        advance(model, cfg, &world, state, &control, &mut data);
+        if !state.is_finite() {
             traj.finite = false;
             break;
         }

@@ -15,8 +15,8 @@ mod vectors;
 
 pub use algebra::{Force, Motion, RigidInertia, SpatialMat, Transform};
 pub use lane::{
-    F32x4, F32x8, F32x16, Lane, M32x4, M32x8, M32x16, norm, select_vec, set_vec_lane, splat_mat,
-    splat_transform, splat_vec, vec_lane,
+    F32x4, F32x8, F32x16, Lane, M32x4, M32x8, M32x16, gather, norm, select_vec, set_vec_lane,
+    splat_mat, splat_transform, splat_vec, vec_lane,
 };
 pub use vectors::{Mat3, Mat3Ext, Quat, QuatExt, Vec3, Vec3Ext};
 

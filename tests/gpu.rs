@@ -10,7 +10,7 @@ use std::sync::Mutex;
 use crate::common::{hyq, stdout_of, tmpdir};
 
 use hyq_gpu::State;
-use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
 use hyq_gpu::dynamics::{Control, Data};
 use hyq_gpu::gpu::layout::{
@@ -305,11 +305,13 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
                 );
                 let control =
                     Control::pd(targets, p.task.policy.kp as f32, p.task.policy.kd as f32);
+                let world = hyq_gpu::dynamics::World::of(&p.system.model, &p.system.cfg);
                 fwd_position(&p.system.model, &state, &mut data);
                 fwd_velocity(&p.system.model, &state, &mut data);
                 hyq_gpu::dynamics::actuation::fwd_actuation(
                     &p.system.model,
                     &p.system.cfg,
+                    &world,
                     &state,
                     &control,
                     &mut data,
@@ -317,12 +319,14 @@ fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
                 hyq_gpu::dynamics::contact::fwd_contact(
                     &p.system.model,
                     &p.system.cfg,
+                    &world,
                     &mut state,
                     &mut data,
                 );
                 hyq_gpu::dynamics::aba::fwd_acceleration(
                     &p.system.model,
                     &p.system.cfg,
+                    &world,
                     &state,
                     &mut data,
                 );
@@ -490,7 +494,8 @@ fn rollouts_in_randomised_worlds_on_the_gpu_agree_with_the_cpu_backend() {
                 // Every range of the built-in rear (masses, COM, contact, gains, delay, noise).
                 let ranges = Task::load("rear").unwrap().robust.unwrap();
                 let k = 8;
-                let worlds = hyq_gpu::run::draw_worlds(&p, &ranges, 21, k).unwrap();
+                let worlds =
+                    hyq_gpu::run::draw_worlds(&p, &ranges, 21, k, LaneWidth::detect()).unwrap();
                 assert!(worlds.iter().any(|w| w.delay_steps > 0));
                 let cands = candidates(&p, 16, 0.1, 8);
                 // States over the first 100 steps, every rollout against the CPU f32 step in its

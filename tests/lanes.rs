@@ -1,6 +1,6 @@
 //! The lane path against the scalar f32 path (issue 12): every stage on random states with
-//! contacts on and off, joint stops engaged and torque clamps saturated, and whole rollouts of
-//! 256 candidates per task. The lanes compute each lane with the scalar operations in the scalar
+//! contacts on and off, joint stops engaged and torque clamps saturated, each lane in a world of
+//! its own, and whole rollouts of 256 candidates per task and of candidates in drawn worlds. The lanes compute each lane with the scalar operations in the scalar
 //! order, so the tests ask for the same numbers, not for a tolerance.
 
 use hyq_gpu::Model;
@@ -10,7 +10,7 @@ use hyq_gpu::dynamics::actuation::fwd_actuation;
 use hyq_gpu::dynamics::contact::fwd_contact;
 use hyq_gpu::dynamics::integrate::integrate;
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
-use hyq_gpu::dynamics::{Anchor, Control, Data, SimConfig, State, TerrainBox};
+use hyq_gpu::dynamics::{Anchor, Control, Data, SimConfig, State, TerrainBox, World};
 use hyq_gpu::spatial::{F32x4, F32x8, F32x16, Lane, QuatExt, Vec3};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::lanes::rollout_lanes;
@@ -251,7 +251,34 @@ fn check_data<L: Lane<Elem = f32>>(lanes: &Data<L>, i: usize, one: &Data<f32>, s
     );
 }
 
-/// Runs the six stages on lanes and on each lane's state alone, checking after every stage.
+/// A world per lane: body masses (and their inertias) scaled, torque limits scaled, friction and
+/// the normal contact spring drawn, as `robust` ranges draw them and wider.
+fn random_worlds(model: &Model<f32>, cfg: &SimConfig<f32>, n: usize, seed: u64) -> Vec<World<f32>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let mut w = World::of(model, cfg);
+            w.friction = rng.random_range(0.3..1.3);
+            w.contact_stiffness = rng.random_range(3e4..3e5);
+            w.contact_damping = rng.random_range(3e2..3e3);
+            let effort = rng.random_range(0.5..1.1);
+            for e in &mut w.effort {
+                *e *= effort;
+            }
+            for b in &mut w.bodies {
+                let s = rng.random_range(0.8..1.2);
+                b.mass *= s;
+                b.inertia.a *= s;
+                b.inertia.b *= s;
+                b.inertia.c *= s;
+            }
+            w
+        })
+        .collect()
+}
+
+/// Runs the six stages on lanes and on each lane's state alone, each lane in its own world,
+/// checking after every stage.
 fn stages_match<L: Lane<Elem = f32>>(seed: u64) {
     let (model, cfg) = world();
     let ngeom = cfg.terrain.ngeom();
@@ -260,6 +287,8 @@ fn stages_match<L: Lane<Elem = f32>>(seed: u64) {
     let controls = random_controls(&model, n, seed + 1);
     let mut lanes = State::<L>::from_lanes(&ones);
     let control = pack_control::<L>(&controls);
+    let worlds = random_worlds(&model, &cfg, n, seed + 2);
+    let world = World::<L>::from_lanes(&worlds);
     let mut data = Data::<L>::new(&model, ngeom);
     let mut datas: Vec<Data<f32>> = (0..n).map(|_| Data::new(&model, ngeom)).collect();
     let h = cfg.physics_dt();
@@ -280,22 +309,22 @@ fn stages_match<L: Lane<Elem = f32>>(seed: u64) {
         match stage {
             0 => fwd_position(&model, &lanes, &mut data),
             1 => fwd_velocity(&model, &lanes, &mut data),
-            2 => fwd_actuation(&model, &cfg, &lanes, &control, &mut data),
-            3 => fwd_contact(&model, &cfg, &mut lanes, &mut data),
+            2 => fwd_actuation(&model, &cfg, &world, &lanes, &control, &mut data),
+            3 => fwd_contact(&model, &cfg, &world, &mut lanes, &mut data),
             4 => {
-                fwd_acceleration(&model, &cfg, &lanes, &mut data);
+                fwd_acceleration(&model, &cfg, &world, &lanes, &mut data);
             }
             _ => integrate(&mut lanes, &data, h),
         }
         for i in 0..n {
-            let (s, d, c) = (&mut ones[i], &mut datas[i], &controls[i]);
+            let (s, d, c, w) = (&mut ones[i], &mut datas[i], &controls[i], &worlds[i]);
             match stage {
                 0 => fwd_position(&model, s, d),
                 1 => fwd_velocity(&model, s, d),
-                2 => fwd_actuation(&model, &cfg, s, c, d),
-                3 => fwd_contact(&model, &cfg, s, d),
+                2 => fwd_actuation(&model, &cfg, w, s, c, d),
+                3 => fwd_contact(&model, &cfg, w, s, d),
                 4 => {
-                    fwd_acceleration(&model, &cfg, s, d);
+                    fwd_acceleration(&model, &cfg, w, s, d);
                 }
                 _ => integrate(s, d, h),
             }
@@ -303,10 +332,10 @@ fn stages_match<L: Lane<Elem = f32>>(seed: u64) {
             check_data(&data, i, d, run);
         }
     }
-    for (s, d) in ones.iter().zip(&datas) {
+    for ((s, d), w) in ones.iter().zip(&datas).zip(&worlds) {
         touching += d.contact_depth.iter().filter(|&&x| x > 0.0).count();
         saturated += (0..d.tau.len())
-            .filter(|&j| d.tau_demand[j].abs() > model.joints[j].effort as f32)
+            .filter(|&j| d.tau_demand[j].abs() > w.effort[j])
             .count();
         beyond += (0..s.q.len())
             .filter(|&j| {
@@ -371,6 +400,88 @@ fn recover_rollouts_of_256_candidates_in_lanes_equal_the_scalar_ones() {
     rollouts_match("recover", 256);
 }
 
+/// `n` candidates in `k` worlds drawn from the task's ranges, on each lane width, against one
+/// rollout at a time.
+fn world_rollouts_match(task: &str, n: usize, k: usize) {
+    let t = Task::load(task).unwrap();
+    let problem = Problem::new(&t).unwrap();
+    let ranges = t.robust.clone().expect("the task randomises its worlds");
+    let params: Vec<_> = (0..k).map(|w| problem.draw_world(&ranges, 7, w)).collect();
+    // The draws differ in what the lanes carry: delays, masses, friction, gains.
+    let delays: std::collections::BTreeSet<_> = params.iter().map(|p| p.delay_steps).collect();
+    assert!(k < 8 || delays.len() > 2, "{delays:?}");
+    let worlds: Vec<_> = params.iter().map(|p| problem.world(p).unwrap()).collect();
+    let candidates = problem.spread_candidates(n, 0.2);
+    let scalar = CpuBackend::with_lanes(0, LaneWidth::One)
+        .unwrap()
+        .evaluate_worlds(&problem, &worlds, &candidates)
+        .unwrap();
+    // Independent of the backend's grouping: each rollout alone in its world.
+    for (r, (summary, _)) in scalar.iter().enumerate() {
+        let one = rollout_in(&problem, &worlds[r % k], &candidates[r / k], None);
+        assert_eq!(summary.cost.to_bits(), one.0.cost.to_bits(), "rollout {r}");
+    }
+    let costs: std::collections::BTreeSet<u64> =
+        scalar.iter().map(|(s, _)| s.cost.to_bits()).collect();
+    assert_eq!(costs.len(), scalar.len(), "worlds that change nothing");
+    for width in [LaneWidth::Four, LaneWidth::Eight, LaneWidth::Sixteen]
+        .into_iter()
+        .filter(|w| w.supported())
+    {
+        let lanes = CpuBackend::with_lanes(0, width)
+            .unwrap()
+            .evaluate_worlds(&problem, &worlds, &candidates)
+            .unwrap();
+        assert_eq!(lanes.len(), n * k);
+        for (r, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
+            assert_eq!(
+                a,
+                b,
+                "{task}, {width} lanes, candidate {} in world {}",
+                r / k,
+                r % k
+            );
+        }
+    }
+}
+
+#[test]
+fn one_candidate_in_40_drawn_worlds_in_lanes_equals_each_world_alone() {
+    world_rollouts_match("rear", 1, 40);
+}
+
+#[test]
+fn candidates_and_worlds_mixed_in_one_group_of_lanes_equal_each_rollout_alone() {
+    // 3 x 7 = 21 rollouts: groups that hold several candidates and several worlds.
+    world_rollouts_match("recover", 3, 7);
+}
+
+#[test]
+fn worlds_whose_phases_are_stepped_in_lanes_equal_worlds_built_one_at_a_time() {
+    // recover has two phases of 2 s before its policy (a target of the current pose among them),
+    // rear one of 1 s.
+    for task in ["recover", "rear"] {
+        let t = Task::load(task).unwrap();
+        let problem = Problem::new(&t).unwrap();
+        let ranges = t.robust.clone().unwrap();
+        let params: Vec<_> = (0..21).map(|w| problem.draw_world(&ranges, 3, w)).collect();
+        let one: Vec<String> = params
+            .iter()
+            .map(|p| format!("{:?}", problem.world(p).unwrap()))
+            .collect();
+        for width in [LaneWidth::Four, LaneWidth::Eight, LaneWidth::Sixteen]
+            .into_iter()
+            .filter(|w| w.supported())
+        {
+            let built = hyq_gpu::run::build_worlds(&problem, &params, width).unwrap();
+            assert_eq!(built.len(), params.len());
+            for (w, (a, b)) in built.iter().zip(&one).enumerate() {
+                assert_eq!(&format!("{a:?}"), b, "{task}, {width} lanes, world {w}");
+            }
+        }
+    }
+}
+
 #[test]
 fn a_population_that_does_not_fill_its_last_group_of_lanes_is_padded_not_changed() {
     // 19 candidates: 16 + 3 padded with copies of the last, or 4 x 4 + 3.
@@ -387,8 +498,11 @@ fn lanes_that_blow_up_stop_where_a_one_lane_rollout_stops() {
     problem.system.cfg.dt = 0.02;
     problem.system.steps = 60;
     let candidates = problem.spread_candidates(8, 1.5);
-    let params: Vec<&[f64]> = candidates.iter().map(|c| c.as_slice()).collect();
-    let lanes = rollout_lanes::<F32x8>(&problem, &problem.system, &params);
+    let jobs: Vec<_> = candidates
+        .iter()
+        .map(|c| (&problem.system, c.as_slice()))
+        .collect();
+    let lanes = rollout_lanes::<F32x8>(&problem, &jobs);
     let mut blown = 0;
     for (c, (lane, p)) in lanes.iter().zip(&candidates).enumerate() {
         let one = rollout_in(&problem, &problem.system, p, None);

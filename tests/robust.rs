@@ -1,7 +1,7 @@
 //! Randomised worlds (`[robust]`): drawing, the worlds' physics, aggregation, feasibility checks,
 //! resume, replay in one world, the held-out report and bad input.
 
-use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
@@ -170,7 +170,7 @@ fn each_world_of_a_candidate_reproduces_when_replayed_alone_with_the_replay_flag
     let task = short_rear(Some(flag_ranges(k)));
     let p = Problem::new(&task).unwrap();
     let robust = task.robust.clone().unwrap();
-    let worlds = run::generation_worlds(&p, &robust, 11, 2).unwrap();
+    let worlds = run::generation_worlds(&p, &robust, 11, 2, LaneWidth::detect()).unwrap();
     assert_eq!(worlds.len(), k);
     let cs = cands(&p, 3);
     let mut cpu = CpuBackend::new(2).unwrap();

@@ -1,5 +1,5 @@
-//! The CPU backend: candidates stepped in groups of lanes (`crate::backend::lanes`), the groups
-//! spread over every core with rayon. Each rollout is sequential and independent, and a lane's
+//! The CPU backend: rollouts (candidates in worlds) stepped in groups of lanes
+//! (`crate::backend::lanes`), the groups spread over every core with rayon. Each rollout is sequential and independent, and a lane's
 //! bits do not depend on its neighbours, so results depend neither on the thread count nor on
 //! the lane width.
 
@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use crate::backend::lanes::LaneWidth;
 use crate::backend::{Backend, BackendError};
 use crate::dynamics::State;
+use crate::task::lanes::LaneJob;
 use crate::task::problem::Problem;
 use crate::task::rollout::RolloutSummary;
 use crate::task::system::System;
@@ -64,40 +65,31 @@ impl Backend for CpuBackend {
         candidates: &[Vec<f64>],
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let k = worlds.len();
-        let n = candidates.len();
-        // Groups of lanes, each of candidates in one world: (world, first candidate, width).
-        let split = self.lanes.split(n);
-        let groups: Vec<(usize, usize, LaneWidth)> = (0..k)
-            .flat_map(|w| {
-                let mut c = 0;
-                split.iter().map(move |&width| {
-                    let g = (w, c, width);
-                    c += width.count();
-                    g
-                })
+        // Rollout r is candidate r / K in world r % K (candidate-major, as returned); groups of
+        // lanes take consecutive rollouts, worlds and candidates mixed: (first rollout, width).
+        let rollouts = candidates.len() * k;
+        let mut first = 0;
+        let groups: Vec<(usize, LaneWidth)> = self
+            .lanes
+            .split(rollouts)
+            .into_iter()
+            .map(|width| {
+                let g = (first, width);
+                first += width.count();
+                g
             })
             .collect();
         let results: Vec<Vec<_>> = self.pool.install(|| {
             groups
                 .par_iter()
-                .map(|&(w, c, width)| {
-                    let end = (c + width.count()).min(n);
-                    let params: Vec<&[f64]> =
-                        candidates[c..end].iter().map(|p| p.as_slice()).collect();
-                    width.rollouts(problem, &worlds[w], &params)
+                .map(|&(first, width)| {
+                    let jobs: Vec<LaneJob> = (first..(first + width.count()).min(rollouts))
+                        .map(|r| (&worlds[r % k], candidates[r / k].as_slice()))
+                        .collect();
+                    width.rollouts(problem, &jobs)
                 })
                 .collect()
         });
-        // Candidate-major: entry c K + w.
-        let mut out = vec![None; n * k];
-        for (&(w, c, _), group) in groups.iter().zip(results) {
-            for (i, r) in group.into_iter().enumerate() {
-                out[(c + i) * k + w] = Some(r);
-            }
-        }
-        Ok(out
-            .into_iter()
-            .map(|r| r.expect("every rollout ran"))
-            .collect())
+        Ok(results.into_iter().flatten().collect())
     }
 }

@@ -7,8 +7,10 @@ use std::fmt;
 
 use crate::dynamics::State;
 use crate::spatial::{F32x4, F32x8, F32x16};
-use crate::task::lanes::rollout_lanes;
+use crate::task::TaskError;
+use crate::task::lanes::{LaneJob, rollout_lanes};
 use crate::task::problem::Problem;
+use crate::task::robust::WorldParams;
 use crate::task::rollout::{RolloutSummary, rollout_in};
 use crate::task::system::System;
 
@@ -69,7 +71,7 @@ impl LaneWidth {
         }
     }
 
-    /// How `n` rollouts of one world split into groups of lanes no wider than `self`, quickest
+    /// How `n` rollouts split into groups of lanes no wider than `self`, quickest
     /// first: 17 on 16 lanes is a group of 16 and one rollout alone, not two groups of 16 with
     /// 15 lanes of padding. Every width gives the same bits, so the split changes only the time.
     pub fn split(self, n: usize) -> Vec<LaneWidth> {
@@ -151,26 +153,49 @@ impl LaneWidth {
         Ok(w)
     }
 
-    /// Candidates `params` (at most [`LaneWidth::count`]) in one world, stepped together: one
-    /// summary and final state each, bit for bit what one-lane rollouts give.
+    /// Rollouts `jobs` (at most [`LaneWidth::count`] candidates, each in its world), stepped
+    /// together: one summary and final state each, bit for bit what one-lane rollouts give.
     pub fn rollouts(
         self,
         problem: &Problem,
-        world: &System,
-        params: &[&[f64]],
+        jobs: &[LaneJob],
     ) -> Vec<(RolloutSummary, State<f32>)> {
         assert!(self.supported(), "{self} lanes on a processor without them");
         match self {
-            Self::One => params
+            Self::One => jobs
                 .iter()
-                .map(|p| rollout_in(problem, world, p, None))
+                .map(|(world, params)| rollout_in(problem, world, params, None))
                 .collect(),
-            Self::Four => rollout_lanes::<F32x4>(problem, world, params),
+            Self::Four => rollout_lanes::<F32x4>(problem, jobs),
             // SAFETY: `supported()` checked that the processor has the instructions.
             #[cfg(target_arch = "x86_64")]
-            Self::Eight => unsafe { rollouts_avx2(problem, world, params) },
+            Self::Eight => unsafe { rollouts_avx2(problem, jobs) },
             #[cfg(target_arch = "x86_64")]
-            Self::Sixteen => unsafe { rollouts_avx512(problem, world, params) },
+            Self::Sixteen => unsafe { rollouts_avx512(problem, jobs) },
+            // Not supported elsewhere (the assert above).
+            #[cfg(not(target_arch = "x86_64"))]
+            Self::Eight | Self::Sixteen => unreachable!(),
+        }
+    }
+}
+
+impl LaneWidth {
+    /// [`Problem::world`] of each of `params` (at most [`LaneWidth::count`]), their phases
+    /// before the policy stepped together: the same systems, bit for bit.
+    pub fn worlds(
+        self,
+        problem: &Problem,
+        params: &[WorldParams],
+    ) -> Vec<Result<System, TaskError>> {
+        assert!(self.supported(), "{self} lanes on a processor without them");
+        match self {
+            Self::One => params.iter().map(|p| problem.world(p)).collect(),
+            Self::Four => problem.worlds_in_lanes::<F32x4>(params),
+            // SAFETY: `supported()` checked that the processor has the instructions.
+            #[cfg(target_arch = "x86_64")]
+            Self::Eight => unsafe { worlds_avx2(problem, params) },
+            #[cfg(target_arch = "x86_64")]
+            Self::Sixteen => unsafe { worlds_avx512(problem, params) },
             // Not supported elsewhere (the assert above).
             #[cfg(not(target_arch = "x86_64"))]
             Self::Eight | Self::Sixteen => unreachable!(),
@@ -198,20 +223,24 @@ impl fmt::Display for LaneWidth {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
-fn rollouts_avx2(
-    problem: &Problem,
-    world: &System,
-    params: &[&[f64]],
-) -> Vec<(RolloutSummary, State<f32>)> {
-    rollout_lanes::<F32x8>(problem, world, params)
+fn rollouts_avx2(problem: &Problem, jobs: &[LaneJob]) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x8>(problem, jobs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f")]
-fn rollouts_avx512(
-    problem: &Problem,
-    world: &System,
-    params: &[&[f64]],
-) -> Vec<(RolloutSummary, State<f32>)> {
-    rollout_lanes::<F32x16>(problem, world, params)
+fn rollouts_avx512(problem: &Problem, jobs: &[LaneJob]) -> Vec<(RolloutSummary, State<f32>)> {
+    rollout_lanes::<F32x16>(problem, jobs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+fn worlds_avx2(problem: &Problem, params: &[WorldParams]) -> Vec<Result<System, TaskError>> {
+    problem.worlds_in_lanes::<F32x8>(params)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+fn worlds_avx512(problem: &Problem, params: &[WorldParams]) -> Vec<Result<System, TaskError>> {
+    problem.worlds_in_lanes::<F32x16>(params)
 }

@@ -6,6 +6,7 @@
 use crate::dynamics::config::SimConfig;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
+use crate::dynamics::world::World;
 use crate::model::Model;
 use crate::spatial::{
     Force, Lane, Mat3, Mat3Ext, Motion, Real, RigidInertia, SpatialMat, Vec3, splat_mat, splat_vec,
@@ -24,17 +25,17 @@ pub fn body_spatial_inertia<L: Lane>(model: &Model<L::Elem>, i: usize) -> Spatia
 
 /// Passes 1 and 2: articulated inertias `ia` and bias forces `pa`, from the leaves to the base.
 #[inline(always)]
-fn articulated_backward<L: Lane>(model: &Model<L::Elem>, data: &mut Data<L>) {
+fn articulated_backward<L: Lane>(model: &Model<L::Elem>, world: &World<L>, data: &mut Data<L>) {
     let nb = model.nbody();
     for i in 0..nb {
-        let b = &model.body_inertia[i];
+        let b = &world.bodies[i];
         let inertia = RigidInertia {
-            mass: L::splat(b.mass),
-            com: splat_vec(b.com),
+            mass: b.mass,
+            com: b.com,
             inertia_com: Mat3::zeros(),
         };
         let v = data.body_vel[i];
-        data.ia[i] = body_spatial_inertia(model, i);
+        data.ia[i] = b.inertia;
         // p_i = v x* (I v) - f_ext
         let h = inertia.mul_motion(&data.ia[i].a, v);
         data.pa[i] = v.cross_force(h) - data.body_ext_force[i];
@@ -62,17 +63,18 @@ fn articulated_backward<L: Lane>(model: &Model<L::Elem>, data: &mut Data<L>) {
 
 /// Stage `fwd_acceleration`: base spatial acceleration (`data.base_acc`, base frame) and joint
 /// accelerations (`data.qdd`) from the joint torques `data.tau` and external forces
-/// `data.body_ext_force`. Needs the outputs of `fwd_position` and `fwd_velocity`.
+/// `data.body_ext_force`, with the world's inertias. Needs the outputs of `fwd_position` and `fwd_velocity`.
 /// Returns false if the base's articulated inertia is singular in every lane (a non-finite
 /// state); a lane where it alone is singular gets non-finite accelerations.
 #[inline(always)]
 pub fn fwd_acceleration<L: Lane>(
     model: &Model<L::Elem>,
     cfg: &SimConfig<L::Elem>,
+    world: &World<L>,
     state: &State<L>,
     data: &mut Data<L>,
 ) -> bool {
-    articulated_backward(model, data);
+    articulated_backward(model, world, data);
     // Pass 3: I^A_0 a'_0 + p^A_0 = 0 for the free base.
     let (a0, invertible) = data.ia[0].solve_lanes(Force::zero() - data.pa[0]);
     if !L::any(invertible) {
@@ -117,7 +119,7 @@ pub fn aba<T: Real>(
     if let Some(ext) = ext {
         data.body_ext_force.copy_from_slice(ext);
     }
-    fwd_acceleration(model, &cfg, state, &mut data);
+    fwd_acceleration(model, &cfg, &World::of(model, &cfg), state, &mut data);
     (data.base_acc, data.qdd)
 }
 
@@ -127,7 +129,7 @@ pub fn joint_space_inertias(model: &Model<f64>) -> Vec<f64> {
     let mut data = Data::new(model, 1);
     fwd_position(model, &state, &mut data);
     fwd_velocity(model, &state, &mut data);
-    articulated_backward(model, &mut data);
+    articulated_backward(model, &World::of(model, &SimConfig::default()), &mut data);
     (1..model.nbody()).map(|i| 1.0 / data.d_inv[i]).collect()
 }
 
@@ -137,7 +139,7 @@ pub fn base_articulated_inertia_is_invertible(model: &Model<f64>) -> bool {
     let mut data = Data::new(model, 1);
     fwd_position(model, &state, &mut data);
     fwd_velocity(model, &state, &mut data);
-    articulated_backward(model, &mut data);
+    articulated_backward(model, &World::of(model, &SimConfig::default()), &mut data);
     data.ia[0].solve(Force::zero()).is_some()
 }
 

@@ -2,17 +2,19 @@
 
 use crate::dynamics::config::SimConfig;
 use crate::dynamics::state::{Control, Data, State};
+use crate::dynamics::world::World;
 use crate::model::Model;
 use crate::spatial::Lane;
 
 /// Stage `fwd_actuation`:
 /// `tau_j = clamp(Kp (q*_j - q_j) - Kd qd_j, -tau_max_j, tau_max_j) - b_j qd_j + tau_stop_j`,
-/// with `b_j` the joint damping and `tau_stop_j` a one-sided spring-damper beyond the limits
+/// with `tau_max_j` the world's torque limit, `b_j` the joint damping and `tau_stop_j` a one-sided spring-damper beyond the limits
 /// (it pushes back, never pulls).
 #[inline(always)]
 pub fn fwd_actuation<L: Lane>(
     model: &Model<L::Elem>,
     cfg: &SimConfig<L::Elem>,
+    world: &World<L>,
     state: &State<L>,
     control: &Control<L>,
     data: &mut Data<L>,
@@ -24,7 +26,7 @@ pub fn fwd_actuation<L: Lane>(
         let q = state.q[j];
         let qd = state.qd[j];
         let demand = control.kp[j] * (control.q_target[j] - q) - control.kd[j] * qd;
-        let effort = L::of(joint.effort);
+        let effort = world.effort[j];
         let actuator = demand.vmax(-effort).vmin(effort);
         let lower = L::of(joint.lower);
         let upper = L::of(joint.upper);

@@ -8,6 +8,7 @@
 
 use crate::dynamics::config::{SimConfig, TerrainBox};
 use crate::dynamics::state::{Data, State};
+use crate::dynamics::world::World;
 use crate::model::Model;
 use crate::spatial::{Force, Lane, Mat3Ext, Vec3, Vec3Ext, norm, select_vec, splat_vec};
 
@@ -71,12 +72,14 @@ pub fn box_hit<L: Lane>(b: &TerrainBox<L::Elem>, p: Vec3<L>) -> SurfaceHit<L> {
 }
 
 /// Stage `fwd_contact`: contact forces of every (sphere, geometry) pair, accumulated as body-frame
-/// external forces; updates the stiction anchors in `state`. Lanes that do not touch get zero
+/// external forces, with the world's normal spring and friction (the tangential spring is the
+/// settings'); updates the stiction anchors in `state`. Lanes that do not touch get zero
 /// force; a pair no lane touches is skipped.
 #[inline(always)]
 pub fn fwd_contact<L: Lane>(
     model: &Model<L::Elem>,
     cfg: &SimConfig<L::Elem>,
+    world: &World<L>,
     state: &mut State<L>,
     data: &mut Data<L>,
 ) {
@@ -86,8 +89,8 @@ pub fn fwd_contact<L: Lane>(
     data.total_normal_force = L::zero();
     let ngeom = cfg.terrain.ngeom();
     let p = &cfg.contact;
-    let (stiffness, damping) = (L::splat(p.stiffness), L::splat(p.damping));
-    let friction = L::splat(p.friction);
+    let (stiffness, damping) = (world.contact_stiffness, world.contact_damping);
+    let friction = world.friction;
     let (k_t, c_t) = (
         L::splat(p.tangential_stiffness),
         L::splat(p.tangential_damping),

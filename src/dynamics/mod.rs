@@ -10,7 +10,9 @@
 //! 5. [`aba::fwd_acceleration`]: the articulated-body algorithm (base and joint accelerations);
 //! 6. [`integrate::integrate`]: semi-implicit Euler.
 //!
-//! [`step::step`] runs them for one control step (with physics substeps).
+//! [`step::step`] runs them for one control step (with physics substeps). What a randomised world
+//! changes (inertias, torque limits, contact) the stages read from a [`world::World`], one per
+//! lane.
 
 pub mod aba;
 pub mod actuation;
@@ -23,7 +25,9 @@ pub mod kinematics;
 pub mod rnea;
 pub mod state;
 pub mod step;
+pub mod world;
 
 pub use config::{ContactParams, JointStopParams, SimConfig, Terrain, TerrainBox};
 pub use state::{Anchor, Control, Data, Push, State};
 pub use step::{advance, step, step_batch};
+pub use world::{World, WorldBody};

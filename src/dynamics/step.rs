@@ -9,12 +9,14 @@ use crate::dynamics::contact::fwd_contact;
 use crate::dynamics::integrate::integrate;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Control, Data, State};
+use crate::dynamics::world::World;
 use crate::model::Model;
 use crate::spatial::{Force, Lane, Mat3Ext, Real};
 
 /// Advances `state` by one control step `cfg.dt` (`cfg.substeps` physics steps), holding the
-/// control's targets. `data` is scratch space (its contents afterwards describe the last substep).
-/// Returns false if the step produced a non-finite state.
+/// control's targets, in the world `model` and `cfg` describe. `data` is scratch space (its
+/// contents afterwards describe the last substep). Returns false if the step produced a
+/// non-finite state. A loop of steps builds the [`World`] once and calls [`advance`].
 pub fn step<T: Real>(
     model: &Model<T>,
     cfg: &SimConfig<T>,
@@ -22,16 +24,18 @@ pub fn step<T: Real>(
     control: &Control<T>,
     data: &mut Data<T>,
 ) -> bool {
-    advance(model, cfg, state, control, data);
+    advance(model, cfg, &World::of(model, cfg), state, control, data);
     state.is_finite()
 }
 
-/// [`step`] for one value of lanes (one rollout per lane), without the finiteness check: the
-/// stage chain itself, the same for one number and for a vector of lanes.
+/// [`step`] for one value of lanes (one rollout per lane, each in its lane of `world`), without
+/// the finiteness check: the stage chain itself, the same for one number and for a vector of
+/// lanes.
 #[inline(always)]
 pub fn advance<L: Lane>(
     model: &Model<L::Elem>,
     cfg: &SimConfig<L::Elem>,
+    world: &World<L>,
     state: &mut State<L>,
     control: &Control<L>,
     data: &mut Data<L>,
@@ -40,15 +44,15 @@ pub fn advance<L: Lane>(
     for _ in 0..cfg.substeps.max(1) {
         fwd_position(model, state, data);
         fwd_velocity(model, state, data);
-        fwd_actuation(model, cfg, state, control, data);
-        fwd_contact(model, cfg, state, data);
+        fwd_actuation(model, cfg, world, state, control, data);
+        fwd_contact(model, cfg, world, state, data);
         if let Some(push) = &control.push {
             let x = data.x_world_from_body[0];
             let f = x.rot.tr_mul_vec(push.force);
             let p = x.rot.tr_mul_vec(push.point - x.pos);
             data.body_ext_force[0] += Force::at_point(f, p);
         }
-        fwd_acceleration(model, cfg, state, data);
+        fwd_acceleration(model, cfg, world, state, data);
         integrate(state, data, h);
     }
 }
@@ -62,12 +66,16 @@ pub fn step_batch<T: Real>(
     controls: &[Control<T>],
 ) -> Vec<bool> {
     let ngeom = cfg.terrain.ngeom();
+    let world = World::of(model, cfg);
     states
         .par_iter_mut()
         .zip(controls.par_iter())
         .map_init(
             || Data::new(model, ngeom),
-            |data, (state, control)| step(model, cfg, state, control, data),
+            |data, (state, control)| {
+                advance(model, cfg, &world, state, control, data);
+                state.is_finite()
+            },
         )
         .collect()
 }

@@ -39,7 +39,7 @@ pub use files::{
 pub use lock::RunLock;
 pub use replay::{Replay, replay_in_world, replay_params};
 pub use robustness::{RobustnessReport, evaluate_robustness};
-pub use worlds::{draw_worlds, generation_worlds, success_rates};
+pub use worlds::{build_worlds, draw_worlds, generation_worlds, success_rates, world_lanes};
 
 use replay::write_best;
 use stats::{median, stalled};
@@ -293,8 +293,13 @@ fn run_loop(
             cma.stop_criteria.target_cost = t;
         }
     };
-    let validation =
-        worlds::validation_worlds(problem, &robust, search.validation_worlds, meta.seed)?;
+    let validation = worlds::validation_worlds(
+        problem,
+        &robust,
+        search.validation_worlds,
+        meta.seed,
+        worlds::world_lanes(backend),
+    )?;
     let spent = |ck: &Checkpoint, cma: &Cma| {
         (ck.evals_before + cma.evaluations) * k + ck.validation_rollouts
     };
@@ -344,7 +349,13 @@ fn run_loop(
         };
         // Every candidate in the generation's worlds (common random numbers).
         let generation = ck.rows.len();
-        let worlds = generation_worlds(problem, &robust, meta.seed, generation)?;
+        let worlds = generation_worlds(
+            problem,
+            &robust,
+            meta.seed,
+            generation,
+            worlds::world_lanes(backend),
+        )?;
         debug_assert_eq!(worlds.len(), k);
         let (results, final_states): (Vec<_>, Vec<_>) = backend
             .evaluate_worlds(problem, &worlds, &candidates)?

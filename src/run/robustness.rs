@@ -8,6 +8,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::backend::Backend;
+use crate::run::worlds::{build_worlds, world_lanes};
 use crate::run::{RunError, write_atomic};
 use crate::task::problem::Problem;
 use crate::task::robust::{RobustSpec, WorldParams, aggregate, ranges_of};
@@ -123,13 +124,7 @@ pub fn evaluate_robustness(
         let batch: Vec<WorldParams> = (first..first + count)
             .map(|w| problem.draw_world(ranges, seed, w))
             .collect();
-        let worlds = {
-            use rayon::prelude::*;
-            batch
-                .par_iter()
-                .map(|p| problem.world(p).map_err(RunError::from))
-                .collect::<Result<Vec<_>, _>>()?
-        };
+        let worlds = build_worlds(problem, &batch, world_lanes(backend))?;
         let results = backend.evaluate_worlds(problem, &worlds, &[params.to_vec()])?;
         let judged: Vec<_> = {
             use rayon::prelude::*;

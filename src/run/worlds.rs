@@ -5,13 +5,13 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, LaneWidth};
 use crate::dynamics::State;
 use crate::run::files::{Checkpoint, RunError, RunMeta};
 use crate::run::robustness::{self, RobustnessReport};
 use crate::task::Task;
 use crate::task::problem::Problem;
-use crate::task::robust::{self, RobustSpec};
+use crate::task::robust::{self, RobustSpec, WorldParams};
 use crate::task::rollout::RolloutSummary;
 use crate::task::success::judge_with_balance;
 use crate::task::system::System;
@@ -23,12 +23,13 @@ pub fn generation_worlds(
     robust: &RobustSpec,
     seed: u64,
     generation: usize,
+    lanes: LaneWidth,
 ) -> Result<Vec<System>, RunError> {
     if !robust.randomises() {
         return Ok(vec![problem.system.clone()]);
     }
     let seed = robust::world_seed(seed, generation);
-    draw_worlds(problem, robust, seed, robust.scenarios)
+    draw_worlds(problem, robust, seed, robust.scenarios, lanes)
 }
 
 /// The seed of a run's validation worlds (apart from its generations' and its held-out ones).
@@ -43,11 +44,12 @@ pub(crate) fn validation_worlds(
     robust: &RobustSpec,
     n: usize,
     run_seed: u64,
+    lanes: LaneWidth,
 ) -> Result<Vec<System>, RunError> {
     if !robust.randomises() || n == 0 {
         return Ok(vec![]);
     }
-    draw_worlds(problem, robust, validation_seed(run_seed), n)
+    draw_worlds(problem, robust, validation_seed(run_seed), n, lanes)
 }
 
 /// The share of `worlds` in which `candidate` passes every check.
@@ -64,21 +66,56 @@ pub(crate) fn success_rate_in(
     Ok(success_rates(problem, worlds, &results, &states)[0])
 }
 
-/// `n` worlds drawn from `ranges` with `seed`, built in parallel (each simulates its phases).
+/// `n` worlds drawn from `ranges` with `seed`, built in parallel in groups of `lanes` (each
+/// simulates its phases; every width gives the same worlds).
 pub fn draw_worlds(
     problem: &Problem,
     ranges: &RobustSpec,
     seed: u64,
     n: usize,
+    lanes: LaneWidth,
 ) -> Result<Vec<System>, RunError> {
-    (0..n)
-        .into_par_iter()
-        .map(|w| {
-            problem
-                .world(&problem.draw_world(ranges, seed, w))
-                .map_err(RunError::from)
+    let params: Vec<WorldParams> = (0..n)
+        .map(|w| problem.draw_world(ranges, seed, w))
+        .collect();
+    build_worlds(problem, &params, lanes)
+}
+
+/// [`Problem::world`] of each of `params`, in order: groups of `lanes` worlds (their phases
+/// stepped together) on every core.
+pub fn build_worlds(
+    problem: &Problem,
+    params: &[WorldParams],
+    lanes: LaneWidth,
+) -> Result<Vec<System>, RunError> {
+    let n = params.len();
+    let mut first = 0;
+    let groups: Vec<(usize, LaneWidth)> = lanes
+        .split(n)
+        .into_iter()
+        .map(|width| {
+            let g = (first, width);
+            first += width.count();
+            g
         })
+        .collect();
+    let built: Vec<Vec<_>> = groups
+        .par_iter()
+        .map(|&(first, width)| {
+            width.worlds(problem, &params[first..(first + width.count()).min(n)])
+        })
+        .collect();
+    built
+        .into_iter()
+        .flatten()
+        .map(|w| w.map_err(RunError::from))
         .collect()
+}
+
+/// The lanes worlds are built in on the CPU: the CPU backend's (so `--lanes 1` is scalar
+/// throughout), else the widest the processor has.
+pub fn world_lanes(backend: &dyn Backend) -> LaneWidth {
+    backend.cpu_lanes().unwrap_or_else(LaneWidth::detect)
 }
 
 /// Each candidate's share of worlds in which every check holds (the balance hold, where the task

@@ -478,3 +478,14 @@ pub fn set_vec_lane<L: Lane>(v: &mut Vec3<L>, i: usize, x: Vec3<L::Elem>) {
     v.y.set_lane(i, x.y);
     v.z.set_lane(i, x.z);
 }
+
+/// Lane `i` of the result is `f(i)` for `i < n`; the lanes after repeat `f(n - 1)` (one value per
+/// lane, as from a different rollout or world in each).
+#[inline(always)]
+pub fn gather<L: Lane>(n: usize, f: impl Fn(usize) -> L::Elem) -> L {
+    let mut v = L::splat(f(n - 1));
+    for i in 0..n.min(L::LANES) {
+        v.set_lane(i, f(i));
+    }
+    v
+}

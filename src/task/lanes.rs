@@ -1,13 +1,18 @@
-//! Rollouts of several candidates at once, one per lane of a [`Lane`] vector: the same stage
-//! chain as [`crate::task::rollout`], stepped for all lanes together, with the running cost and
-//! the summary taken lane by lane from the same functions. Lane `i` gives the bits the one-lane
-//! rollout of the same candidate gives.
+//! Rollouts of several candidates at once, one per lane of a [`Lane`] vector, each lane in a
+//! world of its own (or all in one): the same stage chain as [`crate::task::rollout`], stepped for
+//! all lanes together, with the running cost and the summary taken lane by lane from the same
+//! functions. Lane `i` gives the bits the one-lane rollout of the same candidate in the same world
+//! gives.
 
-use crate::dynamics::{Control, Data, State, advance};
-use crate::spatial::Lane;
+use crate::dynamics::{Control, Data, State, World, advance};
+use crate::spatial::{Lane, gather};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, joint_weights_f32, summarize};
 use crate::task::system::System;
+
+/// One lane's rollout: a candidate's parameters in one world of the problem (`problem.world(..)`
+/// or the problem's own system).
+pub type LaneJob<'a> = (&'a System, &'a [f64]);
 
 /// Stage `eval_policy` for lanes: `f_j(t_k) = sum_i w_ij basis_i(t_k)` in every lane, summed in
 /// the one-lane order (from -0, as `f32`'s `Sum`).
@@ -30,15 +35,48 @@ fn eval_policy_lanes<L: Lane<Elem = f32>>(
     }
 }
 
-/// Candidates `params` (one to `L::LANES` of them) simulated together from the world's start:
-/// one summary and final state per candidate, as [`crate::task::rollout::rollout_in`] gives them.
+/// [`eval_policy_lanes`] where the lanes' delays differ: lane `l` tracks the policy's target of
+/// step `k - delays[l]`, or its held target before the policy.
+#[inline(always)]
+fn eval_policy_delayed<L: Lane<Elem = f32>>(
+    system: &System,
+    weights: &[L],
+    delays: &[usize],
+    k: usize,
+    held: &[L],
+    q_target: &mut [L],
+) {
+    let m = system.policy.kernels;
+    let rows: Vec<Option<usize>> = delays.iter().map(|&d| k.checked_sub(d)).collect();
+    let mut before = L::mask(false);
+    for (l, row) in rows.iter().enumerate() {
+        L::set_mask_lane(&mut before, l, row.is_none());
+    }
+    let basis: Vec<L> = (0..m)
+        .map(|i| {
+            gather(L::LANES, |l| {
+                rows[l].map_or(0.0, |r| system.basis[r * m + i])
+            })
+        })
+        .collect();
+    for (j, target) in q_target.iter_mut().enumerate() {
+        let w = &weights[j * m..(j + 1) * m];
+        let mut sum = L::of(-0.0);
+        for (w, b) in w.iter().zip(&basis) {
+            sum += *w * *b;
+        }
+        *target = L::select(before, held[j], sum);
+    }
+}
+
+/// Rollouts `jobs` (one to `L::LANES` of them) simulated together, each from its world's start:
+/// one summary and final state per job, as [`crate::task::rollout::rollout_in`] gives them.
 #[inline(always)]
 pub fn rollout_lanes<L: Lane<Elem = f32>>(
     problem: &Problem,
-    world: &System,
-    params: &[&[f64]],
+    jobs: &[LaneJob],
 ) -> Vec<(RolloutSummary, State<f32>)> {
-    let (running, states) = rollout_steps_lanes::<L>(world, params, world.steps);
+    let (running, states) = rollout_steps_lanes::<L>(jobs, problem.system.steps);
     running
         .iter()
         .zip(states)
@@ -46,38 +84,55 @@ pub fn rollout_lanes<L: Lane<Elem = f32>>(
         .collect()
 }
 
-/// The first `steps` control steps of the candidates' rollouts: running costs and states
-/// reached, one per candidate. Lanes past the last candidate repeat it and are dropped.
+/// The first `steps` control steps of the jobs' rollouts: running costs and states reached, one
+/// per job. The worlds must be of one problem (one model tree, terrain and policy); lanes past
+/// the last job repeat it and are dropped.
 #[inline(always)]
 pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
-    system: &System,
-    params: &[&[f64]],
+    jobs: &[LaneJob],
     steps: usize,
 ) -> (Vec<RunningCost>, Vec<State<f32>>) {
-    let n = params.len();
+    let n = jobs.len();
     assert!(
         (1..=L::LANES).contains(&n),
-        "{n} candidates for {} lanes",
+        "{n} rollouts for {} lanes",
         L::LANES
     );
+    // What the lanes share: the tree, the terrain, the policy's basis, the cost's settings.
+    let system = jobs[0].0;
     let model = &system.model;
     let cfg = &system.cfg;
+    debug_assert!(jobs.iter().all(|(w, _)| w.steps == system.steps
+        && w.model.nbody() == model.nbody()
+        && w.cfg.terrain == cfg.terrain
+        && w.cfg.dt == cfg.dt
+        && w.cfg.substeps == cfg.substeps));
+    let job = |lane: usize| jobs[lane.min(n - 1)];
     let nq = model.nq();
     let ngeom = cfg.terrain.ngeom();
     let mut weights = vec![L::zero(); nq * system.policy.kernels];
     for lane in 0..L::LANES {
-        let w = joint_weights_f32(system, params[lane.min(n - 1)]);
-        for (packed, v) in weights.iter_mut().zip(w) {
+        let (world, params) = job(lane);
+        for (packed, v) in weights.iter_mut().zip(joint_weights_f32(world, params)) {
             packed.set_lane(lane, v);
         }
     }
-    let held: Vec<L> = system.held.iter().map(|&v| L::splat(v)).collect();
-    let mut state = State::<L>::splat(&system.start);
+    let world = World::<L>::from_lanes(
+        &jobs
+            .iter()
+            .map(|(w, _)| World::of(&w.model, &w.cfg))
+            .collect::<Vec<_>>(),
+    );
+    let starts: Vec<State<f32>> = jobs.iter().map(|(w, _)| w.start.clone()).collect();
+    let mut state = State::<L>::from_lanes(&starts);
+    let held: Vec<L> = (0..nq).map(|j| gather(n, |i| jobs[i].0.held[j])).collect();
+    let delays: Vec<usize> = (0..L::LANES).map(|l| job(l).0.delay_steps).collect();
+    let same_delay = delays.iter().all(|&d| d == delays[0]);
     let mut data = Data::<L>::new(model, ngeom);
     let mut control = Control::pd(
         vec![L::zero(); nq],
-        L::splat(system.kp),
-        L::splat(system.kd),
+        gather(n, |i| jobs[i].0.kp),
+        gather(n, |i| jobs[i].0.kd),
     );
     let mut running = RunningCost::<L>::default();
     // Lanes that went non-finite: their running cost and state where they stopped.
@@ -85,11 +140,15 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
     let mut live = n;
     for k in 0..steps.min(system.steps) {
         // A delayed PD tracks the target of `delay_steps` ago (before the policy: the held one).
-        match k.checked_sub(system.delay_steps) {
-            Some(kd) => eval_policy_lanes(system, &weights, kd, &mut control.q_target),
-            None => control.q_target.copy_from_slice(&held),
+        if same_delay {
+            match k.checked_sub(delays[0]) {
+                Some(kd) => eval_policy_lanes(system, &weights, kd, &mut control.q_target),
+                None => control.q_target.copy_from_slice(&held),
+            }
+        } else {
+            eval_policy_delayed(system, &weights, &delays, k, &held, &mut control.q_target);
         }
-        advance(model, cfg, &mut state, &control, &mut data);
+        advance(model, cfg, &world, &mut state, &control, &mut data);
         let finite = state.finite_mask();
         if !L::all(finite) {
             // A lane that goes non-finite stops there, as a one-lane rollout breaks off.
@@ -105,7 +164,7 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
                 break;
             }
         }
-        running.accumulate(system, k, &state, &data);
+        running.accumulate(system, &world, k, &state, &data);
     }
     let (running, states) = stopped
         .into_iter()

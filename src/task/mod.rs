@@ -8,6 +8,7 @@
 
 pub mod lanes;
 mod load;
+mod phases;
 pub mod problem;
 pub mod robust;
 pub mod rollout;

@@ -1,14 +1,15 @@
 //! A task compiled for evaluation: the model in f32, the terrain, the state where the policy starts
 //! (the phases before it simulated once per run), the policy's basis table and parameter map.
 
-use crate::dynamics::{Control, Data, SimConfig, State, Terrain, TerrainBox, step};
+use crate::dynamics::{Data, SimConfig, State, Terrain, TerrainBox};
 use crate::model::Model;
 use crate::policy::{KernelPolicy, MapKind, ParamMap};
-use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
-use crate::spatial::{Quat, QuatExt, Vec3, Vec3Ext};
+use crate::sim::{Sample, Trajectory};
+use crate::spatial::{Lane, Vec3, Vec3Ext};
+use crate::task::phases::{scenario_start, scenario_starts_lanes};
 use crate::task::robust::{RobustSpec, WorldParams};
 use crate::task::system::{System, trunk_spheres};
-use crate::task::{CostSpec, Height, PhaseTarget, Pose, SuccessSpec, Task, TaskError};
+use crate::task::{CostSpec, SuccessSpec, Task, TaskError};
 
 /// A task compiled for evaluation: the [`System`] every backend simulates, and what scoring and
 /// the run around it need besides.
@@ -27,93 +28,11 @@ pub struct Problem {
     pub start_map: Option<ParamMap>,
 }
 
-fn invalid(task: &Task, message: String) -> TaskError {
+pub(crate) fn invalid(task: &Task, message: String) -> TaskError {
     TaskError::Invalid {
         task: task.name.clone(),
         message,
     }
-}
-
-/// The state where the policy starts and the joint targets held then: the scenario's initial state
-/// (with a world's noise on top) and its phases, simulated in `model` and `cfg` with the world's
-/// gain scale. With `record`, every step from the initial state is appended to it.
-fn scenario_start(
-    task: &Task,
-    model: &Model<f32>,
-    cfg: &SimConfig<f32>,
-    world: &WorldParams,
-    mut record: Option<&mut Trajectory>,
-) -> Result<(State<f32>, Vec<f32>), TaskError> {
-    // Initial pose: nominal, with the task's joint angles on top.
-    let mut pose = nominal_pose(model);
-    if let Pose::Joints(joints) = &task.scenario.pose {
-        for (name, v) in joints {
-            let j = model.joint_index(name).ok_or_else(|| {
-                invalid(task, format!("scenario.pose names unknown joint '{name}'"))
-            })?;
-            pose[j] = *v;
-        }
-    }
-    for (p, noise) in pose.iter_mut().zip(&world.joint_noise) {
-        *p += noise;
-    }
-    let mut state = State::new(model, cfg.terrain.ngeom());
-    for (q, p) in state.q.iter_mut().zip(&pose) {
-        *q = *p as f32;
-    }
-    let [r, p, y] = task.scenario.rpy_deg;
-    let [r, p, y] =
-        [r + world.roll_offset_deg, p + world.pitch_offset_deg, y].map(|d| (d as f32).to_radians());
-    state.base_quat = Quat::from_rpy(r, p, y);
-    let q32: Vec<f32> = pose.iter().map(|&v| v as f32).collect();
-    state.base_pos.z = match &task.scenario.height {
-        Height::Metres(h) => *h as f32,
-        _ => {
-            let low = lowest_sphere_point(model, &q32, state.base_quat);
-            if low.is_finite() { -low } else { 1.0 }
-        }
-    } + world.height_offset as f32;
-    // The phases before the policy.
-    let ngeom = cfg.terrain.ngeom();
-    let mut data = Data::new(model, ngeom);
-    let feet = model.foot_spheres();
-    if let Some(t) = record.as_deref_mut() {
-        t.samples
-            .push(Sample::record_with(&state, &data, &q32, &feet, ngeom));
-    }
-    let gain = world.gain_scale as f32;
-    let mut held = q32.clone();
-    for phase in &task.scenario.phases {
-        held = match phase.target {
-            PhaseTarget::Pose => q32.clone(),
-            PhaseTarget::Current => state.q.clone(),
-        };
-        let control = Control::pd(held.clone(), phase.kp as f32 * gain, phase.kd as f32 * gain);
-        let n = (phase.duration / cfg.dt as f64).round() as usize;
-        for _ in 0..n {
-            if !step(model, cfg, &mut state, &control, &mut data) {
-                return Err(invalid(
-                    task,
-                    format!(
-                        "the simulation of phase '{}' became non-finite at sim.dt = {} s with \
-                         sim.substeps = {} (a physics step of {:.2e} s): the step is too long for \
-                         this robot's contact stiffness and light bodies; raise substeps or lower \
-                         dt in the task's [sim] table (`hyq-gpu simulate --urdf ... --substeps N` \
-                         shows which step stands it)",
-                        phase.name,
-                        task.sim.dt,
-                        task.sim.substeps,
-                        task.sim.dt / task.sim.substeps as f64
-                    ),
-                ));
-            }
-            if let Some(t) = record.as_deref_mut() {
-                t.samples
-                    .push(Sample::record_with(&state, &data, &held, &feet, ngeom));
-            }
-        }
-    }
-    Ok((state, held))
 }
 
 /// A goal height the trunk cannot reach with a foot on the ground is refused with the range.
@@ -294,6 +213,38 @@ impl Problem {
         params: &WorldParams,
         record: Option<&mut Trajectory>,
     ) -> Result<System, TaskError> {
+        let mut world = self.world_before_phases(params);
+        (world.start, world.held) =
+            scenario_start(&self.task, &world.model, &world.cfg, params, record)?;
+        Ok(world)
+    }
+
+    /// [`Problem::world`] of each of `params` (at most `L::LANES`), their phases simulated
+    /// together, one world per lane: the same systems, bit for bit.
+    #[inline(always)]
+    pub fn worlds_in_lanes<L: Lane<Elem = f32>>(
+        &self,
+        params: &[WorldParams],
+    ) -> Vec<Result<System, TaskError>> {
+        let worlds: Vec<System> = params.iter().map(|p| self.world_before_phases(p)).collect();
+        let inputs: Vec<_> = worlds
+            .iter()
+            .zip(params)
+            .map(|(w, p)| (&w.model, &w.cfg, p))
+            .collect();
+        let starts = scenario_starts_lanes::<L>(&self.task, &inputs);
+        worlds
+            .into_iter()
+            .zip(starts)
+            .map(|(mut world, start)| {
+                (world.start, world.held) = start?;
+                Ok(world)
+            })
+            .collect()
+    }
+
+    /// The system in world `params` with the nominal world's start (its phases not simulated).
+    fn world_before_phases(&self, params: &WorldParams) -> System {
         let mut world = self.system.clone();
         let model = &mut world.model;
         for b in 0..model.nbody() {
@@ -325,15 +276,13 @@ impl Problem {
         world.cfg.contact.friction = params.friction as f32;
         world.cfg.contact.stiffness = params.contact_stiffness as f32;
         world.cfg.contact.damping = params.contact_damping as f32;
-        (world.start, world.held) =
-            scenario_start(&self.task, &world.model, &world.cfg, params, record)?;
         let gain = params.gain_scale as f32;
         world.delay_steps = params.delay_steps;
         world.effort_scale = effort;
         world.gain_scale = gain;
         world.kp *= gain;
         world.kd *= gain;
-        Ok(world)
+        world
     }
 
     /// The task's own world (its `[sim]`, the model as loaded, no delay, no noise).

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{Control, Data, State, step};
+use crate::dynamics::{Control, Data, State, World, advance};
 use crate::sim::{Sample, Trajectory};
 use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm};
 use crate::task::problem::Problem;
@@ -171,7 +171,14 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
     /// its last substep). A count adds 1 where its condition holds and 0 elsewhere (the same
     /// numbers as adding only where it holds).
     #[inline(always)]
-    pub fn accumulate(&mut self, system: &System, k: usize, state: &State<L>, data: &Data<L>) {
+    pub fn accumulate(
+        &mut self,
+        system: &System,
+        world: &World<L>,
+        k: usize,
+        state: &State<L>,
+        data: &Data<L>,
+    ) {
         let (zero, one) = (L::zero(), L::one());
         let count = |m: L::Mask| L::select(m, one, zero);
         let margin = L::splat(system.limit_margin);
@@ -179,7 +186,7 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             let (lower, upper, limit) = (
                 L::splat(joint.lower as f32),
                 L::splat(joint.upper as f32),
-                L::splat(joint.effort as f32),
+                world.effort[j],
             );
             self.effort += data.tau_actuator[j].vabs();
             let ratio = data.tau_demand[j].vabs() / limit;
@@ -315,6 +322,7 @@ pub fn rollout_steps(
     let nq = model.nq();
     let ngeom = cfg.terrain.ngeom();
     let weights = joint_weights_f32(system, params);
+    let world = World::of(model, cfg);
     let mut state = system.start.clone();
     let mut data = Data::new(model, ngeom);
     let mut control = Control::pd(vec![0.0f32; nq], system.kp, system.kd);
@@ -326,11 +334,12 @@ pub fn rollout_steps(
             Some(kd) => eval_policy(system, &weights, kd, &mut control.q_target),
             None => control.q_target.copy_from_slice(&system.held),
         }
-        if !step(model, cfg, &mut state, &control, &mut data) {
+        advance(model, cfg, &world, &mut state, &control, &mut data);
+        if !state.is_finite() {
             running.non_finite = true;
             break;
         }
-        running.accumulate(system, k, &state, &data);
+        running.accumulate(system, &world, k, &state, &data);
         if let Some(traj) = record.as_deref_mut() {
             traj.samples.push(Sample::record_with(
                 &state,

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{Control, Data, State, step};
+use crate::dynamics::{Control, Data, State, World, advance};
 use crate::sim::{Sample, Trajectory};
 use crate::spatial::Vec3Ext;
 use crate::task::problem::Problem;
@@ -87,8 +87,10 @@ pub fn balance(
         ..Default::default()
     };
     let steps = (seconds / cfg.dt as f64).round() as usize;
+    let physics = World::of(model, cfg);
     for _ in 0..steps {
-        if !step(model, cfg, &mut state, &control, &mut data) {
+        advance(model, cfg, &physics, &mut state, &control, &mut data);
+        if !state.is_finite() {
             out.finite = false;
             break;
         }
