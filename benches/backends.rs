@@ -1,6 +1,7 @@
 //! Backend throughput on the rear task's policy rollouts: 256 candidates x 100 control steps,
 //! the CPU backend on one core (scalar and in lanes) and on every core, against the WGSL backend
-//! (if wgpu finds an adapter).
+//! (if wgpu finds an adapter); and one recover candidate judged in 16 drawn worlds on one core
+//! (the worlds' phases and the rollouts), scalar against lanes carrying worlds.
 //!
 //! `cargo bench --bench backends`. For the full table over batch sizes: `hyq-gpu bench`.
 
@@ -9,6 +10,7 @@ use std::hint::black_box;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
+use hyq_gpu::run::build_worlds;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
@@ -64,10 +66,40 @@ fn bench_backends(c: &mut Criterion) {
     group.finish();
 }
 
+const WORLDS: usize = 16;
+
+fn bench_worlds(c: &mut Criterion) {
+    let task = Task::load("recover").unwrap();
+    let problem = Problem::new(&task).unwrap();
+    let ranges = task.robust.clone().expect("recover randomises its worlds");
+    let params: Vec<_> = (0..WORLDS)
+        .map(|w| problem.draw_world(&ranges, 1, w))
+        .collect();
+    let candidate = vec![problem.initial_params()];
+    let one_core = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut group = c.benchmark_group("recover_one_candidate_in_16_worlds");
+    group.sample_size(10);
+    for lanes in [LaneWidth::One, LaneWidth::detect()] {
+        let mut cpu = CpuBackend::with_lanes(1, lanes).unwrap();
+        group.bench_function(format!("cpu_1_thread_{lanes}_lanes_build_and_roll"), |b| {
+            b.iter(|| {
+                one_core.install(|| {
+                    let worlds = build_worlds(&problem, &params, lanes).unwrap();
+                    black_box(cpu.evaluate_worlds(&problem, &worlds, &candidate).unwrap())
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
 // No plots: criterion's plotters backend panics on a machine without system fonts.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = bench_backends
+    targets = bench_backends, bench_worlds
 }
 criterion_main!(benches);

@@ -96,14 +96,11 @@ fn quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
 fn quat_integrate_local(q: vec4<f32>, omega: vec3<f32>, dt: f32) -> vec4<f32> {
     let n = length(omega);
     let angle = n * dt;
-    var dq: vec4<f32>;
-    if angle > 1e-12 {
-        let axis = omega * (1.0 / n);
-        let half = angle * 0.5;
-        dq = vec4<f32>(axis * sin(half), cos(half));
-    } else {
-        dq = vec4<f32>(omega * (dt * 0.5), 1.0);
-    }
+    // Below 1e-12 rad the first-order quaternion (no division by the norm); both, one selected.
+    let half = angle * 0.5;
+    let exact = vec4<f32>(omega * (1.0 / n) * sin(half), cos(half));
+    let small = vec4<f32>(omega * (dt * 0.5), 1.0);
+    let dq = select(small, exact, angle > 1e-12);
     let r = quat_mul(q, dq);
     return r / length(r);
 }

@@ -1,7 +1,10 @@
-//! Every function of `src/spatial.wgsl` against its Rust twin in `src/spatial/` (f32), on random
-//! inputs, through the `probe_spatial` entry point (as dimforge's wgebra tests its WGSL against
-//! nalgebra). Runs on an adapter (lavapipe in CI); skips without one unless one is required.
+//! Every function of `src/spatial.wgsl` against its Rust twin in `src/spatial/` (f32), and
+//! `box_hit` of `src/dynamics/contact.wgsl` (from outside and inside), on random inputs, through
+//! the `probe_spatial` entry point (as dimforge's wgebra tests its WGSL against nalgebra). Runs on
+//! an adapter (lavapipe in CI); skips without one unless one is required.
 
+use hyq_gpu::dynamics::TerrainBox;
+use hyq_gpu::dynamics::contact::box_hit;
 use hyq_gpu::gpu::shaders::{SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use hyq_gpu::spatial::{
     Force, Mat3, Mat3Ext, Motion, Quat, QuatExt, RigidInertia, SpatialMat, Transform, Vec3, Vec3Ext,
@@ -128,6 +131,10 @@ fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
         ("quat_to_mat3", mat_floats(&c.qa.to_mat3())),
         ("quat_mul", q4(c.qa.hamilton(&c.qb))),
         ("quat_integrate_local", q4(c.qa.integrate_local(cv, c.t))),
+        (
+            "quat_integrate_local_small",
+            q4(c.qa.integrate_local(cv * 1e-14, c.t)),
+        ),
         ("compose", [mat_floats(&xc.rot), v3(xc.pos)].concat()),
         ("transform_point", v3(x.point(cv))),
         ("motion_to_child", mo(x.motion_to_child(Motion::new(b, cv)))),
@@ -171,7 +178,19 @@ fn expected(c: &Case) -> Vec<(&'static str, Vec<f32>)> {
             .concat(),
         ),
         ("is_finite_vec3", flag(Vec3::new(f0, f1, f2).is_finite())),
+        ("box_hit", {
+            let hit = box_hit(&case_box(c), cv);
+            [v3(hit.normal), vec![hit.distance]].concat()
+        }),
     ]
+}
+
+/// The case's box: about `v[0]`, half extents `|v[1]| + 0.1`.
+fn case_box(c: &Case) -> TerrainBox<f32> {
+    TerrainBox {
+        center: c.v[0],
+        half_extents: c.v[1].abs().add_scalar(0.1),
+    }
 }
 
 #[test]
@@ -179,6 +198,12 @@ fn every_spatial_wgsl_function_equals_its_rust_twin_on_random_inputs() {
     let mut rng = StdRng::seed_from_u64(11);
     let cases: Vec<Case> = (0..512).map(|_| random_case(&mut rng)).collect();
     let input: Vec<f32> = cases.iter().flat_map(inputs).collect();
+    // The box cases hit it from inside (the nearest face) as well as from outside.
+    let inside = cases
+        .iter()
+        .filter(|c| box_hit(&case_box(c), c.v[2]).distance < 0.0)
+        .count();
+    assert!(inside > 10 && inside < cases.len() - 10, "{inside} inside");
     // The layout of the outputs is the same length as the probe's.
     assert_eq!(
         expected(&cases[0])

@@ -11,12 +11,10 @@ fn fwd_actuation() {
         let demand = world.kp * (q_target[j] - qj) - world.kd * qdj;
         let effort = joint.effort * world.effort_scale;
         let actuator = min(max(demand, -effort), effort);
-        var stop = 0.0;
-        if qj > joint.upper {
-            stop = min(-ks * (qj - joint.upper) - ds * qdj, 0.0);
-        } else if qj < joint.lower {
-            stop = max(ks * (joint.lower - qj) - ds * qdj, 0.0);
-        }
+        // Beyond the upper limit the stop only pushes down, beyond the lower one only up.
+        let above = min(-ks * (qj - joint.upper) - ds * qdj, 0.0);
+        let below = max(ks * (joint.lower - qj) - ds * qdj, 0.0);
+        let stop = select(select(0.0, below, qj < joint.lower), above, qj > joint.upper);
         tau_demand[j] = demand;
         tau_actuator[j] = actuator;
         tau[j] = actuator - joint.damping * qdj + stop;

@@ -6,26 +6,30 @@ struct SurfaceHit {
     distance: f32,
 }
 
-// An axis-aligned box: the closest point outside, or the nearest face inside.
+// An axis-aligned box: the closest point outside, or the nearest face inside (the first of equal
+// gaps), both computed and one selected, as the CPU's lanes do.
 fn box_hit(b: TerrainBox, p: vec3<f32>) -> SurfaceHit {
     let l = p - b.center;
     let h = b.half_extents;
     let clamped = min(max(l, -h), h);
     let d = l - clamped;
     let dist = length(d);
-    if dist > 1e-9 {
-        return SurfaceHit(d * (1.0 / dist), dist);
-    }
-    // Inside: leave through the nearest face (no dynamic indexing: see spatial_solve's note).
+    let outside = dist > 1e-9;
+    // Inside: k = argmin of the gaps (no dynamic indexing: see spatial_solve's note).
     let gaps = h - abs(l);
-    let sign_l = select(vec3<f32>(1.0), vec3<f32>(-1.0), l < vec3<f32>(0.0));
-    if gaps.x <= gaps.y && gaps.x <= gaps.z {
-        return SurfaceHit(vec3<f32>(sign_l.x, 0.0, 0.0), -gaps.x);
-    }
-    if gaps.y <= gaps.z {
-        return SurfaceHit(vec3<f32>(0.0, sign_l.y, 0.0), -gaps.y);
-    }
-    return SurfaceHit(vec3<f32>(0.0, 0.0, sign_l.z), -gaps.z);
+    let k1 = gaps.y < gaps.x;
+    let gap01 = select(gaps.x, gaps.y, k1);
+    let comp01 = select(l.x, l.y, k1);
+    let k2 = gaps.z < gap01;
+    let gap = select(gap01, gaps.z, k2);
+    let comp = select(comp01, l.z, k2);
+    let s = select(1.0, -1.0, comp < 0.0);
+    let inside_normal = vec3<f32>(
+        select(0.0, s, !k1 && !k2),
+        select(0.0, s, k1 && !k2),
+        select(0.0, s, k2),
+    );
+    return SurfaceHit(select(inside_normal, d * (1.0 / dist), outside), select(-gap, dist, outside));
 }
 
 // Stage fwd_contact: penalty normal force f_n = max(0, k d - c v_n), stiction spring
@@ -68,25 +72,20 @@ fn fwd_contact() {
             let vel = x.rot * v.lin + cross(omega_w, point - x.pos);
             let vn = dot(vel, n);
             let fn_mag = max(world.contact_stiffness * depth - world.contact_damping * vn, 0.0);
-            if !anchor_active[slot] {
-                anchor_active[slot] = true;
-                anchor_point[slot] = point;
-            }
-            let delta = point - anchor_point[slot];
+            // A contact that begins anchors where it touches.
+            let anchor = select(point, anchor_point[slot], anchor_active[slot]);
+            let delta = point - anchor;
             let delta_t = delta - n * dot(delta, n);
             let vel_t = vel - n * vn;
-            var ft = -(delta_t * params.tangential_stiffness + vel_t * params.tangential_damping);
-            let ft_norm = length(ft);
+            let stuck = -(delta_t * params.tangential_stiffness + vel_t * params.tangential_damping);
+            let ft_norm = length(stuck);
             let limit = world.friction * fn_mag;
-            if ft_norm > limit {
-                // Sliding: Coulomb force against the motion, anchor dragged to the cone's edge.
-                if ft_norm > 0.0 {
-                    ft = ft * (limit / ft_norm);
-                } else {
-                    ft = vec3<f32>(0.0);
-                }
-                anchor_point[slot] = point + ft * (1.0 / params.tangential_stiffness);
-            }
+            let sliding = ft_norm > limit;
+            // Sliding: Coulomb force against the motion, anchor dragged to the cone's edge.
+            let coulomb = select(vec3<f32>(0.0), stuck * (limit / ft_norm), ft_norm > 0.0);
+            let ft = select(stuck, coulomb, sliding);
+            anchor_point[slot] = select(anchor, point + ft * (1.0 / params.tangential_stiffness), sliding);
+            anchor_active[slot] = true;
             let f = n * fn_mag + ft;
             contact_force[slot] = f;
             total_normal_force += fn_mag;

@@ -154,6 +154,8 @@ fn probe_spatial(@builtin(global_invocation_id) gid: vec3<u32>) {
     put_mat(quat_to_mat3(qa));
     put_v4(quat_mul(qa, qb));
     put_v4(quat_integrate_local(qa, c, t));
+    // Below 1e-12 rad: the first-order quaternion.
+    put_v4(quat_integrate_local(qa, c * 1e-14, t));
     let xc = compose(x, Transform(m, b));
     put_mat(xc.rot);
     put_v3(xc.pos);
@@ -180,4 +182,8 @@ fn probe_spatial(@builtin(global_invocation_id) gid: vec3<u32>) {
     put_f(select(0.0, 1.0, is_finite_f32(sp_f(68u))));
     put_f(select(0.0, 1.0, is_finite_f32(sp_f(69u))));
     put_f(select(0.0, 1.0, is_finite_vec3(vec3<f32>(sp_f(67u), sp_f(68u), sp_f(69u)))));
+    // A box about a with half extents |b| + 0.1 and the point c: outside or inside it.
+    let hit = box_hit(TerrainBox(a, 0.0, abs(b) + vec3<f32>(0.1), 0.0), c);
+    put_v3(hit.normal);
+    put_f(hit.distance);
 }

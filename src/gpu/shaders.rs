@@ -46,7 +46,7 @@ pub const SPATIAL_PROBE_ENTRY: &str = "probe_spatial";
 
 /// Floats per case of `probe_spatial`'s input and output (see `src/gpu/probe.wgsl`).
 pub const SPATIAL_IN_FLOATS: usize = 72;
-pub const SPATIAL_OUT_FLOATS: usize = 223;
+pub const SPATIAL_OUT_FLOATS: usize = 231;
 
 /// The WGSL module for a model of these sizes.
 pub fn assemble(sizes: &ShaderSizes) -> String {
