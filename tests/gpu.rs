@@ -761,6 +761,30 @@ fn info_lists_the_adapters_with_backend_type_and_limits() {
 }
 
 #[test]
+fn listing_adapters_without_xdg_runtime_dir_prints_no_wayland_error() {
+    // Mesa's device-select layer asked libwayland for the compositor, which printed "error:
+    // XDG_RUNTIME_DIR is invalid or not set in the environment." twice for every command that
+    // listed adapters (issue 13): it read as a failure of the command.
+    if !adapter_present("listing_adapters_without_xdg_runtime_dir") {
+        return;
+    }
+    let out = hyq()
+        .arg("info")
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+    // The adapters are still found.
+    assert!(stdout.contains("adapter(s):"), "{stdout}");
+}
+
+#[test]
 fn bench_prints_a_table_and_writes_json() {
     let d = tmpdir("gpu-bench");
     let json = d.join("bench.json");

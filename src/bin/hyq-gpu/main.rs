@@ -61,6 +61,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    quiet_device_select();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -83,6 +84,24 @@ fn main() -> ExitCode {
                 1
             })
         }
+    }
+}
+
+/// Mesa's Vulkan device-select layer asks the Wayland compositor which GPU drives the display;
+/// without a usable `XDG_RUNTIME_DIR` (a server, a container, CI) libwayland prints "error:
+/// XDG_RUNTIME_DIR is invalid or not set in the environment." twice while adapters are listed,
+/// which reads as a failure of the command. The GPU backend draws no window and ranks the adapters
+/// itself, so the layer is switched off then (`NODEVICE_SELECT=1`), unless the user set it or
+/// picks a device through it (`MESA_VK_DEVICE_SELECT`). Nothing else is silenced.
+fn quiet_device_select() {
+    let runtime_dir_usable =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    let user_chose = ["NODEVICE_SELECT", "MESA_VK_DEVICE_SELECT"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
+    if !runtime_dir_usable && !user_chose {
+        // SAFETY: called at the start of main, before any thread starts.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
     }
 }
 
