@@ -38,8 +38,11 @@ fn one_second<T: Real>(
     data: &mut Data<T>,
 ) -> State<T> {
     let mut state = start.clone();
+    // What `step` does, with the world built once (as the rollouts build it).
+    let world = World::of(model, cfg);
     for _ in 0..1000 {
-        step(model, cfg, &mut state, control, data);
+        advance(model, cfg, &world, &mut state, control, data);
+        black_box(state.is_finite());
     }
     state
 }

@@ -544,7 +544,8 @@ fn hyq_gpu_model_path() -> std::path::PathBuf {
 
 /// Issue 10: a run whose one generation would take more than a day on the CPU threads it has is
 /// refused before it starts, with the estimate; the estimate is printed for every run. (80000
-/// rollouts: more than a day in 16 lanes too, which the estimate counts since issue 12.)
+/// rollouts of 1.2e6 steps on one thread in one lane: days at the measured rate of any processor
+/// of today, about 4 on the 2-core Xeon.)
 #[test]
 fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
     let d = tmpdir("plan-time");
@@ -559,7 +560,7 @@ fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
             .arg(d.join("long.toml"))
             .args(["--pop", "80000", "--max-evals", "100000", "--worlds", "1"])
             .args(["--backend", "cpu"])
-            .args(["--threads", "1", "--out"])
+            .args(["--threads", "1", "--lanes", "1", "--out"])
             .arg(d.join("run")),
     );
     assert_eq!(code, 2, "{err}");
@@ -568,6 +569,7 @@ fn a_generation_longer_than_a_day_is_refused_with_the_estimate() {
             && err.contains("days"),
         "{err}"
     );
+    assert!(err.contains("steps/s a thread measured"), "{err}");
     assert!(err.contains("plan: "), "{err}");
     assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
     assert!(!d.join("run").join("checkpoint.json").exists());
@@ -590,12 +592,39 @@ fn a_generation_that_does_not_fit_in_memory_is_refused_with_the_estimate() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("of memory") && err.contains("GB"), "{err}");
-    plan.check(
-        &task,
-        Some((2, hyq_gpu::backend::LaneWidth::One)),
-        Some(1 << 40),
-    )
-    .unwrap();
+    let cpu = hyq_gpu::run::plan::CpuSpeed::nominal(2, hyq_gpu::backend::LaneWidth::One);
+    plan.check(&task, Some(&cpu), Some(1 << 40)).unwrap();
+}
+
+/// Issue 11: the plan counts the phases before the policy of every world a run builds (recover's
+/// two phases of 2 s are more steps than its 3 s policy), checked against the recorded prelude.
+#[test]
+fn the_plan_counts_the_phases_of_every_world_the_run_builds() {
+    let task = hyq_gpu::task::Task::load("recover").unwrap();
+    let problem = hyq_gpu::task::problem::Problem::new(&task).unwrap();
+    let plan = hyq_gpu::run::plan::Plan::new(&problem, 200);
+    // The prelude records the initial state, then one sample per control step of the phases.
+    let phase_control_steps = problem.prelude.samples.len() as u64 - 1;
+    assert_eq!(
+        plan.phase_steps,
+        phase_control_steps * task.sim.substeps as u64
+    );
+    let k = task.robust.as_ref().unwrap().scenarios;
+    let generations = task.search.max_evals / (task.search.population * k);
+    assert!(
+        plan.worlds_built >= generations * k + task.search.validation_worlds + 200,
+        "{plan:?}"
+    );
+    let rollout_steps = (plan.rollouts + plan.holdout) as f64 * plan.steps_per_rollout as f64;
+    assert_eq!(
+        plan.physics_steps() - rollout_steps,
+        (plan.worlds_built as u64 * plan.phase_steps) as f64
+    );
+    // A nominal run builds no world but its own.
+    let mut nominal = task.clone();
+    nominal.robust = None;
+    let p = hyq_gpu::task::problem::Problem::new(&nominal).unwrap();
+    assert_eq!(hyq_gpu::run::plan::Plan::new(&p, 0).worlds_built, 0);
 }
 
 /// Regression (issue 10): IPOP restarts overspent the budget (40 asked, 56 run); a run now starts

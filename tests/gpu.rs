@@ -772,6 +772,7 @@ fn listing_adapters_without_xdg_runtime_dir_prints_no_wayland_error() {
         .arg("info")
         .env_remove("XDG_RUNTIME_DIR")
         .env_remove("NODEVICE_SELECT")
+        .env_remove("MESA_VK_DEVICE_SELECT")
         .output()
         .unwrap();
     let (stdout, stderr) = (

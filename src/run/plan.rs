@@ -1,15 +1,75 @@
-//! What a run will cost before it starts: rollouts, physics steps, memory and an estimate of the
-//! time, printed by `optimize`; a run whose largest generation would not fit in the machine's
-//! memory, or would take more than a day on the CPU backend, is refused with the estimate.
+//! What a run will cost before it starts: rollouts, physics steps (the worlds' phases included),
+//! memory and an estimate of the time from this robot's step rate measured on this machine,
+//! printed by `optimize`; a run whose largest generation would not fit in the machine's memory,
+//! or would take more than a day on the CPU backend, is refused with the estimate.
+
+use std::time::Instant;
 
 use crate::backend::LaneWidth;
+use crate::task::lanes::LaneJob;
 use crate::task::problem::Problem;
 use crate::task::robust::RobustSpec;
 use crate::task::{Task, TaskError};
 
-/// Physics steps a CPU thread takes per second, for the estimate: a round figure below what
-/// BENCHMARKS.md records for HyQ2Max on a 2-core Xeon (about 237k per thread).
+/// Physics steps a CPU thread takes per second without a measurement: a round figure below what
+/// BENCHMARKS.md records for HyQ2Max on a 2-core Xeon in one lane (about 237k per thread).
 pub const CPU_STEPS_PER_SECOND_PER_THREAD: f64 = 2.0e5;
+
+/// Control steps of each rollout timed by [`CpuSpeed::measure`].
+const MEASURED_STEPS: usize = 10;
+
+/// How fast the CPU backend steps a run's robot: its threads, its lanes, and the physics steps
+/// per second one thread takes in those lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CpuSpeed {
+    pub threads: usize,
+    pub lanes: LaneWidth,
+    pub steps_per_second_per_thread: f64,
+    /// Whether the rate was measured on this machine (else the round figure).
+    pub measured: bool,
+}
+
+impl CpuSpeed {
+    /// The round figure ([`CPU_STEPS_PER_SECOND_PER_THREAD`] times the lanes' round speedup).
+    pub fn nominal(threads: usize, lanes: LaneWidth) -> Self {
+        Self {
+            threads: threads.max(1),
+            lanes,
+            steps_per_second_per_thread: CPU_STEPS_PER_SECOND_PER_THREAD * lanes.speedup(),
+            measured: false,
+        }
+    }
+
+    /// Measured on this machine: the quickest of three groups of `lanes` rollouts of the
+    /// problem's first control steps from its start (a few milliseconds), so that the estimate
+    /// counts this robot's spheres and bodies and this processor. The threads are assumed to
+    /// scale.
+    pub fn measure(problem: &Problem, threads: usize, lanes: LaneWidth) -> Self {
+        let mut short = problem.clone();
+        short.system.steps = short.system.steps.min(MEASURED_STEPS);
+        let params = short.initial_params();
+        let jobs: Vec<LaneJob> = (0..lanes.count())
+            .map(|_| (&short.system, params.as_slice()))
+            .collect();
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t = Instant::now();
+            std::hint::black_box(lanes.rollouts(&short, &jobs));
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        let steps = (jobs.len() * short.system.steps * short.task.sim.substeps.max(1)) as f64;
+        Self {
+            threads: threads.max(1),
+            lanes,
+            steps_per_second_per_thread: steps / best.max(1e-9),
+            measured: true,
+        }
+    }
+
+    fn steps_per_second(&self) -> f64 {
+        self.steps_per_second_per_thread * self.threads as f64
+    }
+}
 
 /// The longest one generation may take on the CPU backend, s: a checkpoint is written after each
 /// generation, so a kill loses at most one; past a day that is no longer an interruption.
@@ -28,6 +88,10 @@ pub struct Plan {
     pub largest_generation: usize,
     /// Physics steps of one rollout (the policy's control steps times the substeps).
     pub steps_per_rollout: u64,
+    /// Worlds the run builds (each generation's, the validation and the held-out ones) and the
+    /// physics steps of each one's phases before the policy.
+    pub worlds_built: usize,
+    pub phase_steps: u64,
     /// Memory the largest generation takes, bytes (CMA-ES's samples and matrices, the rollouts'
     /// states and results).
     pub memory_bytes: u64,
@@ -67,39 +131,65 @@ impl Plan {
         // CMA-ES: each candidate's sample, step and point (f64), and C, B and two copies of them.
         let cma = population.saturating_mul(n).saturating_mul(24) + n * n * 8 * 4;
         let rollouts = (largest as u64).saturating_mul(bytes_per_rollout(problem));
+        let substeps = task.sim.substeps.max(1) as u64;
+        let dt = problem.system.cfg.dt as f64;
+        let phase_steps: u64 = task
+            .scenario
+            .phases
+            .iter()
+            .map(|p| (p.duration / dt).round() as u64 * substeps)
+            .sum();
+        // A randomised run builds K worlds a generation, its validation worlds once, and its
+        // held-out worlds at the end; a nominal one only the task's own world.
+        let robust = task.robust.as_ref().filter(|r| r.randomises());
+        let worlds_built = robust.map_or(0, |r| {
+            let k = r.scenarios.max(1);
+            let generations = task
+                .search
+                .max_evals
+                .div_ceil(task.search.population.max(1) * k);
+            generations * k + task.search.validation_worlds + holdout
+        });
         Self {
             rollouts: task.search.max_evals,
             holdout,
             largest_generation: largest,
-            steps_per_rollout: problem.system.steps as u64 * task.sim.substeps as u64,
+            steps_per_rollout: problem.system.steps as u64 * substeps,
+            worlds_built,
+            phase_steps,
             memory_bytes: cma.saturating_add(rollouts),
         }
     }
 
-    /// Physics steps of the whole run.
+    /// Physics steps of the whole run: the rollouts, the held-out ones and the phases of the
+    /// worlds it builds.
     pub fn physics_steps(&self) -> f64 {
         (self.rollouts + self.holdout) as f64 * self.steps_per_rollout as f64
+            + self.worlds_built as f64 * self.phase_steps as f64
     }
 
-    /// Estimated seconds of the largest generation and of the run on `threads` CPU threads
-    /// stepping `lanes` rollouts each.
-    pub fn cpu_seconds(&self, threads: usize, lanes: LaneWidth) -> (f64, f64) {
-        let rate = CPU_STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64 * lanes.speedup();
+    /// Estimated seconds of the largest generation and of the run at `cpu`'s speed.
+    pub fn cpu_seconds(&self, cpu: &CpuSpeed) -> (f64, f64) {
+        let rate = cpu.steps_per_second();
         (
             self.largest_generation as f64 * self.steps_per_rollout as f64 / rate,
             self.physics_steps() / rate,
         )
     }
 
-    /// One line for the user: what the run costs, and how long it may take on `cpu` (threads
-    /// and lanes; None: a GPU backend, whose speed is not estimated).
-    pub fn describe(&self, cpu: Option<(usize, LaneWidth)>) -> String {
+    /// One line for the user: what the run costs, and how long it may take at `cpu`'s speed
+    /// (None: a GPU backend, whose speed is not estimated).
+    pub fn describe(&self, cpu: Option<&CpuSpeed>) -> String {
         let time = match cpu {
-            Some((t, lanes)) => format!(
-                ", about {} on {t} CPU thread{} ({lanes} lane{})",
-                duration(self.cpu_seconds(t, lanes).1),
-                if t == 1 { "" } else { "s" },
-                if lanes == LaneWidth::One { "" } else { "s" }
+            Some(c) => format!(
+                ", about {} on {} CPU thread{} ({} lane{}, {:.2e} steps/s a thread{})",
+                duration(self.cpu_seconds(c).1),
+                c.threads,
+                if c.threads == 1 { "" } else { "s" },
+                c.lanes,
+                if c.lanes == LaneWidth::One { "" } else { "s" },
+                c.steps_per_second_per_thread,
+                if c.measured { " measured" } else { "" }
             ),
             None => String::new(),
         };
@@ -115,11 +205,11 @@ impl Plan {
     }
 
     /// Refuses a run whose largest generation would not fit in `available` bytes of memory, or
-    /// would take more than [`MAX_GENERATION_SECONDS`] on `cpu` (threads and lanes).
+    /// would take more than [`MAX_GENERATION_SECONDS`] at `cpu`'s speed.
     pub fn check(
         &self,
         task: &Task,
-        cpu: Option<(usize, LaneWidth)>,
+        cpu: Option<&CpuSpeed>,
         available: Option<u64>,
     ) -> Result<(), TaskError> {
         let invalid = |message: String| TaskError::Invalid {
@@ -142,16 +232,17 @@ impl Plan {
                 )));
             }
         }
-        if let Some((t, lanes)) = cpu {
-            let (generation, _) = self.cpu_seconds(t, lanes);
+        if let Some(c) = cpu {
+            let (generation, _) = self.cpu_seconds(c);
             if generation > MAX_GENERATION_SECONDS {
                 return Err(invalid(format!(
-                    "one generation ({} rollouts of {} physics steps) would take about {} on {t} \
+                    "one generation ({} rollouts of {} physics steps) would take about {} on {} \
                      CPU threads, more than the limit of {} (a checkpoint is written after each \
                      generation); lower search.population, the worlds or policy.horizon",
                     self.largest_generation,
                     self.steps_per_rollout,
                     duration(generation),
+                    c.threads,
                     duration(MAX_GENERATION_SECONDS)
                 )));
             }

@@ -112,8 +112,8 @@ pub fn build_worlds(
         .collect()
 }
 
-/// The lanes worlds are built in on the CPU: the CPU backend's (so `--lanes 1` is scalar
-/// throughout), else the widest the processor has.
+/// The lanes worlds are built in on the CPU: the CPU backend's (so `--backend cpu --lanes 1` is
+/// scalar throughout), else the widest the processor has.
 pub fn world_lanes(backend: &dyn Backend) -> LaneWidth {
     backend.cpu_lanes().unwrap_or_else(LaneWidth::detect)
 }

@@ -76,7 +76,7 @@ pub fn rollout_lanes<L: Lane<Elem = f32>>(
     problem: &Problem,
     jobs: &[LaneJob],
 ) -> Vec<(RolloutSummary, State<f32>)> {
-    let (running, states) = rollout_steps_lanes::<L>(jobs, problem.system.steps);
+    let (running, states) = rollout_steps_lanes::<L>(jobs, jobs[0].0.steps);
     running
         .iter()
         .zip(states)

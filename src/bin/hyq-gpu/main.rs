@@ -94,8 +94,11 @@ fn main() -> ExitCode {
 /// itself, so the layer is switched off then (`NODEVICE_SELECT=1`), unless the user set it or
 /// picks a device through it (`MESA_VK_DEVICE_SELECT`). Nothing else is silenced.
 fn quiet_device_select() {
-    let runtime_dir_usable =
-        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    // libwayland takes only an absolute path.
+    let runtime_dir_usable = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| {
+        let d = std::path::Path::new(&d);
+        d.is_absolute() && d.is_dir()
+    });
     let user_chose = ["NODEVICE_SELECT", "MESA_VK_DEVICE_SELECT"]
         .iter()
         .any(|v| std::env::var_os(v).is_some());

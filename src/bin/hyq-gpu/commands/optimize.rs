@@ -285,11 +285,12 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         backend.name(),
         out.display()
     );
-    let cpu = backend
-        .cpu_threads()
-        .map(|t| (t, backend.cpu_lanes().unwrap_or(LaneWidth::One)));
-    eprintln!("{}", plan.describe(cpu));
-    plan.check(&task, cpu, None).map_err(bad_input)?;
+    let cpu = backend.cpu_threads().map(|t| {
+        let lanes = backend.cpu_lanes().unwrap_or(LaneWidth::One);
+        run::plan::CpuSpeed::measure(&problem_check, t, lanes)
+    });
+    eprintln!("{}", plan.describe(cpu.as_ref()));
+    plan.check(&task, cpu.as_ref(), None).map_err(bad_input)?;
     let initial_params = match &args.init_from {
         None => None,
         Some(dir) => {
