@@ -8,20 +8,7 @@ use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
 use crate::dynamics::world::World;
 use crate::model::Model;
-use crate::spatial::{
-    Force, Lane, Mat3, Mat3Ext, Motion, Real, RigidInertia, SpatialMat, Vec3, splat_mat, splat_vec,
-};
-
-/// Spatial inertia of body `i` about its frame origin.
-#[inline(always)]
-pub fn body_spatial_inertia<L: Lane>(model: &Model<L::Elem>, i: usize) -> SpatialMat<L> {
-    let b = &model.body_inertia[i];
-    SpatialMat {
-        a: splat_mat(&model.body_inertia_origin[i]),
-        b: splat_mat(&(Mat3::skew(b.com) * b.mass)),
-        c: splat_mat(&(Mat3::identity() * b.mass)),
-    }
-}
+use crate::spatial::{Force, Lane, Mat3, Mat3Ext, Motion, Real, RigidInertia, Vec3, splat_vec};
 
 /// Passes 1 and 2: articulated inertias `ia` and bias forces `pa`, from the leaves to the base.
 #[inline(always)]

@@ -1,8 +1,8 @@
 //! The joint-space mass matrix by the composite-rigid-body algorithm (an independent check of ABA).
 
-use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::kinematics::fwd_position;
 use crate::dynamics::state::{Data, State};
+use crate::dynamics::world::body_spatial_inertia;
 use crate::model::Model;
 use crate::spatial::Real;
 

@@ -1,8 +1,8 @@
 //! Energy and momentum of the whole robot (for conservation checks and diagnostics).
 
-use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
+use crate::dynamics::world::body_spatial_inertia;
 use crate::model::Model;
 use crate::spatial::{Force, Real, Vec3};
 

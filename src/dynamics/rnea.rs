@@ -1,8 +1,8 @@
 //! Inverse dynamics by the recursive Newton-Euler algorithm (an independent check of ABA).
 
-use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::kinematics::{fwd_position, fwd_velocity};
 use crate::dynamics::state::{Data, State};
+use crate::dynamics::world::body_spatial_inertia;
 use crate::model::Model;
 use crate::spatial::{Force, Mat3Ext, Motion, Real, Vec3};
 

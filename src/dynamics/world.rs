@@ -4,10 +4,20 @@
 //! draws the contact; everything else (the tree, the shapes, the terrain) is the model's. In lanes
 //! each lane may carry a world of its own, so one candidate in 16 worlds is one group of lanes.
 
-use crate::dynamics::aba::body_spatial_inertia;
 use crate::dynamics::config::SimConfig;
 use crate::model::Model;
-use crate::spatial::{Lane, Mat3, SpatialMat, Vec3, gather, splat_mat, splat_vec};
+use crate::spatial::{Lane, Mat3, Mat3Ext, SpatialMat, Vec3, gather, splat_mat, splat_vec};
+
+/// Spatial inertia of body `i` about its frame origin.
+#[inline(always)]
+pub fn body_spatial_inertia<L: Lane>(model: &Model<L::Elem>, i: usize) -> SpatialMat<L> {
+    let b = &model.body_inertia[i];
+    SpatialMat {
+        a: splat_mat(&model.body_inertia_origin[i]),
+        b: splat_mat(&(Mat3::skew(b.com) * b.mass)),
+        c: splat_mat(&(Mat3::identity() * b.mass)),
+    }
+}
 
 /// One body's inertia in a world.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -42,8 +42,8 @@ pub use robustness::{RobustnessReport, evaluate_robustness};
 pub use worlds::{build_worlds, draw_worlds, generation_worlds, success_rates, world_lanes};
 
 use replay::write_best;
+use robustness::{holdout_ranges, write_holdout};
 use stats::{median, stalled};
-use worlds::{holdout_ranges, write_holdout};
 
 use files::{read_json, save_checkpoint};
 

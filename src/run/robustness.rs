@@ -8,8 +8,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::backend::Backend;
+use crate::run::files::{Checkpoint, RunMeta};
 use crate::run::worlds::{build_worlds, world_lanes};
 use crate::run::{RunError, write_atomic};
+use crate::task::Task;
 use crate::task::problem::Problem;
 use crate::task::robust::{RobustSpec, WorldParams, aggregate, ranges_of};
 use crate::task::success::{NOT_RUN, judge_with_balance};
@@ -271,4 +273,35 @@ pub fn load_report(path: &Path) -> Result<RobustnessReport, RunError> {
         path: path.to_path_buf(),
         message: e.to_string(),
     })
+}
+
+/// The ranges a finished run's held-out worlds are drawn from: the task's, when it randomises
+/// and the run asked for held-out worlds.
+pub(crate) fn holdout_ranges(task: &Task, meta: &RunMeta) -> Option<RobustSpec> {
+    task.robust
+        .clone()
+        .filter(|r| r.randomises() && meta.holdout > 0)
+}
+
+/// Judges the kept motion on the run's held-out worlds and writes `robustness.json`.
+pub(crate) fn write_holdout(
+    dir: &Path,
+    problem: &Problem,
+    meta: &RunMeta,
+    ck: &Checkpoint,
+    backend: &mut dyn Backend,
+) -> Result<Option<RobustnessReport>, RunError> {
+    let (Some(ranges), Some(chosen)) = (holdout_ranges(&problem.task, meta), &ck.chosen) else {
+        return Ok(None);
+    };
+    let report = evaluate_robustness(
+        problem,
+        backend,
+        &chosen.params,
+        &ranges,
+        meta.holdout,
+        holdout_seed(meta.seed),
+    )?;
+    write_report(&dir.join("robustness.json"), &report)?;
+    Ok(Some(report))
 }

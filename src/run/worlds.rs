@@ -1,15 +1,12 @@
-//! The worlds of a run: each generation's K randomised worlds, the success rates of candidates
-//! over them, and the held-out worlds a finished run's motion is judged on (`robustness.json`).
-
-use std::path::Path;
+//! The worlds of a run: each generation's K randomised worlds and the validation worlds, built in
+//! groups of lanes, and the success rates of candidates over them. The held-out worlds a finished
+//! run's motion is judged on are `crate::run::robustness`'s.
 
 use rayon::prelude::*;
 
 use crate::backend::{Backend, LaneWidth};
 use crate::dynamics::State;
-use crate::run::files::{Checkpoint, RunError, RunMeta};
-use crate::run::robustness::{self, RobustnessReport};
-use crate::task::Task;
+use crate::run::files::RunError;
 use crate::task::problem::Problem;
 use crate::task::robust::{self, RobustSpec, WorldParams};
 use crate::task::rollout::RolloutSummary;
@@ -136,35 +133,4 @@ pub fn success_rates(
         .chunks(k)
         .map(|c| c.iter().filter(|&&p| p).count() as f64 / k as f64)
         .collect()
-}
-
-/// The ranges a finished run's held-out worlds are drawn from: the task's, when it randomises
-/// and the run asked for held-out worlds.
-pub(crate) fn holdout_ranges(task: &Task, meta: &RunMeta) -> Option<RobustSpec> {
-    task.robust
-        .clone()
-        .filter(|r| r.randomises() && meta.holdout > 0)
-}
-
-/// Judges the kept motion on the run's held-out worlds and writes `robustness.json`.
-pub(crate) fn write_holdout(
-    dir: &Path,
-    problem: &Problem,
-    meta: &RunMeta,
-    ck: &Checkpoint,
-    backend: &mut dyn Backend,
-) -> Result<Option<RobustnessReport>, RunError> {
-    let (Some(ranges), Some(chosen)) = (holdout_ranges(&problem.task, meta), &ck.chosen) else {
-        return Ok(None);
-    };
-    let report = robustness::evaluate_robustness(
-        problem,
-        backend,
-        &chosen.params,
-        &ranges,
-        meta.holdout,
-        robustness::holdout_seed(meta.seed),
-    )?;
-    robustness::write_report(&dir.join("robustness.json"), &report)?;
-    Ok(Some(report))
 }

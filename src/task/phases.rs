@@ -7,7 +7,6 @@ use crate::dynamics::{Control, Data, SimConfig, State, World, advance};
 use crate::model::Model;
 use crate::sim::{Sample, Trajectory, lowest_sphere_point, nominal_pose};
 use crate::spatial::{Lane, Quat, QuatExt, gather};
-use crate::task::problem::invalid;
 use crate::task::robust::WorldParams;
 use crate::task::{Height, PhaseTarget, Pose, Task, TaskError};
 
@@ -27,7 +26,7 @@ fn initial_state(
     if let Pose::Joints(joints) = &task.scenario.pose {
         for (name, v) in joints {
             let j = model.joint_index(name).ok_or_else(|| {
-                invalid(task, format!("scenario.pose names unknown joint '{name}'"))
+                task.invalid(format!("scenario.pose names unknown joint '{name}'"))
             })?;
             pose[j] = *v;
         }
@@ -56,18 +55,15 @@ fn initial_state(
 
 /// A phase that went non-finite: what to change in the task.
 fn phase_blew_up(task: &Task, phase: &str) -> TaskError {
-    invalid(
-        task,
-        format!(
-            "the simulation of phase '{phase}' became non-finite at sim.dt = {} s with \
+    task.invalid(format!(
+        "the simulation of phase '{phase}' became non-finite at sim.dt = {} s with \
              sim.substeps = {} (a physics step of {:.2e} s): the step is too long for this \
              robot's contact stiffness and light bodies; raise substeps or lower dt in the task's \
              [sim] table (`hyq-gpu simulate --urdf ... --substeps N` shows which step stands it)",
-            task.sim.dt,
-            task.sim.substeps,
-            task.sim.dt / task.sim.substeps as f64
-        ),
-    )
+        task.sim.dt,
+        task.sim.substeps,
+        task.sim.dt / task.sim.substeps as f64
+    ))
 }
 
 /// The state where the policy starts and the joint targets held then: the scenario's initial state

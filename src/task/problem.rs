@@ -28,7 +28,7 @@ pub struct Problem {
     pub start_map: Option<ParamMap>,
 }
 
-pub(crate) fn invalid(task: &Task, message: String) -> TaskError {
+fn invalid(task: &Task, message: String) -> TaskError {
     TaskError::Invalid {
         task: task.name.clone(),
         message,
