@@ -550,4 +550,18 @@ fn a_batch_splits_into_full_groups_and_a_remainder_that_wastes_few_lanes() {
     if widest == LaneWidth::Sixteen {
         assert_eq!(widest.split(17), [LaneWidth::Sixteen, LaneWidth::One]);
     }
+    // The groups as ranges cover every item once, in order, none empty or wider than its lanes.
+    for width in [LaneWidth::Four, widest] {
+        for n in 0..100 {
+            let groups = width.groups(n);
+            let covered: Vec<usize> = groups.iter().flat_map(|(r, _)| r.clone()).collect();
+            assert_eq!(covered, (0..n).collect::<Vec<_>>(), "{width} lanes, {n}");
+            assert!(
+                groups
+                    .iter()
+                    .all(|(r, w)| !r.is_empty() && r.len() <= w.count()),
+                "{groups:?}"
+            );
+        }
+    }
 }

@@ -66,24 +66,13 @@ impl Backend for CpuBackend {
     ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
         let k = worlds.len();
         // Rollout r is candidate r / K in world r % K (candidate-major, as returned); groups of
-        // lanes take consecutive rollouts, worlds and candidates mixed: (first rollout, width).
-        let rollouts = candidates.len() * k;
-        let mut first = 0;
-        let groups: Vec<(usize, LaneWidth)> = self
-            .lanes
-            .split(rollouts)
-            .into_iter()
-            .map(|width| {
-                let g = (first, width);
-                first += width.count();
-                g
-            })
-            .collect();
+        // lanes take consecutive rollouts, worlds and candidates mixed.
+        let groups = self.lanes.groups(candidates.len() * k);
         let results: Vec<Vec<_>> = self.pool.install(|| {
             groups
-                .par_iter()
-                .map(|&(first, width)| {
-                    let jobs: Vec<LaneJob> = (first..(first + width.count()).min(rollouts))
+                .into_par_iter()
+                .map(|(range, width)| {
+                    let jobs: Vec<LaneJob> = range
                         .map(|r| (&worlds[r % k], candidates[r / k].as_slice()))
                         .collect();
                     width.rollouts(problem, &jobs)

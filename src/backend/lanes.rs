@@ -102,6 +102,20 @@ impl LaneWidth {
         groups
     }
 
+    /// [`LaneWidth::split`] as consecutive ranges of the `n` items: (first item, width) per
+    /// group, the last group's range cut at `n`.
+    pub fn groups(self, n: usize) -> Vec<(std::ops::Range<usize>, LaneWidth)> {
+        let mut first = 0;
+        self.split(n)
+            .into_iter()
+            .map(|width| {
+                let range = first..(first + width.count()).min(n);
+                first += width.count();
+                (range, width)
+            })
+            .collect()
+    }
+
     /// The instruction set a width needs.
     fn instructions(self) -> &'static str {
         match self {

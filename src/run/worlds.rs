@@ -85,22 +85,10 @@ pub fn build_worlds(
     params: &[WorldParams],
     lanes: LaneWidth,
 ) -> Result<Vec<System>, RunError> {
-    let n = params.len();
-    let mut first = 0;
-    let groups: Vec<(usize, LaneWidth)> = lanes
-        .split(n)
-        .into_iter()
-        .map(|width| {
-            let g = (first, width);
-            first += width.count();
-            g
-        })
-        .collect();
-    let built: Vec<Vec<_>> = groups
-        .par_iter()
-        .map(|&(first, width)| {
-            width.worlds(problem, &params[first..(first + width.count()).min(n)])
-        })
+    let built: Vec<Vec<_>> = lanes
+        .groups(params.len())
+        .into_par_iter()
+        .map(|(range, width)| width.worlds(problem, &params[range]))
         .collect();
     built
         .into_iter()
