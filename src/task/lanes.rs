@@ -44,25 +44,25 @@ fn eval_policy_delayed<L: Lane<Elem = f32>>(
     delays: &[usize],
     k: usize,
     held: &[L],
+    basis: &mut [L],
     q_target: &mut [L],
 ) {
     let m = system.policy.kernels;
-    let rows: Vec<Option<usize>> = delays.iter().map(|&d| k.checked_sub(d)).collect();
+    let row = |l: usize| k.checked_sub(delays[l]);
     let mut before = L::mask(false);
-    for (l, row) in rows.iter().enumerate() {
-        L::set_mask_lane(&mut before, l, row.is_none());
+    for l in 0..L::LANES {
+        L::set_mask_lane(&mut before, l, row(l).is_none());
     }
-    let basis: Vec<L> = (0..m)
-        .map(|i| {
-            gather(L::LANES, |l| {
-                rows[l].map_or(0.0, |r| system.basis[r * m + i])
-            })
-        })
-        .collect();
+    // Each lane's basis row (zeros before the policy), gathered into the scratch `basis`.
+    for (i, b) in basis.iter_mut().enumerate() {
+        *b = gather(L::LANES, |l| {
+            row(l).map_or(0.0, |r| system.basis[r * m + i])
+        });
+    }
     for (j, target) in q_target.iter_mut().enumerate() {
         let w = &weights[j * m..(j + 1) * m];
         let mut sum = L::of(-0.0);
-        for (w, b) in w.iter().zip(&basis) {
+        for (w, b) in w.iter().zip(basis.iter()) {
             sum += *w * *b;
         }
         *target = L::select(before, held[j], sum);
@@ -128,6 +128,7 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
     let held: Vec<L> = (0..nq).map(|j| gather(n, |i| jobs[i].0.held[j])).collect();
     let delays: Vec<usize> = (0..L::LANES).map(|l| job(l).0.delay_steps).collect();
     let same_delay = delays.iter().all(|&d| d == delays[0]);
+    let mut basis = vec![L::zero(); system.policy.kernels];
     let mut data = Data::<L>::new(model, ngeom);
     let mut control = Control::pd(
         vec![L::zero(); nq],
@@ -146,7 +147,15 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
                 None => control.q_target.copy_from_slice(&held),
             }
         } else {
-            eval_policy_delayed(system, &weights, &delays, k, &held, &mut control.q_target);
+            eval_policy_delayed(
+                system,
+                &weights,
+                &delays,
+                k,
+                &held,
+                &mut basis,
+                &mut control.q_target,
+            );
         }
         advance(model, cfg, &world, &mut state, &control, &mut data);
         let finite = state.finite_mask();
