@@ -388,6 +388,41 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     let w = run::robustness::load_report(&dir.join("robustness-wide.json")).unwrap();
     assert_eq!(w.worlds, 5);
     assert_eq!(w.bins.len(), 2);
+    // Ranges relative to the robot's weight, as in a task file, resolve for the run's robot
+    // (HyQ2Max: 790 N, so 5e4 and 2e5 N/m); a bad one is refused naming the file's line.
+    let relative = d.join("relative.toml");
+    std::fs::write(
+        &relative,
+        "[robust]\ncontact_stiffness = [{ weight = 63.3069 }, { weight = 253.2277 }]\n",
+    )
+    .unwrap();
+    stdout_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
+            .arg(&relative),
+    );
+    let r = run::robustness::load_report(&dir.join("robustness-relative.json")).unwrap();
+    let [lo, hi] = r.ranges.contact_stiffness.unwrap();
+    assert!(
+        (lo / 5e4 - 1.0).abs() < 1e-3 && (hi / 2e5 - 1.0).abs() < 1e-3,
+        "{lo} {hi}"
+    );
+    std::fs::write(
+        &relative,
+        "[robust]\nfriction = [0.6, 1.2]\ncontact_stiffness = [{ weight = 253.2 }, { weight = 63.3 }]\n",
+    )
+    .unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
+            .arg(&relative),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("line 3: robust.contact_stiffness"), "{err}");
     // replay in the worst held-out world; plot draws the robustness figure.
     stdout_of(hyq().arg("replay").arg(&dir).args([
         "--backend",
@@ -764,4 +799,43 @@ fn a_negative_still_window_or_limit_margin_or_a_window_past_the_horizon_exits_2_
         assert!(err.contains(field), "{field}: {err}");
         assert!(!out.exists(), "{field}: a run directory was written");
     }
+}
+
+#[test]
+fn a_support_foot_skimming_the_ground_costs_its_seconds_off_not_only_its_height() {
+    // The bug: `support_lift` weighs the height, so a hind foot hovering a fraction of a millimetre
+    // above the ground for half a second cost next to nothing and failed the success check. The
+    // flight term counts the seconds, here checked against the feet's recorded contact forces.
+    let mut task = short_rear(None);
+    task.cost.support_flight = 1000.0;
+    let p = Problem::new(&task).unwrap();
+    let dt = p.system.cfg.dt as f64;
+    let c = &offset_candidate(&p, 0.6);
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, c, Some(&mut traj));
+    let sys = &p.system;
+    let hind: Vec<usize> = (0..sys.feet.len())
+        .filter(|&i| sys.support_feet.contains(&sys.feet[i]))
+        .collect();
+    assert_eq!(hind.len(), 2, "rear's support feet are the hind feet");
+    let unloaded: usize = traj
+        .samples
+        .iter()
+        .map(|sample| {
+            hind.iter()
+                .filter(|&&f| sample.foot_forces[f] == [0.0; 3])
+                .count()
+        })
+        .sum();
+    assert!(
+        unloaded > 20,
+        "the candidate lifts a hind foot ({unloaded} steps)"
+    );
+    let seconds = s.terms.support_flight / task.cost.support_flight;
+    assert!(
+        (seconds - unloaded as f64 * dt).abs() <= 0.05 * unloaded as f64 * dt + 2.0 * dt,
+        "{seconds} s off against {} s unloaded",
+        unloaded as f64 * dt
+    );
+    assert_eq!(seconds, s.support_flight_seconds);
 }

@@ -185,6 +185,10 @@ pub struct CostSpec {
     /// x integral over the policy of the height of the success spec's `support_feet` above the
     /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
     pub support_lift: f64,
+    /// x seconds during the policy that a `support_feet` foot is off the ground, summed over those
+    /// feet: what `success.max_support_flight` counts, however low the foot (a foot skimming the
+    /// ground at 0.1 mm costs `support_lift` next to nothing).
+    pub support_flight: f64,
 }
 
 /// What counts as success (all optional but `joint_limits`).

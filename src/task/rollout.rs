@@ -49,6 +49,9 @@ pub struct CostTerms {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub support_lift: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub support_flight: f64,
 }
 
 impl CostTerms {
@@ -70,6 +73,7 @@ impl CostTerms {
             + self.settle
             + self.foot_force
             + self.support_lift
+            + self.support_flight
     }
 }
 
@@ -391,6 +395,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         settle: c.settle * running.settle as f64 / problem.system.settle_steps() as f64,
         foot_force: c.foot_force * running.foot_excess as f64 * dt,
         support_lift: c.support_lift * running.support_lift as f64 * dt,
+        support_flight: c.support_flight * running.support_off as f64 * dt,
     };
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);

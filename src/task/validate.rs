@@ -232,6 +232,7 @@ impl Task {
             ("cost.settle_window", c.settle_window),
             ("cost.foot_force", c.foot_force),
             ("cost.support_lift", c.support_lift),
+            ("cost.support_flight", c.support_flight),
         ] {
             non_negative(what, v)?;
         }

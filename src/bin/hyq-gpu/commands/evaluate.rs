@@ -13,7 +13,12 @@ use crate::args::EvaluateArgs;
 use crate::bad_input;
 
 /// A ranges file: a `[robust]` table, or its keys at the top level.
-fn load_ranges(path: &Path, horizon_steps: usize) -> Result<RobustSpec> {
+/// Values relative to the robot (`{ weight = x }`) are resolved for the run's robot, as in a task.
+fn load_ranges(
+    path: &Path,
+    task: &hyq_gpu::task::Task,
+    horizon_steps: usize,
+) -> Result<RobustSpec> {
     // A built-in task's name: its ranges.
     if !path.exists()
         && let Some(name) = path.to_str()
@@ -40,18 +45,64 @@ fn load_ranges(path: &Path, horizon_steps: usize) -> Result<RobustSpec> {
             e.to_string().trim_end()
         ))
     })?;
-    let spec: RobustSpec = if table.contains_key("robust") {
-        toml::from_str::<Wrapped>(&text).map(|w| w.robust)
+    let ranges = match table.get("robust") {
+        Some(toml::Value::Table(t)) => t.clone(),
+        _ => table.clone(),
+    };
+    let relative = ranges.values().any(|v| {
+        v.as_array()
+            .is_some_and(|a| a.iter().any(toml::Value::is_table))
+    });
+    let spec: RobustSpec = if relative {
+        // The run's task with these ranges as its [robust]: the task loader resolves them.
+        let mut whole: toml::Table = toml::from_str(&task.to_toml())?;
+        whole.insert("robust".into(), toml::Value::Table(ranges));
+        // Lines of the file itself, its keys found under [robust] as in a task.
+        let (ranges_text, prefix_lines) = if table.contains_key("robust") {
+            (text.clone(), 0)
+        } else {
+            (format!("[robust]\n{text}"), 1)
+        };
+        let text = toml::to_string(&whole)?;
+        let origin = path.display().to_string();
+        let choice = hyq_gpu::task::RobotChoice::default();
+        hyq_gpu::task::Task::from_toml_in(&text, &origin, task.base_dir.as_deref(), &choice)
+            .map_err(|e| match e {
+                // The composite's line numbers are not the file's: name the file's line.
+                hyq_gpu::task::TaskError::Parse { message, .. } => {
+                    let message = match message.split_once(": ") {
+                        Some((l, m)) if l.starts_with("line ") => m.to_string(),
+                        _ => message,
+                    };
+                    let field = message.split_whitespace().next().unwrap_or("");
+                    let line = hyq_gpu::task::line_of(&ranges_text, field)
+                        .map(|l| format!("line {}: ", (l - prefix_lines).max(1)))
+                        .unwrap_or_default();
+                    bad_input(anyhow::anyhow!("{origin}: {line}{message}"))
+                }
+                other => bad_input(other),
+            })?
+            .robust
+            .ok_or_else(|| bad_input(anyhow::anyhow!("{origin}: no ranges")))?
+    } else if table.contains_key("robust") {
+        toml::from_str::<Wrapped>(&text)
+            .map(|w| w.robust)
+            .map_err(|e| {
+                bad_input(anyhow::anyhow!(
+                    "{}: {}",
+                    path.display(),
+                    e.to_string().trim_end()
+                ))
+            })?
     } else {
-        toml::from_str(&text)
-    }
-    .map_err(|e| {
-        bad_input(anyhow::anyhow!(
-            "{}: {}",
-            path.display(),
-            e.to_string().trim_end()
-        ))
-    })?;
+        toml::from_str(&text).map_err(|e| {
+            bad_input(anyhow::anyhow!(
+                "{}: {}",
+                path.display(),
+                e.to_string().trim_end()
+            ))
+        })?
+    };
     spec.check(horizon_steps).map_err(|m| {
         let field = m.split_whitespace().next().unwrap_or("");
         let line = hyq_gpu::task::line_of(&format!("[robust]\n{text}"), field)
@@ -68,7 +119,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     let problem = Problem::new(&task).map_err(bad_input)?;
     let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
     let ranges = match &args.ranges {
-        Some(path) => load_ranges(path, problem.system.steps)?,
+        Some(path) => load_ranges(path, &task, problem.system.steps)?,
         None => task.robust.clone().filter(|r| r.randomises()).ok_or_else(|| {
             bad_input(anyhow::anyhow!(
                 "task '{}' has no [robust] ranges; pass --ranges FILE.toml to say what to randomise",
