@@ -182,7 +182,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 foot_force_limit,
                 limit_grace_steps,
                 still_steps,
-                limit_margin
+                limit_margin,
+                friction_ratio
             )
         );
         assert_eq!(
@@ -218,7 +219,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 support_lift,
                 still_speed,
                 still_angular_speed,
-                near_limit
+                near_limit,
+                friction_excess
             )
         );
         assert_eq!(
@@ -899,4 +901,37 @@ fn mirror_signs_reach_the_gpu_policy_as_the_cpus() {
             );
         }
     });
+}
+
+#[test]
+fn the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box() {
+    with_gpu(
+        "the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box",
+        |gpu| {
+            let mut cpu = CpuBackend::new(0).unwrap();
+            // rear on flat ground; recover with a foot on its box's top and edge.
+            for name in ["rear", "recover"] {
+                let mut task = hyq_gpu::task::Task::load(name).unwrap();
+                task.robust = None;
+                task.cost.friction_excess = 1000.0;
+                task.cost.friction_ratio = 0.2;
+                let p = Problem::new(&task).unwrap();
+                let n = 64;
+                let cands = candidates(&p, n, 0.1, 9);
+                let g = gpu.evaluate(&p, &cands).unwrap();
+                let c = cpu.evaluate(&p, &cands).unwrap();
+                let used = c.iter().filter(|c| c.terms.friction_excess > 1.0).count();
+                assert!(used * 2 >= n, "{name}: the ratio binds ({used}/{n})");
+                let within = g
+                    .iter()
+                    .zip(&c)
+                    .filter(|(g, c)| {
+                        let (a, b) = (g.terms.friction_excess, c.terms.friction_excess);
+                        (a - b).abs() <= 1e-3 * b.abs().max(1.0)
+                    })
+                    .count();
+                assert!(within * 100 >= 95 * n, "{name}: {within}/{n} within 1e-3");
+            }
+        },
+    );
 }

@@ -839,3 +839,39 @@ fn a_support_foot_skimming_the_ground_costs_its_seconds_off_not_only_its_height(
     );
     assert_eq!(seconds, s.support_flight_seconds);
 }
+
+#[test]
+fn the_friction_cost_is_the_tangential_force_beyond_the_ratio_of_the_normal_one() {
+    // Checked against the feet's recorded contact forces on flat ground (normal z), computed here.
+    let mut task = short_rear(None);
+    task.cost.friction_excess = 1000.0;
+    task.cost.friction_ratio = 0.1;
+    let p = Problem::new(&task).unwrap();
+    let dt = p.system.cfg.dt as f64;
+    let c = &offset_candidate(&p, 0.3);
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, c, Some(&mut traj));
+    let weight = 80.51 * 9.81;
+    let excess: f64 = traj
+        .samples
+        .iter()
+        .skip(1)
+        .flat_map(|sample| sample.foot_forces.iter())
+        .map(|f| (f[0].hypot(f[1]) - 0.1 * f[2]).max(0.0))
+        .sum::<f64>()
+        * dt
+        / weight;
+    assert!(excess > 1e-3, "the feet push sideways ({excess})");
+    let term = s.terms.friction_excess / task.cost.friction_excess;
+    assert!(
+        (term - excess).abs() <= 0.02 * excess,
+        "friction term {term} s against {excess} s from the recorded forces"
+    );
+    // Off without its weight.
+    task.cost.friction_excess = 0.0;
+    let p = Problem::new(&task).unwrap();
+    assert_eq!(
+        rollout_in(&p, &p.system, c, None).0.terms.friction_excess,
+        0.0
+    );
+}

@@ -111,7 +111,8 @@ pub struct GpuSimParams {
     pub still_steps: u32,
     /// Margin inside the joint limits from which the limit cost counts, rad.
     pub limit_margin: f32,
-    pub _pad: u32,
+    /// Friction coefficient a foot may use before the friction cost counts (0: off).
+    pub friction_ratio: f32,
 }
 
 /// `trace_candidate` when no candidate is traced.
@@ -158,6 +159,7 @@ pub struct GpuAccum {
     pub still_speed: f32,
     pub still_angular_speed: f32,
     pub near_limit: f32,
+    pub friction_excess: f32,
 }
 
 /// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
@@ -190,7 +192,7 @@ const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
 const _: () = assert!(size_of::<GpuSimParams>() == 112);
 const _: () = assert!(size_of::<GpuBaseState>() == 64);
 const _: () = assert!(size_of::<GpuAnchor>() == 16);
-const _: () = assert!(size_of::<GpuAccum>() == 64);
+const _: () = assert!(size_of::<GpuAccum>() == 68);
 const _: () = assert!(size_of::<GpuWorld>() == 32);
 const _: () = assert!(size_of::<GpuWorldBody>() == 64);
 
@@ -346,7 +348,7 @@ pub fn sim_params(
         limit_grace_steps: system.limit_grace_steps.min(u32::MAX as usize) as u32,
         still_steps: system.still_steps as u32,
         limit_margin: system.limit_margin,
-        _pad: 0,
+        friction_ratio: system.friction_ratio,
     }
 }
 
@@ -459,6 +461,7 @@ impl GpuAccum {
             support_lift: self.support_lift,
             still_speed: self.still_speed,
             still_angular_speed: self.still_angular_speed,
+            friction_excess: self.friction_excess,
             non_finite: self.non_finite != 0,
         }
     }

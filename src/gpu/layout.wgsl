@@ -99,7 +99,8 @@ struct SimParams {
     still_steps: u32,
     // Margin inside the joint limits from which the limit cost counts, rad.
     limit_margin: f32,
-    _pad0: u32,
+    // Friction coefficient a foot may use before the friction cost counts (0: off).
+    friction_ratio: f32,
 }
 
 // What differs in one world of a candidate, besides its inertias (WorldBody) and start state.
@@ -170,4 +171,6 @@ struct Accum {
     still_angular_speed: f32,
     // Joint-steps beyond a limit less the cost's margin (what the limit cost counts).
     near_limit: f32,
+    // Sum over steps and foot contacts of max(0, |F_t| - friction_ratio F_n), N.
+    friction_excess: f32,
 }

@@ -189,6 +189,13 @@ pub struct CostSpec {
     /// feet: what `success.max_support_flight` counts, however low the foot (a foot skimming the
     /// ground at 0.1 mm costs `support_lift` next to nothing).
     pub support_flight: f64,
+    /// x integral over the policy of sum over foot contacts of max(0, |F_t| - friction_ratio F_n)
+    /// / the robot's weight (s): friction the motion demands beyond `friction_ratio`. A foot
+    /// that needs the whole friction cone slides as soon as the ground is a little slicker.
+    pub friction_excess: f64,
+    /// The friction coefficient the motion may use, |F_t| / F_n (below the lowest friction a
+    /// real ground may have: `[robust]`'s, say); 0 with `friction_excess` 0.
+    pub friction_ratio: f64,
 }
 
 /// What counts as success (all optional but `joint_limits`).

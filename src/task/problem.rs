@@ -177,6 +177,11 @@ impl Problem {
                 still_steps: ((task.success.still_window / cfg.dt as f64).round() as usize)
                     .min(steps),
                 limit_margin: task.cost.limit_margin as f32,
+                friction_ratio: if task.cost.friction_excess > 0.0 {
+                    task.cost.friction_ratio as f32
+                } else {
+                    0.0
+                },
                 model,
                 cfg,
                 start: state,
@@ -346,6 +351,7 @@ impl Problem {
                 limit_grace_steps: 0,
                 still_steps: 0,
                 limit_margin: 0.0,
+                friction_ratio: 0.0,
                 held: targets.to_vec(),
                 delay_steps: 0,
                 effort_scale: 1.0,

@@ -3,9 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::contact::{box_hit, ground_hit};
 use crate::dynamics::{Control, Data, State, World, advance};
 use crate::sim::{Sample, Trajectory};
-use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm};
+use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm, splat_vec};
 use crate::task::problem::Problem;
 use crate::task::system::System;
 
@@ -52,6 +53,9 @@ pub struct CostTerms {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub support_flight: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub friction_excess: f64,
 }
 
 impl CostTerms {
@@ -74,6 +78,7 @@ impl CostTerms {
             + self.foot_force
             + self.support_lift
             + self.support_flight
+            + self.friction_excess
     }
 }
 
@@ -167,6 +172,8 @@ pub struct RunningCost<L: Lane = f32> {
     /// Peak |v| and |omega| of the trunk over the still window, m/s and rad/s.
     pub still_speed: L,
     pub still_angular_speed: L,
+    /// Sum over steps and foot contacts of max(0, |F_t| - friction_ratio F_n), N.
+    pub friction_excess: L,
     pub non_finite: bool,
 }
 
@@ -230,6 +237,28 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             self.peak_foot_force = self.peak_foot_force.vmax(force);
             self.foot_excess += (force / foot_limit - one).vmax(zero);
         }
+        if system.friction_ratio > 0.0 {
+            let ratio = L::splat(system.friction_ratio);
+            for &s in &system.feet {
+                let sphere = &system.model.spheres[s];
+                let centre = data.x_world_from_body[sphere.body].point(splat_vec(sphere.center));
+                for g in 0..ngeom {
+                    let slot = s * ngeom + g;
+                    // The surface's normal there, as the contact stage found it.
+                    let n = if g == 0 {
+                        ground_hit(centre).normal
+                    } else {
+                        box_hit(&system.cfg.terrain.boxes[g - 1], centre).normal
+                    };
+                    let f = data.contact_force[slot];
+                    let f_n = f.dot(&n);
+                    let f_t = norm(&(f - n * f_n));
+                    let excess = (f_t - ratio * f_n).vmax(zero);
+                    let touching = data.contact_depth[slot].vgt(zero);
+                    self.friction_excess += L::select(touching, excess, zero);
+                }
+            }
+        }
         for &s in &system.support_feet {
             // Depth is the radius minus the distance: negative when apart.
             let mut depth = L::of(f64::NEG_INFINITY);
@@ -266,6 +295,7 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             support_lift: self.support_lift.lane(i),
             still_speed: self.still_speed.lane(i),
             still_angular_speed: self.still_angular_speed.lane(i),
+            friction_excess: self.friction_excess.lane(i),
             non_finite: self.non_finite,
         }
     }
@@ -396,6 +426,8 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         foot_force: c.foot_force * running.foot_excess as f64 * dt,
         support_lift: c.support_lift * running.support_lift as f64 * dt,
         support_flight: c.support_flight * running.support_off as f64 * dt,
+        friction_excess: c.friction_excess * running.friction_excess as f64 * dt
+            / (model.total_mass() as f64 * 9.81),
     };
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);

@@ -137,6 +137,24 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
                 (*a).peak_foot_force = max((*a).peak_foot_force, force);
                 (*a).foot_excess += max(force / params.foot_force_limit - 1.0, 0.0);
             }
+            if (role & SPHERE_FOOT) != 0u && params.friction_ratio > 0.0 {
+                let sphere = model.spheres[s];
+                let centre = transform_point(x_world_from_body[sphere.body], sphere.center);
+                for (var g = 0u; g < NGEOM; g++) {
+                    let slot = s * NGEOM + g;
+                    // The surface's normal there, as the contact stage found it.
+                    var n = vec3<f32>(0.0, 0.0, 1.0);
+                    if g != 0u {
+                        n = box_hit(model.boxes[g - 1u], centre).normal;
+                    }
+                    let fc = contact_force[slot];
+                    let f_n = dot(fc, n);
+                    let f_t = length(fc - n * f_n);
+                    if contact_depth[slot] > 0.0 {
+                        (*a).friction_excess += max(f_t - params.friction_ratio * f_n, 0.0);
+                    }
+                }
+            }
             if (role & SPHERE_SUPPORT) != 0u && depth <= 0.0 {
                 (*a).support_off += 1.0;
                 (*a).support_lift -= depth;

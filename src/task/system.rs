@@ -52,6 +52,9 @@ pub struct System {
     pub still_steps: usize,
     /// Margin inside the joint limits from which the limit cost counts, rad (`cost.limit_margin`).
     pub limit_margin: f32,
+    /// Friction coefficient a foot may use before the friction cost counts (`cost.friction_ratio`;
+    /// 0: the cost is off).
+    pub friction_ratio: f32,
 }
 
 impl System {

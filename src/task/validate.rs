@@ -233,6 +233,8 @@ impl Task {
             ("cost.foot_force", c.foot_force),
             ("cost.support_lift", c.support_lift),
             ("cost.support_flight", c.support_flight),
+            ("cost.friction_excess", c.friction_excess),
+            ("cost.friction_ratio", c.friction_ratio),
         ] {
             non_negative(what, v)?;
         }
