@@ -875,3 +875,56 @@ fn the_friction_cost_is_the_tangential_force_beyond_the_ratio_of_the_normal_one(
         0.0
     );
 }
+
+#[test]
+fn the_peak_foot_force_cost_counts_the_peak_the_success_check_judges() {
+    // The bug: the foot-force cost integrates the excess, so a 1 ms spike of 4.8 kN against a
+    // 3 kN limit cost 0.6 and failed the check; the peak term sees it. The peak is found here
+    // from the recorded foot forces.
+    let mut task = short_rear(None);
+    task.success.max_foot_force = Some(150.0);
+    task.cost.foot_force_peak = 1000.0;
+    let p = Problem::new(&task).unwrap();
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), Some(&mut traj));
+    let peak = traj
+        .samples
+        .iter()
+        .skip(1)
+        .flat_map(|sample| sample.foot_forces.iter())
+        .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
+        .fold(0.0, f64::max);
+    assert!(peak > 150.0, "the limit binds ({peak} N)");
+    let expected = 1000.0 * (peak / 150.0 - 1.0);
+    assert!(
+        (s.terms.foot_force_peak - expected).abs() <= 1e-4 * expected,
+        "{} against {expected}",
+        s.terms.foot_force_peak
+    );
+}
+
+#[test]
+fn redraw_every_keeps_a_generations_worlds_for_that_many_generations() {
+    let p = Problem::new(&short_rear(None)).unwrap();
+    let frictions = |every: usize, generation: usize| -> Vec<f32> {
+        let mut r = flag_ranges(3);
+        r.redraw_every = every;
+        run::generation_worlds(&p, &r, 5, generation, LaneWidth::detect())
+            .unwrap()
+            .iter()
+            .map(|w| w.cfg.contact.friction)
+            .collect()
+    };
+    // Every generation its own draw (the default), every two generations, or one for the run.
+    assert_ne!(frictions(1, 0), frictions(1, 1));
+    assert_eq!(frictions(2, 0), frictions(2, 1));
+    assert_eq!(frictions(2, 2), frictions(2, 3));
+    assert_ne!(frictions(2, 1), frictions(2, 2));
+    assert_eq!(
+        frictions(2, 2),
+        frictions(1, 1),
+        "epoch 1 is generation 1's draw"
+    );
+    assert_eq!(frictions(0, 0), frictions(0, 57));
+    assert_eq!(RobustSpec::nominal().redraw_every, 1);
+}

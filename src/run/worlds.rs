@@ -13,8 +13,9 @@ use crate::task::rollout::RolloutSummary;
 use crate::task::success::judge_with_balance;
 use crate::task::system::System;
 
-/// The worlds of generation `generation`: K drawn from the run's seed and the generation (the
-/// problem's own system when nothing is randomised).
+/// The worlds of generation `generation`: K drawn from the run's seed and the generation's epoch
+/// (`robust.redraw_every` generations share one; the problem's own system when nothing is
+/// randomised).
 pub fn generation_worlds(
     problem: &Problem,
     robust: &RobustSpec,
@@ -25,7 +26,7 @@ pub fn generation_worlds(
     if !robust.randomises() {
         return Ok(vec![problem.system.clone()]);
     }
-    let seed = robust::world_seed(seed, generation);
+    let seed = robust::world_seed(seed, robust.world_epoch(generation));
     draw_worlds(problem, robust, seed, robust.scenarios, lanes)
 }
 

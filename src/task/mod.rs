@@ -182,6 +182,9 @@ pub struct CostSpec {
     pub settle_window: f64,
     /// x integral over the policy of sum over feet of max(0, |F_foot| / max_foot_force - 1) (s).
     pub foot_force: f64,
+    /// x max(0, peak |F_foot| over the policy / max_foot_force - 1): what the success check
+    /// looks at (a 1 ms landing spike costs `foot_force` next to nothing).
+    pub foot_force_peak: f64,
     /// x integral over the policy of the height of the success spec's `support_feet` above the
     /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
     pub support_lift: f64,

@@ -42,6 +42,11 @@ pub struct RobustSpec {
     /// CMA-ES then ranks by success first where costs are close, not by cost alone.
     #[serde(default)]
     pub failure_penalty: f64,
+    /// Generations the same K worlds judge the candidates before new ones are drawn (1: new
+    /// worlds every generation; 0: the same K worlds for the whole run, so that CMA-ES ranks one
+    /// objective rather than a different draw every generation).
+    #[serde(default = "default_redraw_every")]
+    pub redraw_every: usize,
     /// Coulomb friction coefficient.
     #[serde(default)]
     pub friction: Option<Range>,
@@ -88,6 +93,17 @@ fn default_alpha() -> f64 {
     0.25
 }
 
+fn default_redraw_every() -> usize {
+    1
+}
+
+impl RobustSpec {
+    /// The draw of worlds generation `generation` meets (`redraw_every` generations share one).
+    pub fn world_epoch(&self, generation: usize) -> usize {
+        generation.checked_div(self.redraw_every).unwrap_or(0)
+    }
+}
+
 /// The ranges of a `[robust]` table (or of an `evaluate --ranges` file) by name, for checks and
 /// reports: (field, range).
 pub fn ranges_of(spec: &RobustSpec) -> Vec<(&'static str, Option<Range>)> {
@@ -118,6 +134,7 @@ impl RobustSpec {
             aggregate: Aggregate::Mean,
             alpha: default_alpha(),
             failure_penalty: 0.0,
+            redraw_every: default_redraw_every(),
             friction: None,
             contact_stiffness: None,
             contact_damping: None,

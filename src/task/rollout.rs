@@ -56,6 +56,9 @@ pub struct CostTerms {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub friction_excess: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub foot_force_peak: f64,
 }
 
 impl CostTerms {
@@ -79,6 +82,7 @@ impl CostTerms {
             + self.support_lift
             + self.support_flight
             + self.friction_excess
+            + self.foot_force_peak
     }
 }
 
@@ -428,6 +432,12 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         support_flight: c.support_flight * running.support_off as f64 * dt,
         friction_excess: c.friction_excess * running.friction_excess as f64 * dt
             / (model.total_mass() as f64 * 9.81),
+        foot_force_peak: if c.foot_force_peak > 0.0 {
+            let limit = problem.system.foot_force_limit as f64;
+            c.foot_force_peak * (running.peak_foot_force as f64 / limit - 1.0).max(0.0)
+        } else {
+            0.0
+        },
     };
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);
