@@ -423,6 +423,20 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     );
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("line 3: robust.contact_stiffness"), "{err}");
+    std::fs::write(
+        &relative,
+        "[robust]\nfriction = [0.6, 1.2]\nfrction = [{ weight = 1.0 }, { weight = 2.0 }]\n",
+    )
+    .unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
+            .arg(&relative),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("line 3") && err.contains("frction"), "{err}");
     // replay in the worst held-out world; plot draws the robustness figure.
     stdout_of(hyq().arg("replay").arg(&dir).args([
         "--backend",
@@ -855,7 +869,6 @@ fn the_friction_cost_is_the_tangential_force_beyond_the_ratio_of_the_normal_one(
     let excess: f64 = traj
         .samples
         .iter()
-        .skip(1)
         .flat_map(|sample| sample.foot_forces.iter())
         .map(|f| (f[0].hypot(f[1]) - 0.1 * f[2]).max(0.0))
         .sum::<f64>()
@@ -890,7 +903,6 @@ fn the_peak_foot_force_cost_counts_the_peak_the_success_check_judges() {
     let peak = traj
         .samples
         .iter()
-        .skip(1)
         .flat_map(|sample| sample.foot_forces.iter())
         .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
         .fold(0.0, f64::max);
@@ -927,4 +939,18 @@ fn redraw_every_keeps_a_generations_worlds_for_that_many_generations() {
     );
     assert_eq!(frictions(0, 0), frictions(0, 57));
     assert_eq!(RobustSpec::nominal().redraw_every, 1);
+}
+
+#[test]
+fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
+    let mut task = short_rear(None);
+    task.cost.friction_excess = 1000.0;
+    let err = task
+        .validate()
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(err.contains("cost.friction_ratio"), "{err}");
+    task.cost.friction_ratio = 0.5;
+    assert!(task.validate().is_ok());
 }

@@ -239,6 +239,12 @@ impl Task {
         ] {
             non_negative(what, v)?;
         }
+        if c.friction_excess > 0.0 && c.friction_ratio <= 0.0 {
+            return Err(self.invalid(
+                "cost.friction_excess needs cost.friction_ratio, the friction coefficient a foot \
+                 may use before it counts (below the lowest friction of the ground, 0.5 say)",
+            ));
+        }
         // Upper bounds on what costs memory or time.
         if self.policy.kernels > MAX_KERNELS {
             return Err(self.invalid(format!(

@@ -74,8 +74,12 @@ fn load_ranges(
                         Some((l, m)) if l.starts_with("line ") => m.to_string(),
                         _ => message,
                     };
-                    let field = message.split_whitespace().next().unwrap_or("");
-                    let line = hyq_gpu::task::line_of(&ranges_text, field)
+                    // A check names its field first; serde quotes the key (`frction`).
+                    let field = match message.split('`').nth(1) {
+                        Some(key) if !message.starts_with("robust.") => format!("robust.{key}"),
+                        _ => message.split_whitespace().next().unwrap_or("").to_string(),
+                    };
+                    let line = hyq_gpu::task::line_of(&ranges_text, &field)
                         .map(|l| format!("line {}: ", (l - prefix_lines).max(1)))
                         .unwrap_or_default();
                     bad_input(anyhow::anyhow!("{origin}: {line}{message}"))
