@@ -32,9 +32,12 @@ fn a_second_writer_on_a_run_directory_exits_2_naming_the_holder() {
         .spawn()
         .unwrap();
     let pid = first.id().to_string();
-    // Wait for its first generation.
+    // Wait for its first generation: its own, once its run is swapped in (seed 1), not the
+    // earlier run's (seed 9) that the directory holds until then.
     let start = Instant::now();
-    while !std::fs::read_to_string(run.join("generations.csv")).is_ok_and(|t| t.lines().count() > 1)
+    while !(std::fs::read_to_string(run.join("run.json")).is_ok_and(|t| t.contains("\"seed\": 1"))
+        && std::fs::read_to_string(run.join("generations.csv"))
+            .is_ok_and(|t| t.lines().count() > 1))
     {
         assert!(start.elapsed() < Duration::from_secs(60), "no generation");
         std::thread::sleep(Duration::from_millis(50));

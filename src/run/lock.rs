@@ -41,8 +41,16 @@ impl RunLock {
                 Ok(Self { _file: file })
             }
             Err(TryLockError::WouldBlock) => {
+                // The holder writes its pid just after it takes the lock: give it a moment.
                 let mut text = String::new();
-                let _ = file.read_to_string(&mut text);
+                for _ in 0..20 {
+                    text.clear();
+                    let _ = file.rewind().and_then(|()| file.read_to_string(&mut text));
+                    if !text.trim().is_empty() {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
                 Err(RunError::Locked {
                     dir: dir.to_path_buf(),
                     holder: text.trim().to_string(),
