@@ -391,50 +391,32 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     // Ranges relative to the robot's weight, as in a task file, resolve for the run's robot
     // (HyQ2Max: 790 N, so 5e4 and 2e5 N/m); a bad one is refused naming the file's line.
     let relative = d.join("relative.toml");
-    std::fs::write(
-        &relative,
-        "[robust]\ncontact_stiffness = [{ weight = 63.3069 }, { weight = 253.2277 }]\n",
-    )
-    .unwrap();
-    stdout_of(
-        hyq()
-            .arg("evaluate")
+    let evaluate_ranges = |text: &str| {
+        std::fs::write(&relative, text).unwrap();
+        let mut cmd = hyq();
+        cmd.arg("evaluate")
             .arg(&dir)
             .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
-            .arg(&relative),
-    );
+            .arg(&relative);
+        cmd
+    };
+    stdout_of(&mut evaluate_ranges(
+        "[robust]\ncontact_stiffness = [{ weight = 63.3069 }, { weight = 253.2277 }]\n",
+    ));
     let r = run::robustness::load_report(&dir.join("robustness-relative.json")).unwrap();
     let [lo, hi] = r.ranges.contact_stiffness.unwrap();
     assert!(
         (lo / 5e4 - 1.0).abs() < 1e-3 && (hi / 2e5 - 1.0).abs() < 1e-3,
         "{lo} {hi}"
     );
-    std::fs::write(
-        &relative,
+    let (code, err) = failure_of(&mut evaluate_ranges(
         "[robust]\nfriction = [0.6, 1.2]\ncontact_stiffness = [{ weight = 253.2 }, { weight = 63.3 }]\n",
-    )
-    .unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("evaluate")
-            .arg(&dir)
-            .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
-            .arg(&relative),
-    );
+    ));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("line 3: robust.contact_stiffness"), "{err}");
-    std::fs::write(
-        &relative,
+    let (code, err) = failure_of(&mut evaluate_ranges(
         "[robust]\nfriction = [0.6, 1.2]\nfrction = [{ weight = 1.0 }, { weight = 2.0 }]\n",
-    )
-    .unwrap();
-    let (code, err) = failure_of(
-        hyq()
-            .arg("evaluate")
-            .arg(&dir)
-            .args(["--worlds", "2", "--backend", "cpu", "--ranges"])
-            .arg(&relative),
-    );
+    ));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("line 3") && err.contains("frction"), "{err}");
     // replay in the worst held-out world; plot draws the robustness figure.

@@ -31,6 +31,13 @@ fn load_ranges(
             ))
         });
     }
+    let toml_error = |e: toml::de::Error| {
+        bad_input(anyhow::anyhow!(
+            "{}: {}",
+            path.display(),
+            e.to_string().trim_end()
+        ))
+    };
     let text = std::fs::read_to_string(path)
         .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
     #[derive(serde::Deserialize)]
@@ -38,13 +45,7 @@ fn load_ranges(
     struct Wrapped {
         robust: RobustSpec,
     }
-    let table: toml::Table = toml::from_str(&text).map_err(|e| {
-        bad_input(anyhow::anyhow!(
-            "{}: {}",
-            path.display(),
-            e.to_string().trim_end()
-        ))
-    })?;
+    let table: toml::Table = toml::from_str(&text).map_err(toml_error)?;
     let ranges = match table.get("robust") {
         Some(toml::Value::Table(t)) => t.clone(),
         _ => table.clone(),
@@ -91,21 +92,9 @@ fn load_ranges(
     } else if table.contains_key("robust") {
         toml::from_str::<Wrapped>(&text)
             .map(|w| w.robust)
-            .map_err(|e| {
-                bad_input(anyhow::anyhow!(
-                    "{}: {}",
-                    path.display(),
-                    e.to_string().trim_end()
-                ))
-            })?
+            .map_err(toml_error)?
     } else {
-        toml::from_str(&text).map_err(|e| {
-            bad_input(anyhow::anyhow!(
-                "{}: {}",
-                path.display(),
-                e.to_string().trim_end()
-            ))
-        })?
+        toml::from_str(&text).map_err(toml_error)?
     };
     spec.check(horizon_steps).map_err(|m| {
         let field = m.split_whitespace().next().unwrap_or("");
