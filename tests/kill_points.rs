@@ -49,7 +49,8 @@ fn resume(dir: &Path) -> Output {
     resume_command(dir).output().unwrap()
 }
 
-/// A short robust run: 2 generations of 4 candidates in 2 worlds, 2 held-out worlds.
+/// A short run: 4 generations of 4 candidates in the rear's first stage (its nominal world),
+/// 2 held-out worlds of its ranges.
 const SHORT: [&str; 12] = [
     "--task",
     "rear",
@@ -159,6 +160,54 @@ fn every_kill_point_of_a_short_run_resumes_to_the_uninterrupted_result() {
     // robustness.json: at least 2 kill points each.
     eprintln!("{points} kill points, each resumed to the uninterrupted result");
     assert!(points >= 2 * 11, "only {points} kill points");
+}
+
+/// Every kill point of a run that changes stage: 2 generations of 4 in the nominal world, then
+/// 2 of 4 candidates in 2 worlds from the kept motion (the change of stage is written with the
+/// last checkpoint of the first stage, or at the start of the second), and the held-out worlds.
+#[test]
+fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result() {
+    let d = tmpdir("kill-points-stages");
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.scenario.phases[0].duration = 0.005;
+    task.policy.horizon = 0.02;
+    task.cost.settle_window = 0.005;
+    task.search.validation_worlds = 0;
+    task.search.stages.truncate(2);
+    task.search.stages[0].max_evals = Some(8);
+    task.search.stages[0].population = None;
+    let task_file = d.join("staged-rear.toml");
+    std::fs::write(&task_file, task.to_toml()).unwrap();
+    let task_arg = task_file.to_string_lossy().to_string();
+    let args = [
+        "--task",
+        &task_arg,
+        "--pop",
+        "4",
+        "--worlds",
+        "2",
+        "--holdout",
+        "2",
+        "--max-evals",
+        "24",
+        "--seed",
+        "3",
+    ];
+    let straight = d.join("straight");
+    assert!(optimize(&straight, &args, None).success());
+    let ck: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(straight.join("checkpoint.json")).unwrap())
+            .unwrap();
+    let stages: Vec<u64> = ck["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["stage"].as_u64().unwrap())
+        .collect();
+    assert_eq!(stages, [0, 0, 1, 1]);
+    let expected = run_contents(&straight);
+    let points = kill_and_resume_at(&d, &args, &expected, 0..200);
+    assert!(points >= 2 * 12, "only {points} kill points");
 }
 
 /// Issue 10: the kill points around an IPOP restart (the checkpoints of the last generations of

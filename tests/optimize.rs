@@ -11,6 +11,7 @@ use hyq_gpu::task::rollout::rollout;
 fn small_task(name: &str, pop: usize, evals: usize) -> Task {
     let mut t = Task::load(name).unwrap();
     t.robust = None;
+    t.search.stages.clear();
     t.search.population = pop;
     t.search.max_evals = evals;
     t

@@ -19,6 +19,8 @@ fn short_rear(robust: Option<RobustSpec>) -> Task {
     t.scenario.phases[0].duration = 0.2;
     t.policy.horizon = 0.3;
     t.robust = robust;
+    // One stage: these tests are of the search within it (tests/stages.rs has the stages).
+    t.search.stages.clear();
     t
 }
 
@@ -716,8 +718,13 @@ fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_r
         "{reason}"
     );
     let csv = std::fs::read_to_string(done.dir.join("generations.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with(",validation_rate"));
-    assert!(csv.lines().nth(1).unwrap().ends_with(",1.0000"), "{csv}");
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with(",validation_rate,stage")
+    );
+    assert!(csv.lines().nth(1).unwrap().ends_with(",1.0000,0"), "{csv}");
 }
 
 #[test]

@@ -21,5 +21,6 @@ mod robots;
 mod robust;
 mod run_dir;
 mod safe_files;
+mod stages;
 mod task_sim;
 mod urdf_errors;

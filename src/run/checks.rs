@@ -9,7 +9,7 @@ use crate::run::files::{BestFile, Checkpoint, RunError};
 use crate::task::problem::Problem;
 
 /// A field of a loaded file that does not fit the run's task: which file, which field, why.
-fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
+pub(super) fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
     RunError::Corrupt {
         path: dir.join(file),
         message,

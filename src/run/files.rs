@@ -252,9 +252,12 @@ pub struct GenerationRow {
     #[serde(default)]
     #[serde_as(as = "Option<crate::lossless::Lossless>")]
     pub validation_rate: Option<f64>,
+    /// The stage of the search (`search.stages`; 0 for the first).
+    #[serde(default)]
+    pub stage: usize,
 }
 
-const GENERATIONS_HEADER: [&str; 14] = [
+const GENERATIONS_HEADER: [&str; 15] = [
     "generation",
     "rollouts",
     "best",
@@ -269,6 +272,7 @@ const GENERATIONS_HEADER: [&str; 14] = [
     "restart",
     "population",
     "validation_rate",
+    "stage",
 ];
 
 impl GenerationRow {
@@ -290,6 +294,7 @@ impl GenerationRow {
             // NaN where the generation's best was not judged in the validation worlds.
             self.validation_rate
                 .map_or("NaN".to_string(), |v| format!("{v:.4}")),
+            self.stage.to_string(),
         ]
     }
 }
@@ -393,6 +398,15 @@ pub struct Checkpoint {
     /// Rollouts spent in the validation worlds (`search.validation_worlds`).
     #[serde(default)]
     pub validation_rollouts: usize,
+    /// The stage of the search (`search.stages`), the rollouts spent before it, and where it
+    /// started: the kept motion of the stage before (None in the first stage). `restarts`,
+    /// `evals_before` and `validation_rollouts` count within the stage.
+    #[serde(default)]
+    pub stage: usize,
+    #[serde(default)]
+    pub stage_rollouts_before: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage_start: Option<Vec<f64>>,
 }
 
 /// What `best.json` holds.

@@ -18,17 +18,16 @@ pub mod plan;
 pub mod replace;
 pub mod replay;
 pub mod robustness;
+mod search;
 mod stats;
 pub mod worlds;
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use crate::backend::Backend;
 use crate::cmaes::Cma;
 use crate::task::Task;
 use crate::task::problem::Problem;
-use crate::task::robust::{self, RobustSpec};
 use crate::task::success::SuccessReport;
 
 pub use checks::{check_best, check_checkpoint};
@@ -43,7 +42,6 @@ pub use worlds::{build_worlds, draw_worlds, generation_worlds, success_rates, wo
 
 use replay::write_best;
 use robustness::{holdout_ranges, write_holdout};
-use stats::{median, stalled};
 
 use files::{read_json, save_checkpoint};
 
@@ -189,13 +187,14 @@ pub fn optimize(
         Some(s) => (dir_lock, s.swap_into(dir)?),
         None => (dir_lock, None),
     };
-    run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
+    search::run_stages(dir, &opts.task, &meta, checkpoint, backend, on_generation)
 }
 
 /// The checkpoint before the first generation: it follows from the task and the run's settings
 /// alone, so a run killed before writing it resumes from the same one.
 fn initial_checkpoint(task: &Task, problem: &Problem, meta: &RunMeta) -> Checkpoint {
-    let s = &task.search;
+    let first = task.stage_task(0, 0);
+    let s = &first.search;
     let x0 = meta
         .initial_params
         .clone()
@@ -204,7 +203,7 @@ fn initial_checkpoint(task: &Task, problem: &Problem, meta: &RunMeta) -> Checkpo
     Checkpoint {
         cma: cma.state(),
         population: s.population,
-        max_evals: s.max_evals,
+        max_evals: task.search.max_evals,
         rows: vec![],
         chosen: None,
         first_success_rollouts: None,
@@ -214,6 +213,9 @@ fn initial_checkpoint(task: &Task, problem: &Problem, meta: &RunMeta) -> Checkpo
         restarts: 0,
         evals_before: 0,
         validation_rollouts: 0,
+        stage: 0,
+        stage_rollouts_before: 0,
+        stage_start: None,
     }
 }
 
@@ -235,10 +237,24 @@ pub fn resume(
     } else {
         initial_checkpoint(&task, &Problem::new(&task)?, &meta)
     };
+    if checkpoint.stage >= task.stage_count() {
+        return Err(checks::mismatch(
+            dir,
+            "checkpoint.json",
+            format!(
+                "stage is {}, but the task has {} stage(s)",
+                checkpoint.stage,
+                task.stage_count()
+            ),
+        ));
+    }
+    // The stage the checkpoint is in: what its CMA-ES state and kept candidate belong to.
+    let stage_task = task.stage_task(checkpoint.stage, checkpoint.stage_rollouts_before);
     if let Some(reason) = &checkpoint.stop_reason {
         // The results derive from the checkpoint: a run killed (or out of disk) after its final
         // checkpoint but before them is completed here instead of being refused.
-        let wants_holdout = holdout_ranges(&task, &meta).is_some();
+        let last = search::last_stage_task(&task);
+        let wants_holdout = holdout_ranges(&last, &meta).is_some();
         let complete = ["best.json", "best_trajectory.csv"]
             .iter()
             .all(|f| dir.join(f).is_file())
@@ -246,9 +262,9 @@ pub fn resume(
         if complete || checkpoint.chosen.is_none() {
             return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));
         }
-        let problem = Problem::new(&task)?;
+        let problem = Problem::new(&stage_task)?;
         let report = write_best(dir, &problem, &checkpoint, backend)?;
-        let robustness = write_holdout(dir, &problem, &meta, &checkpoint, backend)?;
+        let robustness = write_holdout(dir, &Problem::new(&last)?, &meta, &checkpoint, backend)?;
         return Ok(RunOutcome {
             dir: dir.to_path_buf(),
             checkpoint,
@@ -256,244 +272,26 @@ pub fn resume(
             robustness,
         });
     }
-    let problem = Problem::new(&task)?;
-    // The first CMA-ES run may search the start map's smaller space.
+    let problem = Problem::new(&stage_task)?;
+    // The first CMA-ES run of a search from scratch may search the start map's smaller space.
+    let from_scratch = checkpoint.stage == 0 && meta.initial_params.is_none();
     let dims = match (&problem.start_map, checkpoint.restarts) {
-        (Some(m), 0) if meta.initial_params.is_none() => m.nparams(),
+        (Some(m), 0) if from_scratch => m.nparams(),
         _ => problem.nparams(),
     };
-    checks::check_checkpoint(dir, &checkpoint, dims, task.search.population)?;
-    run_loop(dir, &problem, &meta, checkpoint, backend, on_generation)
-}
-
-fn run_loop(
-    dir: &Path,
-    problem: &Problem,
-    meta: &RunMeta,
-    mut ck: Checkpoint,
-    backend: &mut dyn Backend,
-    on_generation: &mut OnGeneration,
-) -> Result<RunOutcome, RunError> {
-    let search = problem.task.search.clone();
-    let robust = problem
-        .task
-        .robust
-        .clone()
-        .unwrap_or_else(RobustSpec::nominal);
-    // Rollouts per candidate evaluation: the budget (`max_evals`) and every count the run reports
-    // are rollouts, CMA-ES counts candidates.
-    let k = RobustSpec::worlds_per_candidate(Some(&robust));
-    // The budget left to this CMA-ES run, in candidates (set again after every validation).
-    let make_limits = |cma: &mut Cma, ck: &Checkpoint| {
-        cma.stop_criteria.max_evals = ck
-            .max_evals
-            .saturating_sub(ck.evals_before * k + ck.validation_rollouts)
-            / k;
-        if let Some(t) = search.target_cost {
-            cma.stop_criteria.target_cost = t;
-        }
-    };
-    let validation = worlds::validation_worlds(
-        problem,
-        &robust,
-        search.validation_worlds,
-        meta.seed,
-        worlds::world_lanes(backend),
-    )?;
-    let spent = |ck: &Checkpoint, cma: &Cma| {
-        (ck.evals_before + cma.evaluations) * k + ck.validation_rollouts
-    };
-    let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-    make_limits(&mut cma, &ck);
-    let started = Instant::now();
-    let wall0 = ck.wall_seconds;
-    loop {
-        let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
-        let reason = cma.stop();
-        let budget_left = spent(&ck, &cma) < ck.max_evals;
-        let restart = budget_left
-            && search.restarts
-            && (stalled
-                || matches!(reason, Some(ref r) if !matches!(r, crate::cmaes::StopReason::MaxEvals(_) | crate::cmaes::StopReason::TargetCost(_))));
-        if restart {
-            // IPOP: start again from the initial pose (or the warm start) with twice the population.
-            ck.evals_before += cma.evaluations;
-            ck.restarts += 1;
-            ck.population *= 2;
-            let seed = meta.seed.wrapping_add(1_000_003 * ck.restarts as u64);
-            let x0 = meta
-                .initial_params
-                .clone()
-                .unwrap_or_else(|| problem.initial_params());
-            cma = Cma::new(&x0, search.sigma0, ck.population, meta.active_cma, seed);
-            make_limits(&mut cma, &ck);
-        } else if let Some(reason) = reason {
-            ck.stop_reason = Some(match reason {
-                crate::cmaes::StopReason::MaxEvals(_) => {
-                    format!("maxevals: {} rollouts", spent(&ck, &cma))
-                }
-                other => other.to_string(),
-            });
-            break;
-        }
-        let searched = cma.ask();
-        // The first run may search a smaller map (`search.start_map`); candidates are evaluated,
-        // kept and reported in the task's map.
-        let candidates: Vec<Vec<f64>> = if ck.restarts == 0 && meta.initial_params.is_none() {
-            searched
-                .iter()
-                .map(|x| problem.expand_start_params(x))
-                .collect()
-        } else {
-            searched.clone()
-        };
-        // Every candidate in the generation's worlds (common random numbers).
-        let generation = ck.rows.len();
-        let worlds = generation_worlds(
-            problem,
-            &robust,
-            meta.seed,
-            generation,
-            worlds::world_lanes(backend),
-        )?;
-        debug_assert_eq!(worlds.len(), k);
-        let (results, final_states): (Vec<_>, Vec<_>) = backend
-            .evaluate_worlds(problem, &worlds, &candidates)?
-            .into_iter()
-            .unzip();
-        let world_costs: Vec<Vec<f64>> = results
-            .chunks(k)
-            .map(|c| c.iter().map(|r| r.cost).collect())
-            .collect();
-        let rates = success_rates(problem, &worlds, &results, &final_states);
-        // What CMA-ES ranks: the aggregate of the K costs, plus the penalty per share failed.
-        let costs: Vec<f64> = world_costs
-            .iter()
-            .zip(&rates)
-            .map(|(c, rate)| {
-                robust::aggregate(c, robust.aggregate, robust.alpha)
-                    + robust.failure_penalty * (1.0 - rate)
-            })
-            .collect();
-        cma.tell(&searched, &costs);
-        let mut order: Vec<usize> = (0..costs.len()).collect();
-        order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
-        // The generation's pick: the highest success rate, then the lowest cost.
-        let pick = *order
-            .iter()
-            .max_by(|&&a, &&b| {
-                rates[a]
-                    .total_cmp(&rates[b])
-                    .then(costs[b].total_cmp(&costs[a]))
-            })
-            .expect("a non-empty generation");
-        // The pick in the validation worlds, where it may beat the kept candidate there.
-        let kept_rate = ck
-            .chosen
-            .as_ref()
-            .and_then(|c| c.validation_rate)
-            .unwrap_or(0.0);
-        let validation_rate =
-            if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
-                let v = worlds::success_rate_in(problem, backend, &validation, &candidates[pick])?;
-                ck.validation_rollouts += validation.len();
-                make_limits(&mut cma, &ck);
-                Some(v)
-            } else {
-                None
-            };
-        let rate = if validation.is_empty() {
-            Some(rates[pick])
-        } else {
-            validation_rate
-        };
-        let reached = rate.is_some_and(|r| r > 0.0 && r >= search.target_success);
-        let wall = wall0 + started.elapsed().as_secs_f64();
-        let total = spent(&ck, &cma);
-        if reached && ck.first_success_rollouts.is_none() {
-            ck.first_success_rollouts = Some(total);
-            ck.first_success_seconds = Some(wall);
-        }
-        // Keep the highest success rate (in the validation worlds, where judged), then the
-        // lowest cost.
-        let candidate = Chosen {
-            params: candidates[pick].clone(),
-            cost: costs[pick],
-            rollouts: total,
-            generation: ck.rows.len() + 1,
-            success: reached,
-            success_rate: rates[pick],
-            world_costs: world_costs[pick].clone(),
-            summary: results[pick * k].clone(),
-            validation_rate,
-        };
-        if ck.chosen.as_ref().is_none_or(|c| candidate.beats(c)) {
-            ck.chosen = Some(candidate);
-        }
-        let gen_success = reached.then_some(pick);
-        let best_so_far = ck
-            .rows
-            .last()
-            .map_or(f64::INFINITY, |r| r.best_so_far)
-            .min(cma.best_cost);
-        let row = GenerationRow {
-            generation: ck.rows.len() + 1,
-            rollouts: total,
-            best: costs[order[0]],
-            median: median(&costs),
-            best_so_far,
-            sigma: cma.sigma,
-            axis_ratio: cma.axis_ratio(),
-            wall_seconds: wall,
-            non_finite: results.iter().filter(|r| r.non_finite).count(),
-            success: gen_success.is_some(),
-            success_rate: rates[pick],
-            restart: ck.restarts,
-            population: ck.population,
-            validation_rate,
-        };
-        ck.rows.push(row.clone());
-        ck.cma = cma.state();
-        ck.wall_seconds = wall;
-        if gen_success.is_some() && meta.stop_on_success {
-            ck.stop_reason = Some(if let Some(v) = validation_rate {
-                format!(
-                    "goal reached in {:.0}% of {} validation worlds after {total} rollouts",
-                    v * 100.0,
-                    validation.len()
-                )
-            } else if k > 1 {
-                format!(
-                    "goal reached in {:.0}% of {k} worlds after {total} rollouts",
-                    rates[pick] * 100.0
-                )
-            } else {
-                format!("goal reached after {total} rollouts")
-            });
-        }
-        save_checkpoint(dir, &ck)?;
-        let go_on = on_generation(&row, &ck);
-        if ck.stop_reason.is_some() {
-            break;
-        }
-        if !go_on {
-            // Interrupted: the checkpoint stands, best.json shows the best so far.
-            let report = write_best(dir, problem, &ck, backend)?;
-            return Ok(RunOutcome {
-                dir: dir.to_path_buf(),
-                checkpoint: ck,
-                report,
-                robustness: None,
-            });
-        }
+    checks::check_checkpoint(dir, &checkpoint, dims, stage_task.search.population)?;
+    if let Some(start) = &checkpoint.stage_start
+        && start.len() != problem.nparams()
+    {
+        return Err(checks::mismatch(
+            dir,
+            "checkpoint.json",
+            format!(
+                "stage_start has {} values, the task's map {}",
+                start.len(),
+                problem.nparams()
+            ),
+        ));
     }
-    save_checkpoint(dir, &ck)?;
-    let report = write_best(dir, problem, &ck, backend)?;
-    let robustness = write_holdout(dir, problem, meta, &ck, backend)?;
-    Ok(RunOutcome {
-        dir: dir.to_path_buf(),
-        checkpoint: ck,
-        report,
-        robustness,
-    })
+    search::run_stages(dir, &task, &meta, checkpoint, backend, on_generation)
 }

@@ -110,9 +110,16 @@ fn largest_population(task: &Task) -> usize {
 }
 
 /// The most rollouts one generation of `task` can simulate: its largest population in each of
-/// its worlds.
+/// its worlds, in the stage where that is most.
 pub fn largest_batch(task: &Task) -> usize {
-    largest_population(task).saturating_mul(RobustSpec::worlds_per_candidate(task.robust.as_ref()))
+    (0..task.stage_count())
+        .map(|i| {
+            let t = task.stage_task(i, 0);
+            largest_population(&t)
+                .saturating_mul(RobustSpec::worlds_per_candidate(t.robust.as_ref()))
+        })
+        .max()
+        .unwrap_or(0)
 }
 
 /// Bytes per rollout in flight: its state, scratch, summary and final state, as the backends
@@ -127,7 +134,10 @@ impl Plan {
         let task = &problem.task;
         let largest = largest_batch(task);
         let n = problem.nparams() as u64;
-        let population = largest_population(task) as u64;
+        let population = (0..task.stage_count())
+            .map(|i| largest_population(&task.stage_task(i, 0)))
+            .max()
+            .unwrap_or(0) as u64;
         // CMA-ES: each candidate's sample, step and point (f64), and C, B and two copies of them.
         let cma = population.saturating_mul(n).saturating_mul(24) + n * n * 8 * 4;
         let rollouts = (largest as u64).saturating_mul(bytes_per_rollout(problem));

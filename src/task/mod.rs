@@ -12,6 +12,7 @@ mod phases;
 pub mod problem;
 pub mod robust;
 pub mod rollout;
+pub mod stages;
 pub mod step_check;
 pub mod success;
 pub mod system;
@@ -313,6 +314,10 @@ pub struct SearchSpec {
     /// in the budget.
     #[serde(default)]
     pub validation_worlds: usize,
+    /// The search in stages, each starting from the motion the one before kept
+    /// ([`stages::StageSpec`]); empty: one stage, this table's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<stages::StageSpec>,
 }
 
 fn default_target_success() -> f64 {

@@ -161,6 +161,7 @@ impl Task {
         if self.search.max_evals < 1 {
             return Err(self.invalid("search.max_evals must be at least 1"));
         }
+        self.validate_stages()?;
         for (i, p) in self.scenario.phases.iter().enumerate() {
             non_negative(&format!("scenario.phases[{i}].duration"), p.duration)?;
             non_negative(&format!("scenario.phases[{i}].kp"), p.kp)?;

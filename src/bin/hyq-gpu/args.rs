@@ -240,13 +240,13 @@ pub struct OptimizeArgs {
     /// example-robot-data has them).
     #[arg(long, value_name = "FILE")]
     pub urdf: Option<PathBuf>,
-    /// CMA-ES population size (default: the task's).
+    /// CMA-ES population size, of every stage of a staged task (default: the task's).
     #[arg(long, value_parser = population)]
     pub pop: Option<usize>,
-    /// Initial step size in rad (default: the task's).
+    /// Initial step size in rad, of the first stage of a staged task (default: the task's).
     #[arg(long, value_parser = positive)]
     pub sigma0: Option<f64>,
-    /// Evaluation budget in rollouts (default: the task's).
+    /// Evaluation budget in rollouts, all stages together (default: the task's).
     #[arg(long, value_parser = budget)]
     pub max_evals: Option<usize>,
     /// Random seed; the same seed gives the same run.

@@ -196,8 +196,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 Box::new(CpuBackend::new(0)?)
             };
             let mut t = Task::load("rear")?;
+            // One stage from scratch, as the figures in BENCHMARKS.md were measured.
+            t.search.stages.clear();
             t.search.population = 256;
-            t.search.max_evals = t.search.max_evals.max(60_000);
+            t.search.max_evals = 60_000;
             let dir =
                 std::env::temp_dir().join(format!("hyq-gpu-bench-{}-{name}", std::process::id()));
             let opts = OptimizeOptions {

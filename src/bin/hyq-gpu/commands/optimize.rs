@@ -69,6 +69,8 @@ struct Progress {
     last_line: std::time::Instant,
     start_rollouts: usize,
     start: std::time::Instant,
+    /// The stage of the last generation shown.
+    stage: Option<usize>,
 }
 
 impl Progress {
@@ -90,6 +92,7 @@ impl Progress {
             last_line: std::time::Instant::now() - std::time::Duration::from_secs(10),
             start_rollouts: done,
             start: std::time::Instant::now(),
+            stage: None,
         }
     }
 
@@ -97,8 +100,25 @@ impl Progress {
     fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) -> bool {
         let rate = (row.rollouts - self.start_rollouts) as f64
             / self.start.elapsed().as_secs_f64().max(1e-9);
+        if self.stage.is_some_and(|s| s != row.stage) {
+            let line = format!(
+                "stage {}: from the kept motion of stage {}",
+                row.stage + 1,
+                row.stage
+            );
+            match &self.bar {
+                Some(b) => b.println(line),
+                None => eprintln!("{line}"),
+            }
+        }
+        self.stage = Some(row.stage);
         let msg = format!(
-            "gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}%{} {:.0} rollouts/s{}",
+            "{}gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}%{} {:.0} rollouts/s{}",
+            if row.stage > 0 {
+                format!("stage {} ", row.stage + 1)
+            } else {
+                String::new()
+            },
             row.generation,
             row.best_so_far,
             row.median,
@@ -220,28 +240,32 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         urdf: args.urdf.clone(),
     };
     let mut task = Task::load_on(&args.task, &choice).map_err(bad_input)?;
-    if let Some(p) = args.pop {
-        task.search.population = p;
-    }
-    if let Some(s) = args.sigma0 {
-        task.search.sigma0 = s;
-    }
-    if let Some(m) = args.max_evals {
-        task.search.max_evals = m;
+    // A warm start stands for the nominal stages of a staged task.
+    if args.init_from.is_some() {
+        task.skip_nominal_stages();
     }
     match args.worlds {
-        Some(1) => task.robust = None,
-        Some(k) => match &mut task.robust {
-            Some(r) => r.scenarios = k,
-            None => {
+        Some(1) => task.nominal_only(),
+        Some(k) => {
+            if task.robust.is_none() {
                 return Err(bad_input(anyhow::anyhow!(
                     "--worlds {k}: task '{}' has no [robust] ranges to draw worlds from; add a \
                      [robust] table to the task file",
                     task.name
                 )));
             }
-        },
+            task.set_worlds(k);
+        }
         None => {}
+    }
+    if let Some(s) = args.sigma0 {
+        task.set_first_sigma0(s);
+    }
+    if let Some(p) = args.pop {
+        task.set_population(p);
+    }
+    if let Some(m) = args.max_evals {
+        task.search.max_evals = m;
     }
     task.validate().map_err(bad_input)?;
     let out = args
@@ -285,6 +309,9 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         backend.name(),
         out.display()
     );
+    for line in task.stage_lines() {
+        eprintln!("  {line}");
+    }
     let cpu = backend.cpu_threads().map(|t| {
         let lanes = backend.cpu_lanes().unwrap_or(LaneWidth::One);
         run::plan::CpuSpeed::measure(&problem_check, t, lanes)

@@ -1,0 +1,419 @@
+//! The search loop of a run: CMA-ES generations, IPOP restarts, the kept candidate, and the
+//! stages of a staged task (`[[search.stages]]`), each one warm-started from the motion the
+//! stage before it kept. Every generation ends in a checkpoint, and every change of stage is made
+//! before that checkpoint is written, so a run killed anywhere resumes exactly.
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::backend::Backend;
+use crate::cmaes::{Cma, StopReason};
+use crate::task::problem::Problem;
+use crate::task::robust::{self, RobustSpec};
+use crate::task::system::System;
+use crate::task::{SearchSpec, Task};
+
+use crate::run::files::save_checkpoint;
+use crate::run::replay::write_best;
+use crate::run::robustness::write_holdout;
+use crate::run::stats::{median, stalled};
+use crate::run::worlds::{self, generation_worlds, success_rates};
+use crate::run::{Checkpoint, Chosen, GenerationRow, OnGeneration, RunError, RunMeta, RunOutcome};
+
+/// What one stage searches: its task's problem, CMA-ES settings and worlds.
+pub(super) struct Stage {
+    pub problem: Problem,
+    search: SearchSpec,
+    robust: RobustSpec,
+    /// Rollouts per candidate evaluation: one per world.
+    k: usize,
+    validation: Vec<System>,
+    /// Where CMA-ES starts and restarts: the run's warm start in the first stage, the previous
+    /// stage's kept motion in the others; None: the parameters that hold the initial pose.
+    start: Option<Vec<f64>>,
+    /// Whether the stage is the run's first, searched from scratch (its first CMA-ES run may then
+    /// search `search.start_map`).
+    from_scratch: bool,
+}
+
+impl Stage {
+    /// Stage `ck.stage` of `task`, as the checkpoint left it.
+    pub(super) fn new(
+        task: &Task,
+        meta: &RunMeta,
+        ck: &Checkpoint,
+        backend: &dyn Backend,
+    ) -> Result<Self, RunError> {
+        let stage_task = task.stage_task(ck.stage, ck.stage_rollouts_before);
+        let problem = Problem::new(&stage_task)?;
+        let robust = stage_task
+            .robust
+            .clone()
+            .unwrap_or_else(RobustSpec::nominal);
+        let k = RobustSpec::worlds_per_candidate(Some(&robust));
+        let validation = worlds::validation_worlds(
+            &problem,
+            &robust,
+            stage_task.search.validation_worlds,
+            meta.seed,
+            worlds::world_lanes(backend),
+        )?;
+        let start = if ck.stage == 0 {
+            meta.initial_params.clone()
+        } else {
+            ck.stage_start.clone()
+        };
+        Ok(Self {
+            from_scratch: ck.stage == 0 && start.is_none(),
+            problem,
+            search: stage_task.search,
+            robust,
+            k,
+            validation,
+            start,
+        })
+    }
+
+    /// Whether this stage's first CMA-ES run searches the start map's smaller space.
+    pub(super) fn uses_start_map(&self, restarts: usize) -> bool {
+        self.from_scratch && restarts == 0
+    }
+
+    /// Rollouts spent in the run so far.
+    fn spent(&self, ck: &Checkpoint, cma: &Cma) -> usize {
+        ck.stage_rollouts_before
+            + (ck.evals_before + cma.evaluations) * self.k
+            + ck.validation_rollouts
+    }
+
+    /// The budget left to this CMA-ES run, in candidates, and the target cost.
+    fn set_limits(&self, cma: &mut Cma, ck: &Checkpoint) {
+        cma.stop_criteria.max_evals = self
+            .search
+            .max_evals
+            .saturating_sub(ck.evals_before * self.k + ck.validation_rollouts)
+            / self.k;
+        if let Some(t) = self.search.target_cost {
+            cma.stop_criteria.target_cost = t;
+        }
+    }
+
+    /// A stage judged in the nominal world alone: its goal hands over to the next stage.
+    fn nominal(&self) -> bool {
+        self.k == 1 && self.validation.is_empty()
+    }
+}
+
+/// Moves the checkpoint on to the next stage, started from the kept motion (the lowest cost if
+/// none succeeded). The kept candidate carries over where both stages judge candidates alike
+/// (the same worlds per candidate), so a later stage keeps only what beats it.
+fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize) {
+    let previous = task.stage_task(ck.stage, ck.stage_rollouts_before);
+    let start = ck
+        .chosen
+        .as_ref()
+        .map(|c| c.params.clone())
+        .expect("a stage ends after at least one generation");
+    ck.stage += 1;
+    ck.stage_rollouts_before = spent;
+    let next = task.stage_task(ck.stage, spent);
+    let worlds = |t: &Task| {
+        t.robust
+            .as_ref()
+            .map(|r| (r.scenarios, t.search.validation_worlds))
+    };
+    if worlds(&previous) != worlds(&next) {
+        ck.chosen = None;
+        ck.first_success_rollouts = None;
+        ck.first_success_seconds = None;
+    }
+    ck.population = next.search.population;
+    ck.restarts = 0;
+    ck.evals_before = 0;
+    ck.validation_rollouts = 0;
+    let seed = meta.seed.wrapping_add(7_000_003 * ck.stage as u64);
+    ck.cma = Cma::new(
+        &start,
+        next.search.sigma0,
+        ck.population,
+        meta.active_cma,
+        seed,
+    )
+    .state();
+    ck.stage_start = Some(start);
+}
+
+/// Runs the search from `ck` until the last stage ends, the goal is reached or `on_generation`
+/// interrupts it; then writes the results.
+pub(super) fn run_stages(
+    dir: &Path,
+    task: &Task,
+    meta: &RunMeta,
+    mut ck: Checkpoint,
+    backend: &mut dyn Backend,
+    on_generation: &mut OnGeneration,
+) -> Result<RunOutcome, RunError> {
+    let started = Instant::now();
+    let wall0 = ck.wall_seconds;
+    let mut stage = Stage::new(task, meta, &ck, backend)?;
+    let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
+    stage.set_limits(&mut cma, &ck);
+    loop {
+        let search = &stage.search;
+        let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
+        let reason = cma.stop();
+        let budget_left = stage.spent(&ck, &cma) - ck.stage_rollouts_before < search.max_evals;
+        let restart = budget_left
+            && search.restarts
+            && (stalled
+                || matches!(reason, Some(ref r) if !matches!(r, StopReason::MaxEvals(_) | StopReason::TargetCost(_))));
+        if restart {
+            // IPOP: start again from the stage's start with twice the population.
+            ck.evals_before += cma.evaluations;
+            ck.restarts += 1;
+            ck.population *= 2;
+            let seed = meta
+                .seed
+                .wrapping_add(1_000_003 * ck.restarts as u64)
+                .wrapping_add(7_000_003 * ck.stage as u64);
+            let x0 = stage
+                .start
+                .clone()
+                .unwrap_or_else(|| stage.problem.initial_params());
+            cma = Cma::new(&x0, search.sigma0, ck.population, meta.active_cma, seed);
+            stage.set_limits(&mut cma, &ck);
+        } else if let Some(reason) = reason {
+            let spent = stage.spent(&ck, &cma);
+            if task.stage_has_next(ck.stage) && spent < ck.max_evals {
+                // The stage's budget (or a CMA-ES criterion) ends it: the next one starts from
+                // its kept motion.
+                ck.cma = cma.state();
+                advance(task, meta, &mut ck, spent);
+                save_checkpoint(dir, &ck)?;
+                stage = Stage::new(task, meta, &ck, backend)?;
+                cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
+                stage.set_limits(&mut cma, &ck);
+                continue;
+            }
+            ck.stop_reason = Some(match reason {
+                StopReason::MaxEvals(_) => format!("maxevals: {spent} rollouts"),
+                other => other.to_string(),
+            });
+            break;
+        }
+        let (row, reached) = generation(&stage, meta, &mut ck, &mut cma, backend, wall0, started)?;
+        let mut next_stage = false;
+        if reached && meta.stop_on_success {
+            if stage.nominal() && task.stage_has_next(ck.stage) {
+                next_stage = true;
+            } else {
+                ck.stop_reason = Some(goal_reason(&stage, &row));
+            }
+        }
+        ck.cma = cma.state();
+        if next_stage {
+            // The nominal stage's goal: the next stage starts from it, in this checkpoint.
+            advance(task, meta, &mut ck, row.rollouts);
+        }
+        save_checkpoint(dir, &ck)?;
+        let go_on = on_generation(&row, &ck);
+        if ck.stop_reason.is_some() {
+            break;
+        }
+        if next_stage {
+            stage = Stage::new(task, meta, &ck, backend)?;
+            cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
+            stage.set_limits(&mut cma, &ck);
+        }
+        if !go_on {
+            // Interrupted: the checkpoint stands, best.json shows the best so far.
+            let report = write_best(dir, &stage.problem, &ck, backend)?;
+            return Ok(RunOutcome {
+                dir: dir.to_path_buf(),
+                checkpoint: ck,
+                report,
+                robustness: None,
+            });
+        }
+    }
+    save_checkpoint(dir, &ck)?;
+    let report = write_best(dir, &stage.problem, &ck, backend)?;
+    let last = final_problem(task, &stage)?;
+    let holdout_problem = last.as_ref().unwrap_or(&stage.problem);
+    let robustness = write_holdout(dir, holdout_problem, meta, &ck, backend)?;
+    Ok(RunOutcome {
+        dir: dir.to_path_buf(),
+        checkpoint: ck,
+        report,
+        robustness,
+    })
+}
+
+/// The task's last stage, whose `[robust]` ranges judge the kept motion on held-out worlds also
+/// where the run ended earlier (its goal in a stage before, or the budget in the nominal one).
+pub(super) fn last_stage_task(task: &Task) -> Task {
+    task.stage_task(task.stage_count() - 1, 0)
+}
+
+/// The last stage's problem where the run ended in another stage with other ranges (None: the
+/// stage's own will do).
+fn final_problem(task: &Task, stage: &Stage) -> Result<Option<Problem>, RunError> {
+    let last = last_stage_task(task);
+    if last.robust == stage.problem.task.robust {
+        return Ok(None);
+    }
+    Ok(Some(Problem::new(&last)?))
+}
+
+/// Why the run stops at its goal, reached by `row`'s generation.
+fn goal_reason(stage: &Stage, row: &GenerationRow) -> String {
+    let total = row.rollouts;
+    match row.validation_rate {
+        Some(v) => format!(
+            "goal reached in {:.0}% of {} validation worlds after {total} rollouts",
+            v * 100.0,
+            stage.validation.len()
+        ),
+        None if stage.k > 1 => format!(
+            "goal reached in {:.0}% of {} worlds after {total} rollouts",
+            row.success_rate * 100.0,
+            stage.k
+        ),
+        None => format!("goal reached after {total} rollouts"),
+    }
+}
+
+/// One generation: every candidate in the generation's worlds, CMA-ES told, the kept candidate
+/// updated and the row recorded. Returns the row and whether the generation reached the goal.
+fn generation(
+    stage: &Stage,
+    meta: &RunMeta,
+    ck: &mut Checkpoint,
+    cma: &mut Cma,
+    backend: &mut dyn Backend,
+    wall0: f64,
+    started: Instant,
+) -> Result<(GenerationRow, bool), RunError> {
+    let (problem, robust, k) = (&stage.problem, &stage.robust, stage.k);
+    let searched = cma.ask();
+    // The first run may search a smaller map (`search.start_map`); candidates are evaluated,
+    // kept and reported in the task's map.
+    let candidates: Vec<Vec<f64>> = if stage.uses_start_map(ck.restarts) {
+        searched
+            .iter()
+            .map(|x| problem.expand_start_params(x))
+            .collect()
+    } else {
+        searched.clone()
+    };
+    // Every candidate in the generation's worlds (common random numbers).
+    let worlds = generation_worlds(
+        problem,
+        robust,
+        meta.seed,
+        ck.rows.len(),
+        worlds::world_lanes(backend),
+    )?;
+    debug_assert_eq!(worlds.len(), k);
+    let (results, final_states): (Vec<_>, Vec<_>) = backend
+        .evaluate_worlds(problem, &worlds, &candidates)?
+        .into_iter()
+        .unzip();
+    let world_costs: Vec<Vec<f64>> = results
+        .chunks(k)
+        .map(|c| c.iter().map(|r| r.cost).collect())
+        .collect();
+    let rates = success_rates(problem, &worlds, &results, &final_states);
+    // What CMA-ES ranks: the aggregate of the K costs, plus the penalty per share failed.
+    let costs: Vec<f64> = world_costs
+        .iter()
+        .zip(&rates)
+        .map(|(c, rate)| {
+            robust::aggregate(c, robust.aggregate, robust.alpha)
+                + robust.failure_penalty * (1.0 - rate)
+        })
+        .collect();
+    cma.tell(&searched, &costs);
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
+    // The generation's pick: the highest success rate, then the lowest cost.
+    let pick = *order
+        .iter()
+        .max_by(|&&a, &&b| {
+            rates[a]
+                .total_cmp(&rates[b])
+                .then(costs[b].total_cmp(&costs[a]))
+        })
+        .expect("a non-empty generation");
+    // The pick in the validation worlds, where it may beat the kept candidate there.
+    let kept_rate = ck
+        .chosen
+        .as_ref()
+        .and_then(|c| c.validation_rate)
+        .unwrap_or(0.0);
+    let validation = &stage.validation;
+    let validation_rate =
+        if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
+            let v = worlds::success_rate_in(problem, backend, validation, &candidates[pick])?;
+            ck.validation_rollouts += validation.len();
+            stage.set_limits(cma, ck);
+            Some(v)
+        } else {
+            None
+        };
+    let rate = if validation.is_empty() {
+        Some(rates[pick])
+    } else {
+        validation_rate
+    };
+    let reached = rate.is_some_and(|r| r > 0.0 && r >= stage.search.target_success);
+    let wall = wall0 + started.elapsed().as_secs_f64();
+    let total = stage.spent(ck, cma);
+    if reached && ck.first_success_rollouts.is_none() {
+        ck.first_success_rollouts = Some(total);
+        ck.first_success_seconds = Some(wall);
+    }
+    // Keep the highest success rate (in the validation worlds, where judged), then the
+    // lowest cost.
+    let candidate = Chosen {
+        params: candidates[pick].clone(),
+        cost: costs[pick],
+        rollouts: total,
+        generation: ck.rows.len() + 1,
+        success: reached,
+        success_rate: rates[pick],
+        world_costs: world_costs[pick].clone(),
+        summary: results[pick * k].clone(),
+        validation_rate,
+    };
+    if ck.chosen.as_ref().is_none_or(|c| candidate.beats(c)) {
+        ck.chosen = Some(candidate);
+    }
+    // Costs of different stages are not alike: the best so far starts again with each stage.
+    let best_so_far = ck
+        .rows
+        .last()
+        .filter(|r| r.stage == ck.stage)
+        .map_or(f64::INFINITY, |r| r.best_so_far)
+        .min(cma.best_cost);
+    let row = GenerationRow {
+        generation: ck.rows.len() + 1,
+        rollouts: total,
+        best: costs[order[0]],
+        median: median(&costs),
+        best_so_far,
+        sigma: cma.sigma,
+        axis_ratio: cma.axis_ratio(),
+        wall_seconds: wall,
+        non_finite: results.iter().filter(|r| r.non_finite).count(),
+        success: reached,
+        success_rate: rates[pick],
+        restart: ck.restarts,
+        population: ck.population,
+        validation_rate,
+        stage: ck.stage,
+    };
+    ck.rows.push(row.clone());
+    ck.wall_seconds = wall;
+    Ok((row, reached))
+}

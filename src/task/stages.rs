@@ -1,0 +1,260 @@
+//! A search in stages (`[[search.stages]]`): each stage is a CMA-ES search of its own, with its
+//! worlds, step size, population and share of the budget, that starts from the motion the stage
+//! before it kept. The robust rear: the task's nominal world alone until the goal is reached,
+//! then the randomised worlds at decreasing step sizes (README, "Robustness").
+//!
+//! A task without stages is one stage: `[search]` itself.
+
+use serde::{Deserialize, Serialize};
+
+use crate::task::robust::MAX_SCENARIOS;
+use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, Task, TaskError};
+
+/// One stage of the search; what it leaves out it takes from `[search]` and `[robust]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    /// Worlds per candidate: 1 is the task's nominal world alone (the task without `[robust]`);
+    /// default `robust.scenarios`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worlds: Option<usize>,
+    /// Initial step size, rad (default `search.sigma0`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma0: Option<f64>,
+    /// CMA-ES population (default `search.population`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// This stage's rollouts; default (and at most) what is left of `search.max_evals`, the
+    /// whole run's budget.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_evals: Option<usize>,
+    /// Cost weights of this stage that differ from `[cost]` (the same names), say a nominal
+    /// stage without a term that only pays once worlds vary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost: Option<toml::Table>,
+}
+
+impl StageSpec {
+    /// Whether the stage judges its candidates in the nominal world alone.
+    pub fn nominal(&self) -> bool {
+        self.worlds == Some(1)
+    }
+
+    /// `base` with this stage's weights in place (None: the stage changes none); an error names
+    /// a weight that `[cost]` does not have or a value of the wrong type.
+    fn cost_spec(&self, base: &CostSpec) -> Option<Result<CostSpec, String>> {
+        let overrides = self.cost.as_ref()?;
+        let mut table = match toml::Table::try_from(base) {
+            Ok(t) => t,
+            Err(e) => return Some(Err(e.to_string())),
+        };
+        for (name, value) in overrides {
+            table.insert(name.clone(), value.clone());
+        }
+        Some(
+            toml::Value::Table(table)
+                .try_into::<CostSpec>()
+                .map_err(|e| e.to_string()),
+        )
+    }
+}
+
+impl Task {
+    /// How many stages a run of this task goes through (at least one).
+    pub fn stage_count(&self) -> usize {
+        self.search.stages.len().max(1)
+    }
+
+    /// Whether stage `i` is followed by another one.
+    pub fn stage_has_next(&self, i: usize) -> bool {
+        i + 1 < self.stage_count()
+    }
+
+    /// The task that stage `i` searches, `spent` rollouts into the run: `[search]` with the
+    /// stage's values, its budget (what is left of the run's, at most the stage's own), no
+    /// stages, and no `[robust]` in a nominal stage.
+    pub fn stage_task(&self, i: usize, spent: usize) -> Task {
+        let mut t = self.clone();
+        t.search.stages.clear();
+        let left = self.search.max_evals.saturating_sub(spent);
+        let Some(stage) = self.search.stages.get(i) else {
+            t.search.max_evals = left;
+            return t;
+        };
+        if let Some(s) = stage.sigma0 {
+            t.search.sigma0 = s;
+        }
+        if let Some(p) = stage.population {
+            t.search.population = p;
+        }
+        if let Some(cost) = stage.cost_spec(&self.cost) {
+            // Checked by `validate`; a table that does not fit leaves `[cost]` as it is.
+            t.cost = cost.unwrap_or_else(|_| self.cost.clone());
+        }
+        let last = !self.stage_has_next(i);
+        t.search.max_evals = match stage.max_evals {
+            Some(m) if !last => m.min(left),
+            _ => left,
+        };
+        match stage.worlds {
+            Some(1) => t.robust = None,
+            Some(k) => {
+                if let Some(r) = &mut t.robust {
+                    r.scenarios = k;
+                }
+            }
+            None => {}
+        }
+        t
+    }
+
+    /// The nominal task (`optimize --worlds 1`): no `[robust]`, and of the stages only the
+    /// nominal ones (their budgets the run's, unless `max_evals` is set after this).
+    pub fn nominal_only(&mut self) {
+        self.robust = None;
+        let mut stages: Vec<StageSpec> = self
+            .search
+            .stages
+            .drain(..)
+            .filter(StageSpec::nominal)
+            .collect();
+        if !stages.is_empty() && stages.iter().all(|s| s.max_evals.is_some()) {
+            self.search.max_evals = stages.iter().filter_map(|s| s.max_evals).sum();
+        }
+        if stages.len() == 1 {
+            // One nominal stage: it becomes `[search]` itself.
+            let s = stages.remove(0);
+            self.search.sigma0 = s.sigma0.unwrap_or(self.search.sigma0);
+            self.search.population = s.population.unwrap_or(self.search.population);
+        }
+        self.search.stages = stages;
+    }
+
+    /// A warm start (`optimize --init-from`) stands for the leading nominal stages: they are
+    /// dropped, and their budgets with them.
+    pub fn skip_nominal_stages(&mut self) {
+        while self.search.stages.first().is_some_and(StageSpec::nominal) {
+            let s = self.search.stages.remove(0);
+            self.search.max_evals = self
+                .search
+                .max_evals
+                .saturating_sub(s.max_evals.unwrap_or(0));
+        }
+    }
+
+    /// `--worlds K` (K > 1): every stage that is not nominal meets K worlds.
+    pub fn set_worlds(&mut self, k: usize) {
+        if let Some(r) = &mut self.robust {
+            r.scenarios = k;
+        }
+        for s in &mut self.search.stages {
+            if !s.nominal() {
+                s.worlds = Some(k);
+            }
+        }
+    }
+
+    /// `--sigma0`: the first stage's step size (with no stages, `[search]`'s); the later stages
+    /// keep their own, which continue from the motion the first kept.
+    pub fn set_first_sigma0(&mut self, sigma0: f64) {
+        match self.search.stages.first_mut() {
+            Some(s) => s.sigma0 = Some(sigma0),
+            None => self.search.sigma0 = sigma0,
+        }
+    }
+
+    /// `--pop`: the population of every stage.
+    pub fn set_population(&mut self, population: usize) {
+        self.search.population = population;
+        for s in &mut self.search.stages {
+            s.population = None;
+        }
+    }
+
+    /// One line per stage for the user (none for a task without stages): its worlds, step size,
+    /// population and budget, the budgets as a run starting now would give them.
+    pub fn stage_lines(&self) -> Vec<String> {
+        let mut spent = 0;
+        (0..self.search.stages.len())
+            .map(|i| {
+                let t = self.stage_task(i, spent);
+                spent += t.search.max_evals;
+                let worlds = match &t.robust {
+                    Some(r) if r.randomises() => format!("{} worlds", r.scenarios),
+                    _ => "the nominal world".to_string(),
+                };
+                let ends = if self.stage_has_next(i) && t.robust.is_none() {
+                    ", until the goal"
+                } else {
+                    ""
+                };
+                format!(
+                    "stage {} of {}: {worlds}, sigma0 {}, population {}, up to {} rollouts{ends}",
+                    i + 1,
+                    self.search.stages.len(),
+                    t.search.sigma0,
+                    t.search.population,
+                    t.search.max_evals
+                )
+            })
+            .collect()
+    }
+
+    /// The stages' own bounds: what `validate` checks of `[[search.stages]]`.
+    pub(super) fn validate_stages(&self) -> Result<(), TaskError> {
+        for (i, s) in self.search.stages.iter().enumerate() {
+            let field = |f: &str| format!("search.stages[{i}].{f}");
+            if let Some(k) = s.worlds {
+                if k == 0 || k > MAX_SCENARIOS {
+                    return Err(self.invalid(format!(
+                        "{} is {k}, it must be 1 (the nominal world) to {MAX_SCENARIOS}",
+                        field("worlds")
+                    )));
+                }
+                if k > 1 && self.robust.as_ref().is_none_or(|r| !r.randomises()) {
+                    return Err(self.invalid(format!(
+                        "{} is {k}, but the task has no [robust] ranges to draw worlds from",
+                        field("worlds")
+                    )));
+                }
+            }
+            if let Some(sigma) = s.sigma0
+                && !(sigma.is_finite() && sigma > 0.0 && sigma <= MAX_SIGMA)
+            {
+                return Err(self.invalid(format!(
+                    "{} is {sigma}, it must be positive and at most {MAX_SIGMA} (rad)",
+                    field("sigma0")
+                )));
+            }
+            if let Some(p) = s.population
+                && !(2..=MAX_POPULATION).contains(&p)
+            {
+                return Err(self.invalid(format!(
+                    "{} is {p}, it must be 2 to {MAX_POPULATION}",
+                    field("population")
+                )));
+            }
+            match s.cost_spec(&self.cost) {
+                Some(Err(e)) => return Err(self.invalid(format!("{}: {e}", field("cost")))),
+                // The stage's weights pass what `[cost]`'s must.
+                Some(Ok(_)) => {
+                    if let Err(TaskError::Invalid { message, .. }) =
+                        self.stage_task(i, 0).validate()
+                    {
+                        return Err(self.invalid(format!("{}: {message}", field("cost"))));
+                    }
+                }
+                None => {}
+            }
+            if let Some(m) = s.max_evals
+                && !(1..=MAX_EVALS).contains(&m)
+            {
+                return Err(self.invalid(format!(
+                    "{} is {m}, it must be 1 to {MAX_EVALS}",
+                    field("max_evals")
+                )));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,303 @@
+//! A search in stages (`[[search.stages]]`): the hand-over from one stage to the next, budgets,
+//! resume across a change of stage, the command-line flags on a staged task and bad stages.
+
+use hyq_gpu::backend::CpuBackend;
+use hyq_gpu::run;
+use hyq_gpu::task::Task;
+use hyq_gpu::task::stages::StageSpec;
+
+use crate::common::{failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir};
+
+/// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
+/// within the joint limits (a candidate near the standing pose passes every world), in three
+/// stages: the nominal world, then 3 worlds at sigma0 0.05, then 3 worlds at 0.02.
+fn staged_rear() -> Task {
+    let mut t = Task::load("rear").unwrap();
+    t.scenario.phases[0].duration = 0.2;
+    t.policy.horizon = 0.3;
+    t.success = hyq_gpu::task::SuccessSpec::default();
+    t.search.population = 4;
+    t.search.validation_worlds = 0;
+    t.search.max_evals = 60;
+    t.robust.as_mut().unwrap().scenarios = 3;
+    t.search.stages = vec![
+        StageSpec {
+            worlds: Some(1),
+            max_evals: Some(12),
+            ..stage()
+        },
+        StageSpec {
+            sigma0: Some(0.05),
+            max_evals: Some(24),
+            ..stage()
+        },
+        StageSpec {
+            sigma0: Some(0.02),
+            ..stage()
+        },
+    ];
+    t
+}
+
+fn stage() -> StageSpec {
+    StageSpec {
+        worlds: None,
+        sigma0: None,
+        population: None,
+        max_evals: None,
+        cost: None,
+    }
+}
+
+#[test]
+fn each_stage_starts_from_the_motion_the_one_before_kept_within_its_own_budget() {
+    let task = staged_rear();
+    let mut be = CpuBackend::new(2).unwrap();
+    // Past the nominal stage's goal, so that every stage runs to its budget.
+    let mut seen: Vec<run::Checkpoint> = vec![];
+    let done = run::optimize(
+        &run_options(&task, tmpdir("stages-straight"), 5, 0),
+        &mut be,
+        &mut |_, ck| {
+            seen.push(ck.clone());
+            true
+        },
+    )
+    .unwrap();
+    let ck = &done.checkpoint;
+    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    assert_eq!(stages.first(), Some(&0));
+    assert_eq!(ck.stage, 2, "{stages:?}");
+    // The nominal stage: one rollout per candidate, 12 rollouts (3 generations of 4).
+    let nominal: Vec<_> = ck.rows.iter().filter(|r| r.stage == 0).collect();
+    assert_eq!(nominal.last().unwrap().rollouts, 12);
+    // The second: 3 worlds per candidate, its 24 rollouts (2 generations of 4 x 3).
+    let second: Vec<_> = ck.rows.iter().filter(|r| r.stage == 1).collect();
+    assert_eq!(second.len(), 2);
+    assert_eq!(second.last().unwrap().rollouts, 12 + 24);
+    // The last takes what is left of the run's 60.
+    let last = ck.rows.last().unwrap();
+    assert!(
+        last.rollouts >= 60 && last.rollouts < 60 + 12,
+        "{}",
+        last.rollouts
+    );
+    assert_eq!(ck.stage_rollouts_before, 36);
+    // Each stage starts from the kept motion of the one before, at its own step size.
+    let end_of = |s: usize| seen.iter().rev().find(|c| c.stage == s).unwrap();
+    let first_of = |s: usize| seen.iter().find(|c| c.stage == s).unwrap();
+    for s in 1..=2 {
+        let kept = end_of(s - 1).chosen.as_ref().unwrap().params.clone();
+        let start = first_of(s).stage_start.clone().unwrap();
+        assert_eq!(start, kept, "stage {s}");
+    }
+    // The nominal stage's kept candidate (one world) does not carry over into the randomised
+    // stage; the two randomised stages judge alike, so the second's kept one is the better.
+    let second_kept = end_of(1).chosen.clone().unwrap();
+    assert!(second_kept.world_costs.len() == 3);
+    let kept = ck.chosen.clone().unwrap();
+    assert!(kept == second_kept || kept.beats(&second_kept));
+    let csv = std::fs::read_to_string(done.dir.join("generations.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",stage"));
+    assert!(csv.lines().last().unwrap().ends_with(",2"), "{csv}");
+}
+
+#[test]
+fn a_nominal_stage_hands_over_at_its_goal_and_a_randomised_one_ends_the_run_at_its_goal() {
+    let task = staged_rear();
+    let mut opts = run_options(&task, tmpdir("stages-goal"), 5, 0);
+    opts.stop_on_success = true;
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let ck = &done.checkpoint;
+    // The first generation passes the nominal world: the next stage starts at rollout 4; its
+    // first generation passes all 3 worlds, which ends the run.
+    assert_eq!(ck.rows.len(), 2, "{:?}", ck.rows);
+    assert_eq!((ck.rows[0].stage, ck.rows[1].stage), (0, 1));
+    assert_eq!(ck.rows[1].rollouts, 4 + 4 * 3);
+    assert_eq!(ck.stage, 1);
+    let reason = ck.stop_reason.as_deref().unwrap();
+    assert!(reason.contains("of 3 worlds after 16 rollouts"), "{reason}");
+    assert_eq!(ck.first_success_rollouts, Some(16));
+}
+
+/// A resumed run's checkpoint equals the straight run's, wall times aside.
+fn assert_same_run(straight: &run::Checkpoint, resumed: &run::Checkpoint) {
+    let mut expected = straight.clone();
+    expected.wall_seconds = resumed.wall_seconds;
+    for (a, b) in expected.rows.iter_mut().zip(&resumed.rows) {
+        a.wall_seconds = b.wall_seconds;
+    }
+    expected.first_success_seconds = resumed.first_success_seconds;
+    assert_eq!(*resumed, expected);
+}
+
+#[test]
+fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identically() {
+    let task = staged_rear();
+    let opts = |out| run_options(&task, out, 7, 0);
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(
+        &opts(tmpdir("stages-resume-straight")),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let generations = straight.checkpoint.rows.len();
+    assert!(generations >= 6);
+    // Every generation: the last of a stage (the checkpoint then in the next), the first of one.
+    for stop_after in 1..generations {
+        let dir = tmpdir(&format!("stages-resume-{stop_after}"));
+        run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+            row.generation < stop_after
+        })
+        .unwrap();
+        let mut be1 = CpuBackend::new(1).unwrap();
+        let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
+        assert_same_run(&straight.checkpoint, &done.checkpoint);
+    }
+}
+
+#[test]
+fn the_flags_of_optimize_on_a_staged_task_and_its_plan_lines() {
+    let dir = tmpdir("stages-cli");
+    let file = dir.join("staged.toml");
+    std::fs::write(&file, staged_rear().to_toml()).unwrap();
+    let run = |extra: &[&str], out: &str| {
+        stdout_of(
+            hyq()
+                .args([
+                    "optimize",
+                    "--backend",
+                    "cpu",
+                    "--no-progress-bar",
+                    "--holdout",
+                    "0",
+                ])
+                .arg("--task")
+                .arg(&file)
+                .arg("--out")
+                .arg(dir.join(out))
+                .args(extra),
+        );
+        let task = run::load_run_task(&dir.join(out)).unwrap();
+        let ck = run::load_checkpoint(&dir.join(out)).unwrap();
+        (task, ck)
+    };
+    // --worlds 1: the nominal stage alone, with its own budget.
+    let (task, ck) = run(&["--worlds", "1", "--keep-going"], "nominal");
+    assert!(task.robust.is_none());
+    assert!(task.search.stages.is_empty());
+    assert_eq!(task.search.max_evals, 12);
+    assert!(ck.rows.iter().all(|r| r.stage == 0));
+    // --init-from: the warm start stands for the nominal stage; --sigma0 is the first stage's,
+    // --pop every stage's.
+    let (task, ck) = run(
+        &[
+            "--init-from",
+            dir.join("nominal").to_str().unwrap(),
+            "--sigma0",
+            "0.04",
+            "--pop",
+            "5",
+        ],
+        "warm",
+    );
+    assert_eq!(task.search.stages.len(), 2);
+    assert_eq!(task.search.stages[0].sigma0, Some(0.04));
+    assert_eq!(task.search.stages[1].sigma0, Some(0.02));
+    assert_eq!(task.search.population, 5);
+    assert!(task.search.stages.iter().all(|s| s.population.is_none()));
+    assert_eq!(task.search.max_evals, 48);
+    assert_eq!(
+        ck.rows[0].rollouts, 15,
+        "5 candidates in 3 worlds from the first generation"
+    );
+    // The plan names the stages.
+    let out = hyq()
+        .args([
+            "optimize",
+            "--backend",
+            "cpu",
+            "--no-progress-bar",
+            "--holdout",
+            "0",
+            "--force",
+        ])
+        .arg("--task")
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.join("plan"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("stage 1 of 3: the nominal world, sigma0 0.1, population 4, up to 12 rollouts, until the goal"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("stage 3 of 3: 3 worlds, sigma0 0.02, population 4, up to 24 rollouts"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
+    let dir = tmpdir("stages-bad");
+    let base = staged_rear().to_toml();
+    for (i, (from, to, says)) in [
+        ("worlds = 1", "worlds = 0", "search.stages[0].worlds is 0"),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = -0.05",
+            "search.stages[1].sigma0 is -0.05",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\npopulation = 1",
+            "search.stages[1].population is 1",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\ncost = { no_such_term = 1.0 }",
+            "search.stages[1].cost: unknown field `no_such_term`",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\ncost = { effort = -1.0 }",
+            "search.stages[1].cost: cost.effort",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\nlanes = 3",
+            "unknown field `lanes`",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        assert!(base.contains(from), "{from}");
+        let file = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&file, base.replacen(from, to, 1)).unwrap();
+        let out = dir.join(format!("out{i}"));
+        let (code, stderr) = optimize_task_file(&file, &out);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains(says), "{says}: {stderr}");
+        assert!(!out.exists(), "{}", out.display());
+    }
+    // Worlds in a stage of a task without [robust].
+    let mut t = staged_rear();
+    t.robust = None;
+    t.search.stages[1].worlds = Some(3);
+    let file = dir.join("no-robust.toml");
+    std::fs::write(&file, t.to_toml()).unwrap();
+    let (code, stderr) = failure_of(
+        hyq()
+            .args(["optimize", "--backend", "cpu", "--task"])
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("no-robust")),
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("no [robust] ranges"), "{stderr}");
+}
