@@ -301,3 +301,29 @@ fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("no [robust] ranges"), "{stderr}");
 }
+
+/// Regression: a stage whose budget is below one candidate's worlds runs no generation; the
+/// change of stage then had no kept candidate of its own to start from (a panic), and the kept
+/// motion of the stage before was dropped.
+#[test]
+fn a_stage_with_a_budget_below_one_candidate_neither_panics_nor_loses_the_kept_motion() {
+    let mut task = staged_rear();
+    // The second stage gets 2 rollouts (less than its 3 worlds), and so does the last: what is
+    // left of the run's budget.
+    task.search.stages[1].max_evals = Some(2);
+    task.search.max_evals = 12 + 2;
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(
+        &run_options(&task, tmpdir("stages-tiny"), 5, 0),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let ck = &done.checkpoint;
+    assert_eq!(ck.stage, 2);
+    assert!(ck.rows.iter().all(|r| r.stage == 0));
+    let kept = ck.chosen.as_ref().expect("the nominal stage's kept motion");
+    assert_eq!(ck.stage_start.as_ref(), Some(&kept.params));
+    assert!(done.dir.join("best.json").is_file());
+    assert!(done.report.is_some());
+}

@@ -33,7 +33,20 @@ impl RunLock {
             .write(true)
             .open(&path)
             .map_err(io)?;
-        match file.try_lock() {
+        let own = std::process::id().to_string();
+        let mut tries = 0;
+        let held = loop {
+            match file.try_lock() {
+                Err(TryLockError::WouldBlock) if tries < 100 && holder_of(&mut file) == own => {
+                    // "Held" by this very process after it let go: a child forked by another
+                    // thread shares the lock until it execs (a moment). Wait for that, briefly.
+                    tries += 1;
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
+                other => break other,
+            }
+        };
+        match held {
             Ok(()) => {
                 file.set_len(0).map_err(io)?;
                 file.rewind().map_err(io)?;
@@ -59,4 +72,11 @@ impl RunLock {
             Err(TryLockError::Error(e)) => Err(io(e)),
         }
     }
+}
+
+/// The pid the lock file names now ("" while unwritten).
+fn holder_of(file: &mut File) -> String {
+    let mut text = String::new();
+    let _ = file.rewind().and_then(|()| file.read_to_string(&mut text));
+    text.trim().to_string()
 }

@@ -34,6 +34,9 @@ pub(super) struct Stage {
     /// Whether the stage is the run's first, searched from scratch (its first CMA-ES run may then
     /// search `search.start_map`).
     from_scratch: bool,
+    /// The first stage of the run of stages that judge candidates as this one does: a kept
+    /// candidate of an earlier stage is replaced by this stage's first, not compared with it.
+    alike_from: usize,
 }
 
 impl Stage {
@@ -63,8 +66,15 @@ impl Stage {
         } else {
             ck.stage_start.clone()
         };
+        let worlds = worlds_of(&stage_task);
+        let alike_from = (0..ck.stage)
+            .rev()
+            .take_while(|&j| worlds_of(&task.stage_task(j, 0)) == worlds)
+            .last()
+            .unwrap_or(ck.stage);
         Ok(Self {
             from_scratch: ck.stage == 0 && start.is_none(),
+            alike_from,
             problem,
             search: stage_task.search,
             robust,
@@ -105,25 +115,19 @@ impl Stage {
 }
 
 /// Moves the checkpoint on to the next stage, started from the kept motion (the lowest cost if
-/// none succeeded). The kept candidate carries over where both stages judge candidates alike
-/// (the same worlds per candidate), so a later stage keeps only what beats it.
-fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize) {
-    let previous = task.stage_task(ck.stage, ck.stage_rollouts_before);
+/// none succeeded). The kept candidate stays until the new stage has one to replace it with.
+fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize, fallback: &[f64]) {
     let start = ck
         .chosen
         .as_ref()
         .map(|c| c.params.clone())
-        .expect("a stage ends after at least one generation");
+        .or_else(|| ck.stage_start.clone())
+        .unwrap_or_else(|| fallback.to_vec());
     ck.stage += 1;
     ck.stage_rollouts_before = spent;
     let next = task.stage_task(ck.stage, spent);
-    let worlds = |t: &Task| {
-        t.robust
-            .as_ref()
-            .map(|r| (r.scenarios, t.search.validation_worlds))
-    };
-    if worlds(&previous) != worlds(&next) {
-        ck.chosen = None;
+    if worlds_of(&task.stage_task(ck.stage - 1, 0)) != worlds_of(&next) {
+        // The goal first reached counts in the stages that judge as the last ones do.
         ck.first_success_rollouts = None;
         ck.first_success_seconds = None;
     }
@@ -141,6 +145,15 @@ fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize) {
     )
     .state();
     ck.stage_start = Some(start);
+}
+
+/// How a stage's task judges a candidate: its worlds per candidate and validation worlds (None:
+/// the nominal world alone). Kept candidates of stages that judge alike compare.
+fn worlds_of(t: &Task) -> Option<(usize, usize)> {
+    t.robust
+        .as_ref()
+        .filter(|r| r.randomises())
+        .map(|r| (r.scenarios, t.search.validation_worlds))
 }
 
 /// Runs the search from `ck` until the last stage ends, the goal is reached or `on_generation`
@@ -188,7 +201,8 @@ pub(super) fn run_stages(
                 // The stage's budget (or a CMA-ES criterion) ends it: the next one starts from
                 // its kept motion.
                 ck.cma = cma.state();
-                advance(task, meta, &mut ck, spent);
+                let fallback = stage.problem.initial_params();
+                advance(task, meta, &mut ck, spent, &fallback);
                 save_checkpoint(dir, &ck)?;
                 stage = Stage::new(task, meta, &ck, backend)?;
                 cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
@@ -213,7 +227,8 @@ pub(super) fn run_stages(
         ck.cma = cma.state();
         if next_stage {
             // The nominal stage's goal: the next stage starts from it, in this checkpoint.
-            advance(task, meta, &mut ck, row.rollouts);
+            let fallback = stage.problem.initial_params();
+            advance(task, meta, &mut ck, row.rollouts, &fallback);
         }
         save_checkpoint(dir, &ck)?;
         let go_on = on_generation(&row, &ck);
@@ -346,9 +361,13 @@ fn generation(
         })
         .expect("a non-empty generation");
     // The pick in the validation worlds, where it may beat the kept candidate there.
+    // Whether a kept candidate was judged as this stage judges (else the stage's first replaces it).
+    let alike =
+        |c: &Chosen, rows: &[GenerationRow]| rows[c.generation - 1].stage >= stage.alike_from;
     let kept_rate = ck
         .chosen
         .as_ref()
+        .filter(|c| alike(c, &ck.rows))
         .and_then(|c| c.validation_rate)
         .unwrap_or(0.0);
     let validation = &stage.validation;
@@ -386,7 +405,11 @@ fn generation(
         summary: results[pick * k].clone(),
         validation_rate,
     };
-    if ck.chosen.as_ref().is_none_or(|c| candidate.beats(c)) {
+    if ck
+        .chosen
+        .as_ref()
+        .is_none_or(|c| !alike(c, &ck.rows) || candidate.beats(c))
+    {
         ck.chosen = Some(candidate);
     }
     // Costs of different stages are not alike: the best so far starts again with each stage.

@@ -169,12 +169,43 @@ fn print_outcome(outcome: &run::RunOutcome) {
         last.map_or(0, |r| r.generation),
         ck.wall_seconds
     );
-    match ck.first_success_rollouts {
-        Some(n) => println!(
+    // A staged run: what each stage did (its goal, where it reached one).
+    if ck.rows.iter().any(|r| r.stage > 0) {
+        for stage in 0..=ck.stage {
+            let rows: Vec<_> = ck.rows.iter().filter(|r| r.stage == stage).collect();
+            let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+                continue;
+            };
+            let goal = rows.iter().find(|r| r.success).map_or(String::new(), |r| {
+                format!(", goal reached at rollout {}", r.rollouts)
+            });
+            let validated = rows
+                .iter()
+                .filter_map(|r| r.validation_rate)
+                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+                .map_or(String::new(), |v| {
+                    format!(", best validated {:.0}%", v * 100.0)
+                });
+            println!(
+                "stage {}: generations {} to {}, rollouts to {}{goal}{validated}",
+                stage + 1,
+                first.generation,
+                last.generation,
+                last.rollouts
+            );
+        }
+    }
+    match (ck.first_success_rollouts, &ck.chosen) {
+        (Some(n), _) => println!(
             "goal first reached after {n} rollouts ({:.1} s)",
             ck.first_success_seconds.unwrap_or(0.0)
         ),
-        None => println!("goal not reached"),
+        (None, Some(c)) if c.validation_rate.is_some() => println!(
+            "goal not reached: the kept motion passes {:.0}% of the validation worlds, short of \
+             search.target_success",
+            c.validation_rate.unwrap_or(0.0) * 100.0
+        ),
+        (None, _) => println!("goal not reached"),
     }
     if let Some(c) = &ck.chosen {
         println!(
