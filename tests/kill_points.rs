@@ -176,6 +176,8 @@ fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result
     task.search.stages.truncate(2);
     task.search.stages[0].max_evals = Some(8);
     task.search.stages[0].population = None;
+    // The short rear never reaches its goal: the second stage runs from the first's best.
+    task.search.stages[0].require_goal = false;
     let task_file = d.join("staged-rear.toml");
     std::fs::write(&task_file, task.to_toml()).unwrap();
     let task_arg = task_file.to_string_lossy().to_string();

@@ -46,6 +46,7 @@ fn stage() -> StageSpec {
         population: None,
         max_evals: None,
         cost: None,
+        require_goal: false,
     }
 }
 
@@ -326,4 +327,39 @@ fn a_stage_with_a_budget_below_one_candidate_neither_panics_nor_loses_the_kept_m
     assert_eq!(ck.stage_start.as_ref(), Some(&kept.params));
     assert!(done.dir.join("best.json").is_file());
     assert!(done.report.is_some());
+}
+
+#[test]
+fn a_stage_that_requires_its_goal_ends_the_run_when_its_budget_ends_without_it() {
+    let mut task = staged_rear();
+    // A goal no candidate reaches in a 0.3 s policy: the trunk 1.3 m up at T.
+    task.success.height_min = Some(1.3);
+    task.search.stages[0].require_goal = true;
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(
+        &run_options(&task, tmpdir("stages-require"), 5, 2),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let ck = &done.checkpoint;
+    assert_eq!(ck.stage, 0);
+    assert_eq!(ck.rows.len(), 3, "the nominal stage's 12 rollouts, no more");
+    let reason = ck.stop_reason.as_deref().unwrap();
+    assert!(
+        reason.contains("stage 1 of 3 ended after 12 rollouts without its goal"),
+        "{reason}"
+    );
+    // Its motion is still kept and judged in the held-out worlds of the task's ranges.
+    assert!(done.dir.join("best.json").is_file());
+    assert_eq!(done.robustness.as_ref().map(|r| r.worlds), Some(2));
+    // Without the flag the next stages run from it.
+    task.search.stages[0].require_goal = false;
+    let done = run::optimize(
+        &run_options(&task, tmpdir("stages-require-not"), 5, 0),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    assert_eq!(done.checkpoint.stage, 2);
 }

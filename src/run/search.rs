@@ -197,7 +197,23 @@ pub(super) fn run_stages(
             stage.set_limits(&mut cma, &ck);
         } else if let Some(reason) = reason {
             let spent = stage.spent(&ck, &cma);
+            let required = task
+                .search
+                .stages
+                .get(ck.stage)
+                .is_some_and(|s| s.require_goal);
+            let reached = ck.rows.iter().any(|r| r.stage == ck.stage && r.success);
             if task.stage_has_next(ck.stage) && spent < ck.max_evals {
+                if required && !reached {
+                    ck.stop_reason = Some(format!(
+                        "stage {} of {} ended after {spent} rollouts without its goal, which the \
+                         stages after it need (search.stages[{}].require_goal); try another --seed",
+                        ck.stage + 1,
+                        task.stage_count(),
+                        ck.stage
+                    ));
+                    break;
+                }
                 // The stage's budget (or a CMA-ES criterion) ends it: the next one starts from
                 // its kept motion.
                 ck.cma = cma.state();

@@ -32,6 +32,10 @@ pub struct StageSpec {
     /// stage without a term that only pays once worlds vary.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cost: Option<toml::Table>,
+    /// The stages after this one need its goal: when its budget ends without it, so does the
+    /// run (a robust search from a motion that never reached the goal finds nothing).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub require_goal: bool,
 }
 
 impl StageSpec {
@@ -183,10 +187,12 @@ impl Task {
                     Some(r) if r.randomises() => format!("{} worlds", r.scenarios),
                     _ => "the nominal world".to_string(),
                 };
-                let ends = if self.stage_has_next(i) && t.robust.is_none() {
-                    ", until the goal"
-                } else {
-                    ""
+                let ends = match (self.stage_has_next(i), t.robust.is_none()) {
+                    (true, true) if self.search.stages[i].require_goal => {
+                        ", until the goal, which the next stages need"
+                    }
+                    (true, true) => ", until the goal",
+                    _ => "",
                 };
                 format!(
                     "stage {} of {}: {worlds}, sigma0 {}, population {}, up to {} rollouts{ends}",
