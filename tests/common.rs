@@ -142,3 +142,17 @@ pub fn optimize_task_file(file: &std::path::Path, out: &std::path::Path) -> (i32
             .arg(out),
     )
 }
+
+/// A resumed run's checkpoint equals the straight run's, wall times aside.
+pub fn assert_same_checkpoint(
+    straight: &hyq_gpu::run::Checkpoint,
+    resumed: &hyq_gpu::run::Checkpoint,
+) {
+    let mut expected = straight.clone();
+    expected.wall_seconds = resumed.wall_seconds;
+    for (a, b) in expected.rows.iter_mut().zip(&resumed.rows) {
+        a.wall_seconds = b.wall_seconds;
+    }
+    expected.first_success_seconds = resumed.first_success_seconds;
+    assert_eq!(*resumed, expected);
+}

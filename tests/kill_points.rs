@@ -162,17 +162,23 @@ fn every_kill_point_of_a_short_run_resumes_to_the_uninterrupted_result() {
     assert!(points >= 2 * 11, "only {points} kill points");
 }
 
+/// The rear cut to a few control steps, without validation worlds.
+fn few_steps_rear() -> hyq_gpu::task::Task {
+    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
+    task.scenario.phases[0].duration = 0.005;
+    task.policy.horizon = 0.02;
+    task.cost.settle_window = 0.005;
+    task.search.validation_worlds = 0;
+    task
+}
+
 /// Every kill point of a run that changes stage: 2 generations of 4 in the nominal world, then
 /// 2 of 4 candidates in 2 worlds from the kept motion (the change of stage is written with the
 /// last checkpoint of the first stage, or at the start of the second), and the held-out worlds.
 #[test]
 fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result() {
     let d = tmpdir("kill-points-stages");
-    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
-    task.scenario.phases[0].duration = 0.005;
-    task.policy.horizon = 0.02;
-    task.cost.settle_window = 0.005;
-    task.search.validation_worlds = 0;
+    let mut task = few_steps_rear();
     task.search.stages.truncate(2);
     task.search.stages[0].max_evals = Some(8);
     task.search.stages[0].population = None;
@@ -218,11 +224,7 @@ fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result
 #[test]
 fn every_kill_point_around_an_ipop_restart_resumes_to_the_uninterrupted_result() {
     let d = tmpdir("kill-points-ipop");
-    let mut task = hyq_gpu::task::Task::load("rear").unwrap();
-    task.scenario.phases[0].duration = 0.005;
-    task.policy.horizon = 0.02;
-    task.cost.settle_window = 0.005;
-    task.search.validation_worlds = 0;
+    let mut task = few_steps_rear();
     // A stall: no 1% gain over 30 generations, the least the check looks back.
     task.search.stall_rollouts = 0;
     let task_file = d.join("short-rear.toml");

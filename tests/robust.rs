@@ -10,7 +10,8 @@ use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
 use hyq_gpu::task::success::judge;
 
 use crate::common::{
-    brief_optimize, failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir,
+    assert_same_checkpoint, brief_optimize, failure_of, hyq, optimize_task_file, run_options,
+    stdout_of, tmpdir,
 };
 
 /// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
@@ -267,23 +268,12 @@ fn resume_after_an_interrupt_is_bit_identical_with_randomised_worlds() {
     assert!(!dir.join("robustness.json").exists());
     let mut be1 = CpuBackend::new(1).unwrap();
     let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-    assert_same_run(&straight.checkpoint, &done.checkpoint);
+    assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
     // The held-out report of both is the same, world by world.
     let a = run::robustness::load_report(&straight.dir.join("robustness.json")).unwrap();
     let b = run::robustness::load_report(&dir.join("robustness.json")).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.worlds, 4);
-}
-
-/// A resumed run's checkpoint equals the straight run's, wall times aside.
-fn assert_same_run(straight: &run::Checkpoint, resumed: &run::Checkpoint) {
-    let mut expected = straight.clone();
-    expected.wall_seconds = resumed.wall_seconds;
-    for (a, b) in expected.rows.iter_mut().zip(&resumed.rows) {
-        a.wall_seconds = b.wall_seconds;
-    }
-    expected.first_success_seconds = resumed.first_success_seconds;
-    assert_eq!(*resumed, expected);
 }
 
 fn summary_with(f: impl FnOnce(&mut RolloutSummary)) -> (Problem, RolloutSummary) {
@@ -758,7 +748,7 @@ fn resume_is_bit_identical_with_validation_worlds() {
     .unwrap();
     let mut be1 = CpuBackend::new(1).unwrap();
     let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-    assert_same_run(&straight.checkpoint, &done.checkpoint);
+    assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
 }
 
 #[test]

@@ -6,7 +6,9 @@ use hyq_gpu::run;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::stages::StageSpec;
 
-use crate::common::{failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir};
+use crate::common::{
+    assert_same_checkpoint, failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir,
+};
 
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
 /// within the joint limits (a candidate near the standing pose passes every world), in three
@@ -122,17 +124,6 @@ fn a_nominal_stage_hands_over_at_its_goal_and_a_randomised_one_ends_the_run_at_i
     assert_eq!(ck.first_success_rollouts, Some(16));
 }
 
-/// A resumed run's checkpoint equals the straight run's, wall times aside.
-fn assert_same_run(straight: &run::Checkpoint, resumed: &run::Checkpoint) {
-    let mut expected = straight.clone();
-    expected.wall_seconds = resumed.wall_seconds;
-    for (a, b) in expected.rows.iter_mut().zip(&resumed.rows) {
-        a.wall_seconds = b.wall_seconds;
-    }
-    expected.first_success_seconds = resumed.first_success_seconds;
-    assert_eq!(*resumed, expected);
-}
-
 #[test]
 fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identically() {
     let task = staged_rear();
@@ -155,7 +146,7 @@ fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identicall
         .unwrap();
         let mut be1 = CpuBackend::new(1).unwrap();
         let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-        assert_same_run(&straight.checkpoint, &done.checkpoint);
+        assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
     }
 }
 
