@@ -228,9 +228,24 @@ fn the_flags_of_optimize_on_a_staged_task_and_its_plan_lines() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("stage 3 of 3: 3 worlds, sigma0 0.02, population 4, up to 24 rollouts"),
+        stderr.contains("stage 3 of 3: 3 worlds, sigma0 0.02, population 4, the rest of the run's 60 rollouts (at least 24)"),
         "{stderr}"
     );
+}
+
+#[test]
+fn optimize_worlds_1_dropped_the_nominal_stage_cost_weights() {
+    let mut task = staged_rear();
+    let mut weights = toml::Table::new();
+    weights.insert("support_flight".into(), toml::Value::Float(0.0));
+    task.search.stages[0].cost = Some(weights);
+    task.search.stages[0].population = Some(6);
+    let nominal_stage = task.stage_task(0, 0);
+    assert_eq!(nominal_stage.cost.support_flight, 0.0);
+    task.nominal_only();
+    assert!(task.search.stages.is_empty());
+    assert_eq!(task.cost, nominal_stage.cost);
+    assert_eq!(task.search, nominal_stage.search);
 }
 
 #[test]
@@ -304,13 +319,7 @@ fn a_stage_with_a_budget_below_one_candidate_neither_panics_nor_loses_the_kept_m
     // left of the run's budget.
     task.search.stages[1].max_evals = Some(2);
     task.search.max_evals = 12 + 2;
-    let mut be = CpuBackend::new(2).unwrap();
-    let done = run::optimize(
-        &run_options(&task, tmpdir("stages-tiny"), 5, 0),
-        &mut be,
-        &mut |_, _| true,
-    )
-    .unwrap();
+    let done = run_to_end(&task, "stages-tiny", 0);
     let ck = &done.checkpoint;
     assert_eq!(ck.stage, 2);
     assert!(ck.rows.iter().all(|r| r.stage == 0));
@@ -326,13 +335,7 @@ fn a_stage_that_requires_its_goal_ends_the_run_when_its_budget_ends_without_it()
     // A goal no candidate reaches in a 0.3 s policy: the trunk 1.3 m up at T.
     task.success.height_min = Some(1.3);
     task.search.stages[0].require_goal = true;
-    let mut be = CpuBackend::new(2).unwrap();
-    let done = run::optimize(
-        &run_options(&task, tmpdir("stages-require"), 5, 2),
-        &mut be,
-        &mut |_, _| true,
-    )
-    .unwrap();
+    let done = run_to_end(&task, "stages-require", 2);
     let ck = &done.checkpoint;
     assert_eq!(ck.stage, 0);
     assert_eq!(ck.rows.len(), 3, "the nominal stage's 12 rollouts, no more");
@@ -346,11 +349,17 @@ fn a_stage_that_requires_its_goal_ends_the_run_when_its_budget_ends_without_it()
     assert_eq!(done.robustness.as_ref().map(|r| r.worlds), Some(2));
     // Without the flag the next stages run from it.
     task.search.stages[0].require_goal = false;
-    let done = run::optimize(
-        &run_options(&task, tmpdir("stages-require-not"), 5, 0),
+    let done = run_to_end(&task, "stages-require-not", 0);
+    assert_eq!(done.checkpoint.stage, 2);
+}
+
+/// The run of `task` (seed 5, `holdout` held-out worlds) from start to end, uninterrupted.
+fn run_to_end(task: &Task, name: &str, holdout: usize) -> run::RunOutcome {
+    let mut be = CpuBackend::new(2).unwrap();
+    run::optimize(
+        &run_options(task, tmpdir(name), 5, holdout),
         &mut be,
         &mut |_, _| true,
     )
-    .unwrap();
-    assert_eq!(done.checkpoint.stage, 2);
+    .unwrap()
 }

@@ -41,7 +41,7 @@ pub(super) struct Stage {
 
 impl Stage {
     /// Stage `ck.stage` of `task`, as the checkpoint left it.
-    pub(super) fn new(
+    fn new(
         task: &Task,
         meta: &RunMeta,
         ck: &Checkpoint,
@@ -82,6 +82,20 @@ impl Stage {
             validation,
             start,
         })
+    }
+
+    /// The stage the checkpoint is in and its CMA-ES, as the checkpoint left them, with the
+    /// stage's budget and target applied.
+    pub(super) fn enter(
+        task: &Task,
+        meta: &RunMeta,
+        ck: &Checkpoint,
+        backend: &dyn Backend,
+    ) -> Result<(Self, Cma), RunError> {
+        let stage = Self::new(task, meta, ck, backend)?;
+        let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
+        stage.set_limits(&mut cma, ck);
+        Ok((stage, cma))
     }
 
     /// Whether this stage's first CMA-ES run searches the start map's smaller space.
@@ -168,9 +182,7 @@ pub(super) fn run_stages(
 ) -> Result<RunOutcome, RunError> {
     let started = Instant::now();
     let wall0 = ck.wall_seconds;
-    let mut stage = Stage::new(task, meta, &ck, backend)?;
-    let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-    stage.set_limits(&mut cma, &ck);
+    let (mut stage, mut cma) = Stage::enter(task, meta, &ck, backend)?;
     loop {
         let search = &stage.search;
         let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
@@ -220,9 +232,7 @@ pub(super) fn run_stages(
                 let fallback = stage.problem.initial_params();
                 advance(task, meta, &mut ck, spent, &fallback);
                 save_checkpoint(dir, &ck)?;
-                stage = Stage::new(task, meta, &ck, backend)?;
-                cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-                stage.set_limits(&mut cma, &ck);
+                (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
                 continue;
             }
             ck.stop_reason = Some(match reason {
@@ -252,9 +262,7 @@ pub(super) fn run_stages(
             break;
         }
         if next_stage {
-            stage = Stage::new(task, meta, &ck, backend)?;
-            cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-            stage.set_limits(&mut cma, &ck);
+            (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
         }
         if !go_on {
             // Interrupted: the checkpoint stands, best.json shows the best so far.

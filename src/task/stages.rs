@@ -125,13 +125,14 @@ impl Task {
         if !stages.is_empty() && stages.iter().all(|s| s.max_evals.is_some()) {
             self.search.max_evals = stages.iter().filter_map(|s| s.max_evals).sum();
         }
-        if stages.len() == 1 {
-            // One nominal stage: it becomes `[search]` itself.
-            let s = stages.remove(0);
-            self.search.sigma0 = s.sigma0.unwrap_or(self.search.sigma0);
-            self.search.population = s.population.unwrap_or(self.search.population);
-        }
+        let one = stages.len() == 1;
         self.search.stages = stages;
+        if one {
+            // One nominal stage: it becomes `[search]` and `[cost]` themselves.
+            let t = self.stage_task(0, 0);
+            self.search = t.search;
+            self.cost = t.cost;
+        }
     }
 
     /// A warm start (`optimize --init-from`) stands for the leading nominal stages: they are
@@ -194,13 +195,22 @@ impl Task {
                     (true, true) => ", until the goal",
                     _ => "",
                 };
+                // The last stage takes what the others leave: at least this, more where they
+                // end early.
+                let budget = if self.stage_has_next(i) {
+                    format!("up to {} rollouts", t.search.max_evals)
+                } else {
+                    format!(
+                        "the rest of the run's {} rollouts (at least {})",
+                        self.search.max_evals, t.search.max_evals
+                    )
+                };
                 format!(
-                    "stage {} of {}: {worlds}, sigma0 {}, population {}, up to {} rollouts{ends}",
+                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{ends}",
                     i + 1,
                     self.search.stages.len(),
                     t.search.sigma0,
                     t.search.population,
-                    t.search.max_evals
                 )
             })
             .collect()
