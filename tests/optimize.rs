@@ -152,6 +152,43 @@ fn a_resumed_run_crosses_from_the_start_map_to_the_full_map_identically() {
     resumed_run_crosses_restarts_identically("recover", 60, 1, 1e-13);
 }
 
+#[test]
+fn restarts_at_the_same_population_keep_it_and_start_afresh() {
+    // sigma0 below tolx: every CMA-ES run stops at once and restarts.
+    let mut task = small_task("rear", 4, 24);
+    task.search.sigma0 = 1e-13;
+    task.search.restart_population_factor = 1;
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(
+        &options(&task, tmp("restarts-same"), 4),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let rows = &done.checkpoint.rows;
+    assert_eq!(rows.len(), 6, "24 rollouts in generations of 4");
+    assert!(rows.iter().all(|r| r.population == 4));
+    // Each CMA-ES run stops before its first generation (tolx) and is restarted: every
+    // generation is the first of a new run.
+    assert_eq!(
+        rows.iter().map(|r| r.restart).collect::<Vec<_>>(),
+        (1..=6).collect::<Vec<_>>()
+    );
+    // A factor outside 1 to 10 is refused naming the field.
+    let mut text = task.to_toml();
+    text = text.replace(
+        "restart_population_factor = 1",
+        "restart_population_factor = 0",
+    );
+    let err = Task::from_toml(&text, "restarts.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("search.restart_population_factor is 0"),
+        "{err}"
+    );
+}
+
 /// Interrupted after generation `stop_after`, resumed, the run ends exactly as an uninterrupted one.
 /// With `sigma0` below tolx every CMA-ES run stops at once: IPOP restarts with populations 4, 8,
 /// 16, ... until the budget is spent.

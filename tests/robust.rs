@@ -695,7 +695,7 @@ fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_r
     let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
     let ck = &done.checkpoint;
     assert_eq!(ck.rows.len(), 1, "{:?}", ck.stop_reason);
-    assert_eq!(ck.validation_rollouts, 5);
+    assert_eq!(ck.extra_rollouts, 5);
     // 4 candidates in 3 worlds, then the best in the 5 validation worlds.
     assert_eq!(ck.rows[0].rollouts, 4 * 3 + 5);
     assert_eq!(ck.rows[0].validation_rate, Some(1.0));
@@ -732,7 +732,7 @@ fn resume_is_bit_identical_with_validation_worlds() {
     let ck = &straight.checkpoint;
     // Every generation passes its worlds, so every generation's best is validated.
     assert!(ck.rows.len() >= 3);
-    assert_eq!(ck.validation_rollouts, 3 * ck.rows.len());
+    assert_eq!(ck.extra_rollouts, 3 * ck.rows.len());
     let last = ck.rows.last().unwrap();
     assert_eq!(last.rollouts, ck.rows.len() * (4 * 2 + 3));
     // The budget stops the run within one generation of it.
@@ -932,4 +932,56 @@ fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
     assert!(err.contains("cost.friction_ratio"), "{err}");
     task.cost.friction_ratio = 0.5;
     assert!(task.validate().is_ok());
+}
+
+#[test]
+fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
+    // The first 3 generations of the short rear in 3 worlds, with and without the mean judged.
+    let three_generations = |keep_mean: bool, name: &str| {
+        let mut robust = all_ranges(3);
+        robust.keep_mean = keep_mean;
+        let mut task = short_rear(Some(robust));
+        task.search.population = 4;
+        task.search.max_evals = 1000;
+        let mut be = CpuBackend::new(2).unwrap();
+        let mut seen: Vec<run::Checkpoint> = vec![];
+        let done = run::optimize(
+            &run_options(&task, tmpdir(name), 8, 0),
+            &mut be,
+            &mut |row, ck| {
+                seen.push(ck.clone());
+                row.generation < 3
+            },
+        )
+        .unwrap();
+        (done, seen)
+    };
+    let (samples_only, plain) = three_generations(false, "keep-mean-off");
+    let (with_mean, means) = three_generations(true, "keep-mean-on");
+    // CMA-ES sees the same samples and costs: the same means, step sizes and covariances.
+    for (a, b) in plain.iter().zip(&means) {
+        assert_eq!(a.cma.mean, b.cma.mean);
+        assert_eq!(a.cma.sigma, b.cma.sigma);
+        assert_eq!(a.cma.cov, b.cma.cov);
+    }
+    // The mean's 3 rollouts a generation count beside the samples' 4 x 3.
+    let ck = &with_mean.checkpoint;
+    assert_eq!(ck.extra_rollouts, 3 * 3);
+    assert_eq!(ck.rows[2].rollouts, 3 * (4 + 1) * 3);
+    // The kept candidate is the mean CMA-ES sampled its generation from: the start for the first,
+    // the mean the checkpoint before it holds for the others.
+    let kept = ck.chosen.as_ref().unwrap();
+    let mean_of = |g: usize| match g {
+        1 => Problem::new(&with_mean_task()).unwrap().initial_params(),
+        g => means[g - 2].cma.mean.clone(),
+    };
+    assert_eq!(kept.params, mean_of(kept.generation));
+    assert_ne!(
+        samples_only.checkpoint.chosen.as_ref().unwrap().params,
+        kept.params
+    );
+}
+
+fn with_mean_task() -> Task {
+    short_rear(Some(all_ranges(3)))
 }

@@ -91,7 +91,7 @@ pub fn check_checkpoint(
         ("cma.evaluations", c.evaluations),
         ("cma.generation", c.generation),
         ("evals_before", ck.evals_before),
-        ("validation_rollouts", ck.validation_rollouts),
+        ("extra_rollouts", ck.extra_rollouts),
     ] {
         if v > max {
             return bad(format!("{field} is {v}, at most {max}"));

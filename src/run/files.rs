@@ -395,12 +395,13 @@ pub struct Checkpoint {
     pub restarts: usize,
     #[serde(default)]
     pub evals_before: usize,
-    /// Rollouts spent in the validation worlds (`search.validation_worlds`).
-    #[serde(default)]
-    pub validation_rollouts: usize,
+    /// Rollouts besides CMA-ES's samples: in the validation worlds (`search.validation_worlds`)
+    /// and of the mean in the generations' worlds (`robust.keep_mean`).
+    #[serde(default, alias = "validation_rollouts")]
+    pub extra_rollouts: usize,
     /// The stage of the search (`search.stages`), the rollouts spent before it, and where it
     /// started: the kept motion of the stage before (None in the first stage). `restarts`,
-    /// `evals_before` and `validation_rollouts` count within the stage.
+    /// `evals_before` and `extra_rollouts` count within the stage.
     #[serde(default)]
     pub stage: usize,
     #[serde(default)]

@@ -212,7 +212,7 @@ fn initial_checkpoint(task: &Task, problem: &Problem, meta: &RunMeta) -> Checkpo
         stop_reason: None,
         restarts: 0,
         evals_before: 0,
-        validation_rollouts: 0,
+        extra_rollouts: 0,
         stage: 0,
         stage_rollouts_before: 0,
         stage_start: None,

@@ -97,14 +97,16 @@ pub struct Plan {
     pub memory_bytes: u64,
 }
 
-/// The largest population a run of `task` can reach: IPOP doubles it at each restart while the
-/// budget allows one generation of it in every world.
+/// The largest population a run of `task` can reach: IPOP multiplies it at each restart
+/// (`search.restart_population_factor`) while the budget allows one generation of it in every
+/// world.
 fn largest_population(task: &Task) -> usize {
     let s = &task.search;
     let k = RobustSpec::worlds_per_candidate(task.robust.as_ref());
+    let factor = s.restart_population_factor;
     let mut p = s.population;
-    while s.restarts && p.saturating_mul(2).saturating_mul(k) <= s.max_evals {
-        p *= 2;
+    while s.restarts && factor > 1 && p.saturating_mul(factor).saturating_mul(k) <= s.max_evals {
+        p *= factor;
     }
     p
 }

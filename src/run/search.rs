@@ -105,9 +105,7 @@ impl Stage {
 
     /// Rollouts spent in the run so far.
     fn spent(&self, ck: &Checkpoint, cma: &Cma) -> usize {
-        ck.stage_rollouts_before
-            + (ck.evals_before + cma.evaluations) * self.k
-            + ck.validation_rollouts
+        ck.stage_rollouts_before + (ck.evals_before + cma.evaluations) * self.k + ck.extra_rollouts
     }
 
     /// The budget left to this CMA-ES run, in candidates, and the target cost.
@@ -115,7 +113,7 @@ impl Stage {
         cma.stop_criteria.max_evals = self
             .search
             .max_evals
-            .saturating_sub(ck.evals_before * self.k + ck.validation_rollouts)
+            .saturating_sub(ck.evals_before * self.k + ck.extra_rollouts)
             / self.k;
         if let Some(t) = self.search.target_cost {
             cma.stop_criteria.target_cost = t;
@@ -148,7 +146,7 @@ fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize, fallb
     ck.population = next.search.population;
     ck.restarts = 0;
     ck.evals_before = 0;
-    ck.validation_rollouts = 0;
+    ck.extra_rollouts = 0;
     let seed = meta.seed.wrapping_add(7_000_003 * ck.stage as u64);
     ck.cma = Cma::new(
         &start,
@@ -193,10 +191,10 @@ pub(super) fn run_stages(
             && (stalled
                 || matches!(reason, Some(ref r) if !matches!(r, StopReason::MaxEvals(_) | StopReason::TargetCost(_))));
         if restart {
-            // IPOP: start again from the stage's start with twice the population.
+            // IPOP: start again from the stage's start with a larger population (twice, by default).
             ck.evals_before += cma.evaluations;
             ck.restarts += 1;
-            ck.population *= 2;
+            ck.population *= search.restart_population_factor;
             let seed = meta
                 .seed
                 .wrapping_add(1_000_003 * ck.restarts as u64)
@@ -334,7 +332,12 @@ fn generation(
     started: Instant,
 ) -> Result<(GenerationRow, bool), RunError> {
     let (problem, robust, k) = (&stage.problem, &stage.robust, stage.k);
-    let searched = cma.ask();
+    let samples = cma.ask();
+    // With `robust.keep_mean` the mean is judged beside the samples, last; CMA-ES is not told.
+    let mut searched = samples.clone();
+    if robust.keep_mean {
+        searched.push(cma.mean.as_slice().to_vec());
+    }
     // The first run may search a smaller map (`search.start_map`); candidates are evaluated,
     // kept and reported in the task's map.
     let candidates: Vec<Vec<f64>> = if stage.uses_start_map(ck.restarts) {
@@ -372,18 +375,26 @@ fn generation(
                 + robust.failure_penalty * (1.0 - rate)
         })
         .collect();
-    cma.tell(&searched, &costs);
-    let mut order: Vec<usize> = (0..costs.len()).collect();
+    let lambda = samples.len();
+    cma.tell(&samples, &costs[..lambda]);
+    let mut order: Vec<usize> = (0..lambda).collect();
     order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
-    // The generation's pick: the highest success rate, then the lowest cost.
-    let pick = *order
-        .iter()
-        .max_by(|&&a, &&b| {
-            rates[a]
-                .total_cmp(&rates[b])
-                .then(costs[b].total_cmp(&costs[a]))
-        })
-        .expect("a non-empty generation");
+    let pick = if robust.keep_mean {
+        // The mean, whose rollouts count beside the samples'.
+        ck.extra_rollouts += k;
+        stage.set_limits(cma, ck);
+        lambda
+    } else {
+        // The generation's pick: the highest success rate, then the lowest cost.
+        *order
+            .iter()
+            .max_by(|&&a, &&b| {
+                rates[a]
+                    .total_cmp(&rates[b])
+                    .then(costs[b].total_cmp(&costs[a]))
+            })
+            .expect("a non-empty generation")
+    };
     // The pick in the validation worlds, where it may beat the kept candidate there.
     // Whether a kept candidate was judged as this stage judges (else the stage's first replaces it).
     let alike =
@@ -398,7 +409,7 @@ fn generation(
     let validation_rate =
         if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
             let v = worlds::success_rate_in(problem, backend, validation, &candidates[pick])?;
-            ck.validation_rollouts += validation.len();
+            ck.extra_rollouts += validation.len();
             stage.set_limits(cma, ck);
             Some(v)
         } else {
@@ -447,7 +458,7 @@ fn generation(
         generation: ck.rows.len() + 1,
         rollouts: total,
         best: costs[order[0]],
-        median: median(&costs),
+        median: median(&costs[..lambda]),
         best_so_far,
         sigma: cma.sigma,
         axis_ratio: cma.axis_ratio(),

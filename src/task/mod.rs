@@ -296,6 +296,11 @@ pub struct SearchSpec {
     /// A run stalls when its best cost improved by less than 1% over this many rollouts.
     #[serde(default = "default_stall")]
     pub stall_rollouts: usize,
+    /// Each restart's population is the one before times this: 2 is IPOP; 1 restarts at the
+    /// same population with new samples (another try at a search whose tries reach the goal or
+    /// stall, as the rear's nominal stage).
+    #[serde(default = "default_restart_population_factor")]
+    pub restart_population_factor: usize,
     /// A smaller map for the first CMA-ES run: it searches the policies that map allows (for
     /// `mirror-left-right`, left and right legs moving alike), copied onto every joint of the task's
     /// map; IPOP restarts then search the task's map in full. None (the default): the full map
@@ -330,6 +335,10 @@ fn default_true() -> bool {
 
 fn default_stall() -> usize {
     2000
+}
+
+fn default_restart_population_factor() -> usize {
+    2
 }
 
 /// Simulation settings of a task (`[sim]`): what optimize, replay, export and the success checks

@@ -47,6 +47,12 @@ pub struct RobustSpec {
     /// objective rather than a different draw every generation).
     #[serde(default = "default_redraw_every")]
     pub redraw_every: usize,
+    /// The candidate of each generation is CMA-ES's mean, not its best sample: the mean is judged
+    /// in the generation's K worlds too (K more rollouts, not told to CMA-ES), and it is what the
+    /// validation worlds judge and what the run keeps. A sample that passes one generation's
+    /// worlds is as often lucky as good; the mean averages what the generations' worlds favoured.
+    #[serde(default)]
+    pub keep_mean: bool,
     /// Coulomb friction coefficient.
     #[serde(default)]
     pub friction: Option<Range>,
@@ -135,6 +141,7 @@ impl RobustSpec {
             alpha: default_alpha(),
             failure_penalty: 0.0,
             redraw_every: default_redraw_every(),
+            keep_mean: false,
             friction: None,
             contact_stiffness: None,
             contact_damping: None,

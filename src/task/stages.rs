@@ -116,7 +116,7 @@ impl Task {
     /// nominal ones (their budgets the run's, unless `max_evals` is set after this).
     pub fn nominal_only(&mut self) {
         self.robust = None;
-        let mut stages: Vec<StageSpec> = self
+        let stages: Vec<StageSpec> = self
             .search
             .stages
             .drain(..)

@@ -13,6 +13,8 @@ pub const MAX_KERNELS: usize = 256;
 pub const MAX_POPULATION: usize = 5_000_000;
 /// The largest rollout budget a task may ask for.
 pub const MAX_EVALS: usize = 1_000_000_000;
+/// The largest factor by which an IPOP restart may grow the population.
+pub const MAX_RESTART_POPULATION_FACTOR: usize = 10;
 
 /// The largest CMA-ES step size, rad (the task's `sigma0`, a checkpoint's sigma): the step is in
 /// joint angles; past this the search is noise.
@@ -160,6 +162,13 @@ impl Task {
         }
         if self.search.max_evals < 1 {
             return Err(self.invalid("search.max_evals must be at least 1"));
+        }
+        if !(1..=MAX_RESTART_POPULATION_FACTOR).contains(&self.search.restart_population_factor) {
+            return Err(self.invalid(format!(
+                "search.restart_population_factor is {}, it must be 1 (the same population) to \
+                 {MAX_RESTART_POPULATION_FACTOR}",
+                self.search.restart_population_factor
+            )));
         }
         self.validate_stages()?;
         for (i, p) in self.scenario.phases.iter().enumerate() {
