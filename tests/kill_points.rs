@@ -227,6 +227,8 @@ fn every_kill_point_around_an_ipop_restart_resumes_to_the_uninterrupted_result()
     let mut task = few_steps_rear();
     // A stall: no 1% gain over 30 generations, the least the check looks back.
     task.search.stall_rollouts = 0;
+    // IPOP's doubled population (the built-in nominal stage tries again at the same one).
+    task.search.stages[0].restart_population_factor = None;
     let task_file = d.join("short-rear.toml");
     std::fs::write(&task_file, task.to_toml()).unwrap();
     let task_arg = task_file.to_string_lossy().to_string();

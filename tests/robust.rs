@@ -39,10 +39,12 @@ fn flag_ranges(k: usize) -> RobustSpec {
     }
 }
 
-/// Every range of the built-in rear.
+/// Every range of the built-in rear; each generation's pick is its best sample (the tests count
+/// rollouts; `keep_mean`, which judges the mean beside them, has a test of its own).
 fn all_ranges(k: usize) -> RobustSpec {
     let mut r = Task::load("rear").unwrap().robust.unwrap();
     r.scenarios = k;
+    r.keep_mean = false;
     r
 }
 
@@ -942,7 +944,7 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
         robust.keep_mean = keep_mean;
         let mut task = short_rear(Some(robust));
         task.search.population = 4;
-        task.search.max_evals = 1000;
+        task.search.max_evals = 300;
         let mut be = CpuBackend::new(2).unwrap();
         let mut seen: Vec<run::Checkpoint> = vec![];
         let done = run::optimize(
@@ -980,6 +982,17 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
         samples_only.checkpoint.chosen.as_ref().unwrap().params,
         kept.params
     );
+    // Resumed, the run ends as one that was not interrupted.
+    let task = run::load_run_task(&with_mean.dir).unwrap();
+    let mut be = CpuBackend::new(1).unwrap();
+    let resumed = run::resume(&with_mean.dir, &mut be, &mut |_, _| true).unwrap();
+    let straight = run::optimize(
+        &run_options(&task, tmpdir("keep-mean-straight"), 8, 0),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    assert_same_checkpoint(&straight.checkpoint, &resumed.checkpoint);
 }
 
 fn with_mean_task() -> Task {

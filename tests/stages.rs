@@ -22,6 +22,8 @@ fn staged_rear() -> Task {
     t.search.validation_worlds = 0;
     t.search.max_evals = 60;
     t.robust.as_mut().unwrap().scenarios = 3;
+    // Each generation's pick is its best sample: the tests count rollouts.
+    t.robust.as_mut().unwrap().keep_mean = false;
     t.search.stages = vec![
         StageSpec {
             worlds: Some(1),
@@ -46,6 +48,7 @@ fn stage() -> StageSpec {
         worlds: None,
         sigma0: None,
         population: None,
+        restart_population_factor: None,
         max_evals: None,
         cost: None,
         require_goal: false,
@@ -263,6 +266,11 @@ fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
             "sigma0 = 0.05",
             "sigma0 = 0.05\npopulation = 1",
             "search.stages[1].population is 1",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\nrestart_population_factor = 11",
+            "search.stages[1].restart_population_factor is 11",
         ),
         (
             "sigma0 = 0.05",

@@ -19,7 +19,10 @@ pub mod system;
 mod validate;
 
 pub use load::RobotChoice;
-pub use validate::{MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, MAX_SIGMA, line_of};
+pub use validate::{
+    MAX_CONTROL_STEPS, MAX_EVALS, MAX_KERNELS, MAX_POPULATION, MAX_RESTART_POPULATION_FACTOR,
+    MAX_SIGMA, line_of,
+};
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -8,7 +8,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::task::robust::MAX_SCENARIOS;
-use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, Task, TaskError};
+use crate::task::{
+    CostSpec, MAX_EVALS, MAX_POPULATION, MAX_RESTART_POPULATION_FACTOR, MAX_SIGMA, Task, TaskError,
+};
 
 /// One stage of the search; what it leaves out it takes from `[search]` and `[robust]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,6 +26,10 @@ pub struct StageSpec {
     /// CMA-ES population (default `search.population`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub population: Option<usize>,
+    /// Each restart's population is the one before times this (default
+    /// `search.restart_population_factor`; 1: tries again at the same population).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restart_population_factor: Option<usize>,
     /// This stage's rollouts; default (and at most) what is left of `search.max_evals`, the
     /// whole run's budget.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -90,6 +96,9 @@ impl Task {
         }
         if let Some(p) = stage.population {
             t.search.population = p;
+        }
+        if let Some(f) = stage.restart_population_factor {
+            t.search.restart_population_factor = f;
         }
         if let Some(cost) = stage.cost_spec(&self.cost) {
             // Checked by `validate`; a table that does not fit leaves `[cost]` as it is.
@@ -248,6 +257,15 @@ impl Task {
                 return Err(self.invalid(format!(
                     "{} is {p}, it must be 2 to {MAX_POPULATION}",
                     field("population")
+                )));
+            }
+            if let Some(f) = s.restart_population_factor
+                && !(1..=MAX_RESTART_POPULATION_FACTOR).contains(&f)
+            {
+                return Err(self.invalid(format!(
+                    "{} is {f}, it must be 1 (the same population) to \
+                     {MAX_RESTART_POPULATION_FACTOR}",
+                    field("restart_population_factor")
                 )));
             }
             match s.cost_spec(&self.cost) {
