@@ -25,6 +25,14 @@ fn short_rear(robust: Option<RobustSpec>) -> Task {
     t
 }
 
+/// The short rear in `ranges`' worlds, population 4, `max_evals` rollouts.
+fn short_robust_rear(ranges: RobustSpec, max_evals: usize) -> Task {
+    let mut task = short_rear(Some(ranges));
+    task.search.population = 4;
+    task.search.max_evals = max_evals;
+    task
+}
+
 /// Ranges of exactly the parameters `replay` has flags for.
 fn flag_ranges(k: usize) -> RobustSpec {
     RobustSpec {
@@ -251,9 +259,7 @@ fn each_world_of_a_candidate_reproduces_when_replayed_alone_with_the_replay_flag
 
 #[test]
 fn resume_after_an_interrupt_is_bit_identical_with_randomised_worlds() {
-    let mut task = short_rear(Some(all_ranges(3)));
-    task.search.population = 4;
-    task.search.max_evals = 40;
+    let task = short_robust_rear(all_ranges(3), 40);
     let opts = |out| run_options(&task, out, 3, 4);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(
@@ -641,11 +647,8 @@ fn the_failure_penalty_adds_to_the_ranked_cost_per_share_of_worlds_failed() {
     let first_generation = |penalty: f64, name: &str| {
         let mut ranges = all_ranges(3);
         ranges.failure_penalty = penalty;
-        let mut task = short_rear(Some(ranges));
-        task.search.population = 4;
-        task.search.max_evals = 12;
         let opts = OptimizeOptions {
-            task,
+            task: short_robust_rear(ranges, 12),
             out: tmpdir(name),
             seed: 5,
             force: true,
@@ -942,9 +945,7 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
     let three_generations = |keep_mean: bool, name: &str| {
         let mut robust = all_ranges(3);
         robust.keep_mean = keep_mean;
-        let mut task = short_rear(Some(robust));
-        task.search.population = 4;
-        task.search.max_evals = 300;
+        let task = short_robust_rear(robust, 300);
         let mut be = CpuBackend::new(2).unwrap();
         let mut seen: Vec<run::Checkpoint> = vec![];
         let done = run::optimize(
@@ -972,9 +973,10 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
     assert_eq!(ck.rows[2].rollouts, 3 * (4 + 1) * 3);
     // The kept candidate is the mean CMA-ES sampled its generation from: the start for the first,
     // the mean the checkpoint before it holds for the others.
+    let task = run::load_run_task(&with_mean.dir).unwrap();
     let kept = ck.chosen.as_ref().unwrap();
     let mean_of = |g: usize| match g {
-        1 => Problem::new(&with_mean_task()).unwrap().initial_params(),
+        1 => Problem::new(&task).unwrap().initial_params(),
         g => means[g - 2].cma.mean.clone(),
     };
     assert_eq!(kept.params, mean_of(kept.generation));
@@ -983,7 +985,6 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
         kept.params
     );
     // Resumed, the run ends as one that was not interrupted.
-    let task = run::load_run_task(&with_mean.dir).unwrap();
     let mut be = CpuBackend::new(1).unwrap();
     let resumed = run::resume(&with_mean.dir, &mut be, &mut |_, _| true).unwrap();
     let straight = run::optimize(
@@ -993,8 +994,4 @@ fn keep_mean_keeps_a_mean_of_cma_es_and_does_not_tell_cma_es_of_it() {
     )
     .unwrap();
     assert_same_checkpoint(&straight.checkpoint, &resumed.checkpoint);
-}
-
-fn with_mean_task() -> Task {
-    short_rear(Some(all_ranges(3)))
 }

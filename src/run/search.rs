@@ -120,6 +120,13 @@ impl Stage {
         }
     }
 
+    /// Counts `n` rollouts beside CMA-ES's samples (the mean's, the validation worlds') in the
+    /// stage's budget, and shrinks what is left to CMA-ES accordingly.
+    fn spend_extra(&self, n: usize, cma: &mut Cma, ck: &mut Checkpoint) {
+        ck.extra_rollouts += n;
+        self.set_limits(cma, ck);
+    }
+
     /// A stage judged in the nominal world alone: its goal hands over to the next stage.
     fn nominal(&self) -> bool {
         self.k == 1 && self.validation.is_empty()
@@ -381,8 +388,7 @@ fn generation(
     order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
     let pick = if robust.keep_mean {
         // The mean, whose rollouts count beside the samples'.
-        ck.extra_rollouts += k;
-        stage.set_limits(cma, ck);
+        stage.spend_extra(k, cma, ck);
         lambda
     } else {
         // The generation's pick: the highest success rate, then the lowest cost.
@@ -409,8 +415,7 @@ fn generation(
     let validation_rate =
         if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
             let v = worlds::success_rate_in(problem, backend, validation, &candidates[pick])?;
-            ck.extra_rollouts += validation.len();
-            stage.set_limits(cma, ck);
+            stage.spend_extra(validation.len(), cma, ck);
             Some(v)
         } else {
             None

@@ -8,9 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::task::robust::MAX_SCENARIOS;
-use crate::task::{
-    CostSpec, MAX_EVALS, MAX_POPULATION, MAX_RESTART_POPULATION_FACTOR, MAX_SIGMA, Task, TaskError,
-};
+use crate::task::validate::restart_population_factor_error;
+use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, Task, TaskError};
 
 /// One stage of the search; what it leaves out it takes from `[search]` and `[robust]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -259,14 +258,10 @@ impl Task {
                     field("population")
                 )));
             }
-            if let Some(f) = s.restart_population_factor
-                && !(1..=MAX_RESTART_POPULATION_FACTOR).contains(&f)
-            {
-                return Err(self.invalid(format!(
-                    "{} is {f}, it must be 1 (the same population) to \
-                     {MAX_RESTART_POPULATION_FACTOR}",
-                    field("restart_population_factor")
-                )));
+            if let Some(m) = s.restart_population_factor.and_then(|f| {
+                restart_population_factor_error(&field("restart_population_factor"), f)
+            }) {
+                return Err(self.invalid(m));
             }
             match s.cost_spec(&self.cost) {
                 Some(Err(e)) => return Err(self.invalid(format!("{}: {e}", field("cost")))),

@@ -22,6 +22,16 @@ pub const MAX_SIGMA: f64 = 1e3;
 /// The most terrain boxes a task may place.
 pub const MAX_BOXES: usize = 256;
 
+/// Why a restart population factor at `field` is refused, if it is.
+pub(crate) fn restart_population_factor_error(field: &str, factor: usize) -> Option<String> {
+    (!(1..=MAX_RESTART_POPULATION_FACTOR).contains(&factor)).then(|| {
+        format!(
+            "{field} is {factor}, it must be 1 (the same population) to \
+             {MAX_RESTART_POPULATION_FACTOR}"
+        )
+    })
+}
+
 /// The 1-based line of `field` (`table.key`, as validation messages name it) in a task file's
 /// text: the key's line inside its `[table]`, or the table's header for a field not written.
 pub fn line_of(text: &str, field: &str) -> Option<usize> {
@@ -163,12 +173,11 @@ impl Task {
         if self.search.max_evals < 1 {
             return Err(self.invalid("search.max_evals must be at least 1"));
         }
-        if !(1..=MAX_RESTART_POPULATION_FACTOR).contains(&self.search.restart_population_factor) {
-            return Err(self.invalid(format!(
-                "search.restart_population_factor is {}, it must be 1 (the same population) to \
-                 {MAX_RESTART_POPULATION_FACTOR}",
-                self.search.restart_population_factor
-            )));
+        if let Some(m) = restart_population_factor_error(
+            "search.restart_population_factor",
+            self.search.restart_population_factor,
+        ) {
+            return Err(self.invalid(m));
         }
         self.validate_stages()?;
         for (i, p) in self.scenario.phases.iter().enumerate() {
