@@ -97,6 +97,12 @@ pub enum ModelError {
     },
     #[error("{element}: {message}")]
     BadGeometry { element: String, message: String },
+    #[error("{element}: cannot read collision mesh {path}: {message}")]
+    BadMesh {
+        element: String,
+        path: std::path::PathBuf,
+        message: String,
+    },
 }
 
 /// Errors from setting up or running a simulation.

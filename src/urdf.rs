@@ -6,15 +6,16 @@
 //! continuous joint gives a body. Bodies are numbered in depth-first order, so parents come first.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::ModelError;
 
 mod checks;
-use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
+pub mod mesh;
+use crate::model::shapes::{MESH_SKIPPED, Shape, VisualShape, spheres_for_shape};
 use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
 use crate::spatial::{Mat3, Mat3Ext, RigidInertia, Transform, Vec3, Vec3Ext};
-use checks::{check_finite, check_inertial, check_name, pose_values};
+use checks::{check_dynamically_valid, check_finite, check_inertial, check_name, pose_values};
 
 /// The default robot: IIT's HyQ2Max, written from its published figures (`models/hyq2max.urdf`).
 pub const HYQ2MAX_URDF: &str = include_str!("../models/hyq2max.urdf");
@@ -31,20 +32,39 @@ impl Model<f64> {
     }
 }
 
-/// Loads a URDF file.
+/// Loads a URDF file; its collision meshes are found from its folder and the default package
+/// path ([`mesh::package_path`]).
 pub fn load_from_file(path: impl AsRef<Path>) -> Result<Model<f64>, ModelError> {
+    load_from_file_with(path, &mesh::package_path())
+}
+
+/// Loads a URDF file; its `package://` collision meshes are found in `packages` only.
+pub fn load_from_file_with(
+    path: impl AsRef<Path>,
+    packages: &[PathBuf],
+) -> Result<Model<f64>, ModelError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read {
         path: path.to_path_buf(),
         source,
     })?;
-    load_from_str(&text)
+    let dir = path.parent().unwrap_or(Path::new("."));
+    load(&text, Some(dir), packages)
 }
 
-/// Loads a URDF from its text.
+/// Loads a URDF from its text (collision meshes with relative paths are not found: the text has
+/// no folder; `package://` ones are, in the default package path).
 pub fn load_from_str(text: &str) -> Result<Model<f64>, ModelError> {
+    load(text, None, &mesh::package_path())
+}
+
+fn load(
+    text: &str,
+    urdf_dir: Option<&Path>,
+    packages: &[PathBuf],
+) -> Result<Model<f64>, ModelError> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Xml(e.to_string()))?;
-    build(&robot)
+    build(&robot, urdf_dir, packages)
 }
 
 fn pose_transform(p: &urdf_rs::Pose) -> Transform<f64> {
@@ -119,14 +139,51 @@ fn material_rgba(robot: &urdf_rs::Robot, m: &Option<urdf_rs::Material>) -> [f64;
         .unwrap_or(default)
 }
 
+/// Sphere centres (in a shape's frame) and their radius.
+type Spheres = (Vec<Vec3<f64>>, f64);
+
 struct Builder<'a> {
     robot: &'a urdf_rs::Robot,
+    urdf_dir: Option<&'a Path>,
+    packages: &'a [PathBuf],
+    /// The spheres of each mesh file read so far (a leg's mesh serves four legs), by path and scale.
+    mesh_spheres: HashMap<(PathBuf, [u64; 3]), Spheres>,
     children: HashMap<&'a str, Vec<usize>>,
     link_index: HashMap<&'a str, usize>,
     model: Model<f64>,
 }
 
 impl<'a> Builder<'a> {
+    /// The spheres that stand in for a collision shape; `None` (with a warning) for a mesh whose
+    /// file is not found.
+    fn spheres_of(&mut self, shape: &Shape, element: &str) -> Result<Option<Spheres>, ModelError> {
+        let Shape::Mesh { filename, scale } = shape else {
+            return Ok(spheres_for_shape(shape));
+        };
+        let path = match mesh::resolve(filename, self.urdf_dir, self.packages) {
+            Ok(path) => path,
+            Err(why) => {
+                self.model.warnings.push(format!(
+                    "{element}: {MESH_SKIPPED}, '{filename}' not found: {why} (or give the link \
+                     spheres in a robot description)"
+                ));
+                return Ok(None);
+            }
+        };
+        let key = (path.clone(), scale.map(f64::to_bits));
+        if let Some(found) = self.mesh_spheres.get(&key) {
+            return Ok(Some(found.clone()));
+        }
+        let triangles = mesh::read(&path, *scale).map_err(|message| ModelError::BadMesh {
+            element: element.to_string(),
+            path: path.clone(),
+            message,
+        })?;
+        let spheres = mesh::spheres_for_mesh(&triangles);
+        self.mesh_spheres.insert(key, spheres.clone());
+        Ok(Some(spheres))
+    }
+
     fn visit(
         &mut self,
         link_name: &'a str,
@@ -148,21 +205,19 @@ impl<'a> Builder<'a> {
             check_finite(&el, "origin", &pose_values(&c.origin))?;
             let shape = shape_of(&c.geometry, &el)?;
             let x_body_from_shape = x_body_from_link.compose(&pose_transform(&c.origin));
-            match spheres_for_shape(&shape) {
-                Some((centres, radius)) => {
-                    for centre in centres {
-                        self.model.spheres.push(CollisionSphere {
-                            body,
-                            center: x_body_from_shape.point(centre),
-                            radius,
-                            link: link.name.clone(),
-                            is_foot,
-                        });
-                    }
-                }
-                None => self.model.warnings.push(format!(
-                    "{el}: mesh collision shape skipped (contact uses spheres only; add sphere, box or cylinder collision shapes)"
-                )),
+            let from_mesh = matches!(shape, Shape::Mesh { .. });
+            let Some((centres, radius)) = self.spheres_of(&shape, &el)? else {
+                continue;
+            };
+            for centre in centres {
+                self.model.spheres.push(CollisionSphere {
+                    body,
+                    center: x_body_from_shape.point(centre),
+                    radius,
+                    link: link.name.clone(),
+                    is_foot,
+                    from_mesh,
+                });
             }
         }
         for (k, v) in link.visual.iter().enumerate() {
@@ -252,7 +307,11 @@ impl<'a> Builder<'a> {
     }
 }
 
-fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
+fn build(
+    robot: &urdf_rs::Robot,
+    urdf_dir: Option<&Path>,
+    packages: &[PathBuf],
+) -> Result<Model<f64>, ModelError> {
     if robot.links.is_empty() {
         return Err(ModelError::NoLinks);
     }
@@ -361,6 +420,9 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
 
     let mut b = Builder {
         robot,
+        urdf_dir,
+        packages,
+        mesh_spheres: HashMap::new(),
         children,
         link_index,
         model: Model {
@@ -414,31 +476,3 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model<f64>, ModelError> {
 /// The most contact spheres a robot may have: every one is checked against the ground and each
 /// box at every physics step (HyQ2Max has 21, ANYmal C 282).
 pub const MAX_SPHERES: usize = 4096;
-
-/// Every joint must move something with inertia about its axis, and the floating base with
-/// everything attached must have mass: otherwise the articulated-body algorithm divides by zero.
-fn check_dynamically_valid(model: &Model<f64>) -> Result<(), ModelError> {
-    let base = &model.body_inertia[0];
-    if model.total_mass() <= 0.0 {
-        return Err(ModelError::MasslessRobot(model.body_name[0].clone()));
-    }
-    let d = crate::dynamics::aba::joint_space_inertias(model);
-    for (j, &dj) in d.iter().enumerate() {
-        let scale = model.total_mass() * 1e-12;
-        if dj.is_nan() || dj <= scale {
-            let body = j + 1;
-            return Err(ModelError::MasslessSubtree {
-                joint: model.joints[j].name.clone(),
-                link: model.body_name[body].clone(),
-            });
-        }
-    }
-    // The base's articulated inertia must be invertible.
-    if !crate::dynamics::aba::base_articulated_inertia_is_invertible(model) {
-        return Err(ModelError::MasslessRobot(format!(
-            "{} (its own mass is {} kg)",
-            model.body_name[0], base.mass
-        )));
-    }
-    Ok(())
-}

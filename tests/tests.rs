@@ -13,6 +13,7 @@ mod gpu_spatial;
 mod house;
 mod kill_points;
 mod lanes;
+mod meshes;
 mod model_file;
 mod optimize;
 mod pinocchio;

@@ -188,8 +188,7 @@ impl<T: Real> Model<T> {
     }
 }
 
-const CONTACT_ADVICE: &str =
-    "give it sphere, box or cylinder <collision> shapes (meshes are skipped)";
+const CONTACT_ADVICE: &str = "give it sphere, box or cylinder <collision> shapes, collision meshes whose files are found (--package-path), or spheres in a robot description";
 
 impl<T: Real> Model<T> {
     /// Warns when nothing of the robot, none of its feet or not its trunk can touch the ground

@@ -10,9 +10,14 @@
 //!   most r apart (at most [`MAX_PER_AXIS`]) and inset by r from the end caps; a disc shorter than its
 //!   diameter becomes a ring of at most 12 spheres of radius length/2 around the axis;
 //! - `capsule`: spheres of its radius along the axis from one cap centre to the other;
-//! - `mesh`: skipped with a warning (the replay draws nothing for it either).
+//! - `mesh`: the spheres of its bounding box that reach its surface (`urdf::mesh`), where its
+//!   file is found; skipped with a warning where it is not.
 
 use crate::spatial::{Real, Transform, Vec3, Vec3Ext};
+
+/// What the warning about a collision mesh whose file is not found says (a robot description
+/// with `collision_meshes = false` drops it with the meshes).
+pub const MESH_SKIPPED: &str = "collision mesh skipped";
 
 /// The most spheres a box or cylinder gets along one axis.
 pub const MAX_PER_AXIS: usize = 6;
@@ -38,8 +43,10 @@ pub struct CollisionSphere<T: Real> {
     pub radius: T,
     /// The URDF link it came from.
     pub link: String,
-    /// Whether the link is a foot (its name contains "foot").
+    /// Whether the sphere is a foot's contact (the robot description's feet).
     pub is_foot: bool,
+    /// Whether it stands in for a collision mesh (a robot description may drop those).
+    pub from_mesh: bool,
 }
 
 impl<T: Real> CollisionSphere<T> {
@@ -50,6 +57,7 @@ impl<T: Real> CollisionSphere<T> {
             radius: U::of(self.radius.as_f64()),
             link: self.link.clone(),
             is_foot: self.is_foot,
+            from_mesh: self.from_mesh,
         }
     }
 }
@@ -75,7 +83,8 @@ pub struct VisualShape {
     pub rgba: [f64; 4],
 }
 
-/// Sphere centres (in the shape's frame) and radius that stand in for a shape; `None` for meshes.
+/// Sphere centres (in the shape's frame) and radius that stand in for a shape; `None` for meshes
+/// (whose spheres come from their file, `urdf::mesh`).
 pub fn spheres_for_shape(shape: &Shape) -> Option<(Vec<Vec3<f64>>, f64)> {
     match shape {
         Shape::Sphere { radius } => Some((vec![Vec3::zeros()], *radius)),

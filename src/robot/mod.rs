@@ -103,6 +103,19 @@ pub struct RobotSpec {
     /// Contact spheres added to the URDF's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub spheres: Vec<SphereSpec>,
+    /// Whether the URDF's collision meshes become contact spheres where their files are found
+    /// (default); false: only its primitives and `spheres` touch (a description whose spheres
+    /// stand in for the meshes, so that it works the same with the mesh files and without).
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub collision_meshes: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_yes(b: &bool) -> bool {
+    *b
 }
 
 impl RobotSpec {
@@ -217,6 +230,7 @@ impl RobotSpec {
             gains: None,
             effort_limit: None,
             spheres: vec![],
+            collision_meshes: true,
         }
     }
 
@@ -294,6 +308,12 @@ impl RobotSpec {
                 j.effort = effort;
             }
         }
+        if !self.collision_meshes {
+            model.spheres.retain(|s| !s.from_mesh);
+            model
+                .warnings
+                .retain(|w| !w.contains(crate::model::shapes::MESH_SKIPPED));
+        }
         for (i, s) in self.spheres.iter().enumerate() {
             let field = format!("spheres[{i}].link");
             let frame = &model.frames[self.link(model, &field, &s.link)?];
@@ -310,6 +330,7 @@ impl RobotSpec {
                 radius: s.radius,
                 link: s.link.clone(),
                 is_foot: false,
+                from_mesh: false,
             };
             model.spheres.push(sphere);
         }
@@ -330,7 +351,7 @@ impl RobotSpec {
                 .ok_or_else(|| {
                     self.invalid(format!(
                         "feet[{i}]: link '{foot}' has no contact sphere (its collisions may be \
-                         meshes, which are skipped): add one in the description's [[spheres]]"
+                         meshes whose files were not found): add one in the description's [[spheres]]"
                     ))
                 })?;
             model.spheres[lowest].is_foot = true;

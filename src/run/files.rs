@@ -188,10 +188,21 @@ pub struct RunMeta {
 /// The run's copy of its robot's URDF.
 pub const ROBOT_URDF: &str = "robot.urdf";
 
-/// The task as a run stores it, and the URDF text it keeps beside it: a task on a URDF file gets
-/// `model = "robot.urdf"` (the copy, in the run directory); one on the embedded HyQ2Max is stored
-/// as it is.
-pub fn self_contained(task: &Task) -> Result<(Task, Option<String>), RunError> {
+/// The folder of a run directory that holds its copies of the robot's collision meshes.
+pub const ROBOT_MESHES: &str = "meshes";
+
+/// What a run keeps of its robot: the URDF's text (its collision meshes renamed to the copies)
+/// and the collision mesh files, by their name in the run directory.
+pub struct StoredRobot {
+    pub urdf: String,
+    pub meshes: Vec<(String, Vec<u8>)>,
+}
+
+/// The task as a run stores it, and what it keeps of its robot beside it: a task on a URDF file
+/// gets `model = "robot.urdf"` (the copy, in the run directory), and the collision meshes that
+/// were found are copied into `meshes/` (the copy's `filename`s name them), so the run's contact
+/// spheres are the same from anywhere; one on the embedded HyQ2Max is stored as it is.
+pub fn self_contained(task: &Task) -> Result<(Task, Option<StoredRobot>), RunError> {
     if task.model == "hyq2max" {
         return Ok((task.clone(), None));
     }
@@ -199,16 +210,38 @@ pub fn self_contained(task: &Task) -> Result<(Task, Option<String>), RunError> {
         Some(d) => d.join(&task.model),
         None => PathBuf::from(&task.model),
     };
-    let text = std::fs::read_to_string(&path).map_err(|source| {
+    let read_error = |source| {
         RunError::Task(crate::task::TaskError::Read {
             path: path.clone(),
             source,
         })
-    })?;
+    };
+    let mut text = std::fs::read_to_string(&path).map_err(read_error)?;
+    let mut meshes = vec![];
+    let uses_meshes = task.robot.as_ref().is_none_or(|r| r.collision_meshes);
+    if uses_meshes {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let packages = crate::urdf::mesh::package_path();
+        for (filename, found) in crate::urdf::mesh::collision_mesh_files(&text, dir, &packages) {
+            let bytes = std::fs::read(&found).map_err(read_error)?;
+            let base = found
+                .file_name()
+                .map(|n| n.to_string_lossy().replace(['"', '\'', '&', '<', '>'], "_"))
+                .unwrap_or_default();
+            let copy = format!("{ROBOT_MESHES}/{}-{base}", meshes.len() + 1);
+            for quote in ['"', '\''] {
+                text = text.replace(
+                    &format!("filename={quote}{filename}{quote}"),
+                    &format!("filename={quote}{copy}{quote}"),
+                );
+            }
+            meshes.push((copy, bytes));
+        }
+    }
     let mut stored = task.clone();
     stored.model = ROBOT_URDF.to_string();
     stored.base_dir = None;
-    Ok((stored, Some(text)))
+    Ok((stored, Some(StoredRobot { urdf: text, meshes })))
 }
 
 /// Hex SHA-256 of a file's text.

@@ -69,7 +69,7 @@ pub fn load_best_checked(dir: &Path, problem: &Problem) -> Result<BestFile, RunE
     Ok(best)
 }
 
-/// The files a run directory may hold (besides `plots/`): what `optimize` writes, and what
+/// The files a run directory may hold (besides `plots/` and `meshes/`): what `optimize` writes, and what
 /// `replay`, `export` and `view` add. `--force` removes them all.
 pub const RUN_FILES: [&str; 12] = [
     "checkpoint.json",
@@ -158,7 +158,7 @@ pub fn optimize(
         task_hash: Some(files::text_hash(&stored.to_toml())),
         holdout: opts.holdout,
         initial_params: opts.initial_params.clone(),
-        urdf_hash: urdf.as_deref().map(files::text_hash),
+        urdf_hash: urdf.as_ref().map(|r| files::text_hash(&r.urdf)),
     };
     if let Some(x) = &opts.initial_params
         && x.len() != problem.nparams()
@@ -172,8 +172,18 @@ pub fn optimize(
             ),
         }));
     }
-    if let Some(text) = &urdf {
-        write_atomic(&build_dir.join(files::ROBOT_URDF), text.as_bytes())?;
+    if let Some(robot) = &urdf {
+        if !robot.meshes.is_empty() {
+            let meshes = build_dir.join(files::ROBOT_MESHES);
+            std::fs::create_dir_all(&meshes).map_err(|source| RunError::Write {
+                path: meshes.clone(),
+                source,
+            })?;
+        }
+        for (name, bytes) in &robot.meshes {
+            write_atomic(&build_dir.join(name), bytes)?;
+        }
+        write_atomic(&build_dir.join(files::ROBOT_URDF), robot.urdf.as_bytes())?;
     }
     write_atomic(&build_dir.join("task.toml"), stored.to_toml().as_bytes())?;
     write_atomic(

@@ -28,6 +28,7 @@ pub fn check_only_run_files(dir: &Path) -> Result<(), RunError> {
         let name = e.file_name().to_string_lossy().to_string();
         let ours = RUN_FILES.contains(&name.as_str())
             || name == "plots"
+            || name == crate::run::files::ROBOT_MESHES
             || name == lock::LOCK_FILE
             || (crate::durable::is_temporary(&name) && e.file_type().is_ok_and(|t| t.is_file()));
         if !ours {
@@ -139,6 +140,7 @@ pub fn clear_in_place(dir: &Path) {
         let _ = std::fs::remove_file(dir.join(name));
     }
     let _ = std::fs::remove_dir_all(dir.join("plots"));
+    let _ = std::fs::remove_dir_all(dir.join(crate::run::files::ROBOT_MESHES));
 }
 
 impl Drop for Staging {

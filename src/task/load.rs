@@ -207,7 +207,7 @@ fn resolve_keywords(v: &mut Value, spec: &RobotSpec) -> Result<(), String> {
                     Some(k) if spec.feet.is_empty() && FEET_KEYWORDS.contains(&k) => {
                         return Err(format!(
                             "success.{key}: robot '{}' has no feet (no contact sphere on a link \
-                             named *foot*; its collisions may be meshes, which are skipped): give \
+                             named *foot*; its collision meshes may not have been found): give \
                              a robot description with feet and [[spheres]] (--robot NAME|FILE)",
                             spec.name
                         ));

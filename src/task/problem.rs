@@ -82,7 +82,7 @@ impl Problem {
             return Err(invalid(
                 task,
                 "the robot has no collision shapes, so nothing of it touches the ground; give its \
-                 feet and trunk sphere, box or cylinder <collision> shapes (meshes are skipped)"
+                 feet and trunk <collision> shapes (a collision mesh counts where its file is found: --package-path)"
                     .to_string(),
             ));
         }

@@ -2,6 +2,7 @@
 //! inertias, names an HTML page and a CSV can carry. Each error names the element and field.
 
 use crate::error::ModelError;
+use crate::model::Model;
 
 /// The largest magnitude a URDF number may have, by field, in SI units: past these no quadruped
 /// is described, the f32 physics loses all precision (or overflows), and the cause is a unit or a
@@ -107,6 +108,34 @@ pub(super) fn check_name(element: &str, name: &str) -> Result<(), ModelError> {
             name: name.escape_debug().to_string(),
             why: "it has a control character (a newline, tab or escape)",
         });
+    }
+    Ok(())
+}
+
+/// Every joint must move something with inertia about its axis, and the floating base with
+/// everything attached must have mass: otherwise the articulated-body algorithm divides by zero.
+pub(super) fn check_dynamically_valid(model: &Model<f64>) -> Result<(), ModelError> {
+    let base = &model.body_inertia[0];
+    if model.total_mass() <= 0.0 {
+        return Err(ModelError::MasslessRobot(model.body_name[0].clone()));
+    }
+    let d = crate::dynamics::aba::joint_space_inertias(model);
+    for (j, &dj) in d.iter().enumerate() {
+        let scale = model.total_mass() * 1e-12;
+        if dj.is_nan() || dj <= scale {
+            let body = j + 1;
+            return Err(ModelError::MasslessSubtree {
+                joint: model.joints[j].name.clone(),
+                link: model.body_name[body].clone(),
+            });
+        }
+    }
+    // The base's articulated inertia must be invertible.
+    if !crate::dynamics::aba::base_articulated_inertia_is_invertible(model) {
+        return Err(ModelError::MasslessRobot(format!(
+            "{} (its own mass is {} kg)",
+            model.body_name[0], base.mass
+        )));
     }
     Ok(())
 }

@@ -5,100 +5,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-/// A finite number greater than zero.
-fn positive(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("must be a positive finite number, got {v}"))
-    }
-}
-
-/// A finite number greater than or equal to zero.
-fn non_negative(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("must be a finite number >= 0, got {v}"))
-    }
-}
-
-/// A whole number of at least 1.
-fn at_least_one(s: &str) -> Result<usize, String> {
-    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
-    if v >= 1 {
-        Ok(v)
-    } else {
-        Err("must be at least 1".to_string())
-    }
-}
-
-/// A CMA-ES population: at least two candidates to rank.
-fn population(s: &str) -> Result<usize, String> {
-    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
-    if v < 2 {
-        Err(format!("--pop must be at least 2, got {v}"))
-    } else if v > hyq_gpu::task::MAX_POPULATION {
-        Err(format!(
-            "--pop must be at most {}, got {v}",
-            hyq_gpu::task::MAX_POPULATION
-        ))
-    } else {
-        Ok(v)
-    }
-}
-
-/// A whole number in `[lo, hi]`.
-fn bounded(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
-    let v: usize = s.parse().map_err(|e| format!("{e}"))?;
-    if (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("must be between {lo} and {hi}, got {v}"))
-    }
-}
-
-/// A rollout budget.
-fn budget(s: &str) -> Result<usize, String> {
-    bounded(s, 1, hyq_gpu::task::MAX_EVALS)
-}
-
-/// Worker threads (0: every core).
-fn threads(s: &str) -> Result<usize, String> {
-    bounded(s, 0, 1024)
-}
-
-/// Physics substeps per control step.
-fn substeps(s: &str) -> Result<usize, String> {
-    bounded(s, 1, hyq_gpu::task::MAX_SUBSTEPS)
-}
-
-/// A finite number in `(0, hi]`.
-fn positive_at_most(s: &str, hi: f64) -> Result<f64, String> {
-    let v = positive(s)?;
-    if v <= hi {
-        Ok(v)
-    } else {
-        Err(format!("must be at most {hi}, got {v}"))
-    }
-}
-
-/// An export rate in Hz (at most 1 MHz).
-fn rate(s: &str) -> Result<f64, String> {
-    positive_at_most(s, 1e6)
-}
-
-/// Seconds of the balancing hold (at most 1000 s).
-fn balance_seconds(s: &str) -> Result<f64, String> {
-    let v = non_negative(s)?;
-    if v <= 1000.0 {
-        Ok(v)
-    } else {
-        Err(format!("must be at most 1000 s, got {v}"))
-    }
-}
+mod parse;
+use parse::*;
 
 /// hyq-gpu: dynamic-motion synthesis for legged robots.
 ///
@@ -109,6 +17,12 @@ fn balance_seconds(s: &str) -> Result<f64, String> {
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// A folder holding the ROS packages that a URDF's `package://PKG/...` collision meshes name
+    /// (PKG/ inside it, or the folder is PKG itself); repeatable, searched before
+    /// ROS_PACKAGE_PATH's. A mesh found becomes contact spheres; one not found is skipped with a
+    /// warning.
+    #[arg(long, global = true, value_name = "DIR")]
+    pub package_path: Vec<std::path::PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]

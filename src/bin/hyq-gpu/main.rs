@@ -110,6 +110,7 @@ fn quiet_device_select() {
 
 fn run(cli: Cli) -> Result<()> {
     use commands::*;
+    hyq_gpu::urdf::mesh::set_package_path(cli.package_path.clone());
     match cli.command {
         Command::Model(args) => model::run(args),
         Command::Simulate(args) => simulate::run(args),

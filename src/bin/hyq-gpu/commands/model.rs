@@ -159,13 +159,14 @@ pub fn run(args: ModelArgs) -> Result<()> {
     );
     for (k, s) in m.spheres.iter().enumerate() {
         println!(
-            "  {:>3} {:<24} {:<24} {:>8.4} {:>28}{}",
+            "  {:>3} {:<24} {:<24} {:>8.4} {:>28}{}{}",
             k,
             s.link,
             m.body_name[s.body],
             s.radius,
             format!("({:.4}, {:.4}, {:.4})", s.center.x, s.center.y, s.center.z),
-            if s.is_foot { "  foot" } else { "" }
+            if s.is_foot { "  foot" } else { "" },
+            if s.from_mesh { "  (mesh)" } else { "" }
         );
     }
     Ok(())
