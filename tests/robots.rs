@@ -485,3 +485,123 @@ fn model_checks_a_tasks_step_on_the_robot() {
         "{text}"
     );
 }
+
+/// Issue 11: `view` of a run on ANYmal C, whose visuals are all meshes, drew nothing of the robot;
+/// every body without a visual the page draws now shows its contact spheres.
+#[test]
+fn the_view_of_a_robot_with_mesh_visuals_draws_its_contact_spheres() {
+    let Some(urdf) = example("anymal_c") else {
+        return;
+    };
+    let d = tmpdir("view-anymal");
+    let run = d.join("run");
+    stdout_of(
+        crate::common::brief_optimize()
+            .args(["--backend", "cpu", "--holdout", "0", "--robot", "anymal_c"])
+            .arg("--urdf")
+            .arg(&urdf)
+            .arg("--out")
+            .arg(&run),
+    );
+    stdout_of(hyq().arg("view").arg(&run));
+    let html = std::fs::read_to_string(run.join("view.html")).unwrap();
+    let start = html.find("id=\"view-data\">").unwrap() + "id=\"view-data\">".len();
+    let end = start + html[start..].find("</script>").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    let model = example_choice("anymal_c").unwrap().load_model().unwrap();
+    let spheres: Vec<&serde_json::Value> = data["visuals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["shape"]["kind"] == "sphere")
+        .collect();
+    // Bodies whose visuals are all primitives draw them; every other body its contact spheres.
+    let has_primitive = |body: usize| {
+        let mut own = model.visuals.iter().filter(|v| v.body == body).peekable();
+        own.peek().is_some() && own.all(|v| !matches!(v.shape, hyq_gpu::model::Shape::Mesh { .. }))
+    };
+    let mut bodies_by_spheres = 0;
+    for body in 0..model.body_name.len() {
+        let own = model.spheres.iter().filter(|s| s.body == body).count();
+        let drawn = spheres.iter().filter(|v| v["body"] == body).count();
+        let want = if has_primitive(body) { 0 } else { own };
+        assert_eq!(drawn, want, "body {}", model.body_name[body]);
+        bodies_by_spheres += usize::from(want > 0);
+    }
+    assert!(
+        bodies_by_spheres >= 12,
+        "the legs are drawn: {bodies_by_spheres} bodies"
+    );
+}
+
+/// Issue 11: `view` of a `simulate` CSV drew HyQ2Max whatever robot ran; the CSV now records its
+/// robot beside it (`NAME.robot.urdf`, `NAME.robot.toml`), and a later run on HyQ2Max over the
+/// same file removes the record.
+#[test]
+fn a_simulate_csv_records_its_robot_for_the_view() {
+    let Some(urdf) = example("solo12") else {
+        return;
+    };
+    let d = tmpdir("sidecar");
+    let csv = d.join("solo.csv");
+    stdout_of(
+        hyq()
+            .args([
+                "simulate",
+                "--duration",
+                "0.2",
+                "--substeps",
+                "16",
+                "--robot",
+                "solo12",
+            ])
+            .arg("--urdf")
+            .arg(&urdf)
+            .arg("--out")
+            .arg(&csv),
+    );
+    assert!(d.join("solo.robot.urdf").exists() && d.join("solo.robot.toml").exists());
+    // The URDF the description names is the copy: the original may go.
+    let moved = d.join("moved");
+    std::fs::create_dir_all(&moved).unwrap();
+    for f in ["solo.csv", "solo.robot.urdf", "solo.robot.toml"] {
+        std::fs::rename(d.join(f), moved.join(f)).unwrap();
+    }
+    let view_data = |csv: &std::path::Path| -> serde_json::Value {
+        stdout_of(hyq().arg("view").arg(csv));
+        let html = std::fs::read_to_string(csv.with_extension("html")).unwrap();
+        let start = html.find("id=\"view-data\">").unwrap() + "id=\"view-data\">".len();
+        let end = start + html[start..].find("</script>").unwrap();
+        serde_json::from_str(&html[start..end]).unwrap()
+    };
+    let data = view_data(&moved.join("solo.csv"));
+    let solo = example_choice("solo12").unwrap().load_model().unwrap();
+    let visuals = data["visuals"].as_array().unwrap();
+    // Solo12's visuals are meshes: the page draws its description's contact spheres.
+    assert_eq!(visuals.len(), solo.spheres.len(), "{}", data["visuals"]);
+    for (v, s) in visuals.iter().zip(&solo.spheres) {
+        assert_eq!(v["shape"]["radius"].as_f64().unwrap(), s.radius);
+    }
+    // HyQ2Max over the same file: the record goes, and the page draws HyQ2Max's boxes again.
+    let csv = moved.join("solo.csv");
+    stdout_of(
+        hyq()
+            .args(["simulate", "--duration", "0.2", "--force", "--out"])
+            .arg(&csv),
+    );
+    assert!(!moved.join("solo.robot.urdf").exists() && !moved.join("solo.robot.toml").exists());
+    let data = view_data(&csv);
+    let hyq2max = Model::hyq2max();
+    let boxes = hyq2max
+        .visuals
+        .iter()
+        .filter(|v| matches!(v.shape, hyq_gpu::model::Shape::Box { .. }))
+        .count();
+    let drawn_boxes = data["visuals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["shape"]["kind"] == "box")
+        .count();
+    assert_eq!(drawn_boxes, boxes);
+}

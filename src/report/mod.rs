@@ -1,6 +1,7 @@
 //! Figures of a run (plotters): what `hyq-gpu plot` writes.
 
 pub mod plots;
+pub mod sidecar;
 pub mod view;
 
 use std::collections::HashMap;

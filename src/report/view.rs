@@ -168,7 +168,13 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
         let title = path
             .file_name()
             .map_or("simulation".into(), |f| f.to_string_lossy().to_string());
-        (Model::hyq2max(), vec![], table, None, title)
+        (
+            crate::report::sidecar::read(path)?,
+            vec![],
+            table,
+            None,
+            title,
+        )
     };
     for need in ["time", "base_x", "base_y", "base_z", "roll", "pitch", "yaw"] {
         if !table.has(need) {
@@ -252,7 +258,7 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
         plot.z.push(row[iz]);
         plot.pitch.push(row[ip].to_degrees());
     }
-    let visuals = model
+    let mut visuals: Vec<VisualJson> = model
         .visuals
         .iter()
         .filter_map(|v| {
@@ -289,6 +295,31 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
             })
         })
         .collect();
+    // A body the page cannot draw whole (a visual of it is a mesh, or it has none) shows its
+    // contact spheres too: what touches the ground in the simulation.
+    let drawn: Vec<usize> = (0..model.body_name.len())
+        .filter(|&b| {
+            let mut own = model.visuals.iter().filter(|v| v.body == b).peekable();
+            own.peek().is_some() && own.all(|v| !matches!(v.shape, Shape::Mesh { .. }))
+        })
+        .collect();
+    visuals.extend(
+        model
+            .spheres
+            .iter()
+            .filter(|s| !drawn.contains(&s.body))
+            .map(|s| VisualJson {
+                body: s.body,
+                x: flat(&Transform::new(Mat3::identity(), s.center)),
+                rgb: [150, 150, 158],
+                shape: ShapeJson {
+                    kind: "sphere",
+                    size: None,
+                    radius: Some(s.radius),
+                    length: None,
+                },
+            }),
+    );
     let trunk_size = model
         .visuals
         .iter()

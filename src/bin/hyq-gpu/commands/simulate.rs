@@ -149,6 +149,13 @@ fn report_simulation<T: Real>(
     traj: &hyq_gpu::sim::Trajectory,
     wall: f64,
 ) -> Result<()> {
+    // The robot beside the CSV first, so that `view` draws the robot that ran.
+    let choice = hyq_gpu::task::RobotChoice {
+        robot: args.robot.clone(),
+        urdf: args.urdf.clone(),
+    };
+    hyq_gpu::report::sidecar::write(&args.out, &choice)
+        .with_context(|| format!("cannot record the robot of {}", args.out.display()))?;
     traj.write_csv(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let last = traj.samples.last().expect("at least the initial sample");
