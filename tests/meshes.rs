@@ -373,3 +373,35 @@ fn a_run_directory_keeps_its_collision_meshes() {
     );
     assert!(!moved.join("meshes").exists());
 }
+
+/// The built-in HyQ and Solo12 descriptions stand in for their URDFs' meshes with spheres of their
+/// own (`collision_meshes = false`): the same model with the mesh files found or not.
+#[test]
+fn builtin_descriptions_give_the_same_robot_with_the_meshes_or_without() {
+    let Some((_, packages)) = solo12() else {
+        return;
+    };
+    for robot in ["hyq", "solo12"] {
+        let urdf = packages.join(format!("{robot}.urdf"));
+        let model = |with_meshes: bool| {
+            let mut cmd = hyq();
+            cmd.args(["model", "--robot", robot]).arg(&urdf);
+            if with_meshes {
+                cmd.arg("--package-path").arg(&packages);
+            }
+            stdout_of(&mut cmd)
+        };
+        let (without, with) = (model(false), model(true));
+        assert!(!with.contains("(mesh)"), "{robot}: {with}");
+        assert_eq!(without, with, "{robot}");
+        // Without the description the meshes are there.
+        let bare = stdout_of(
+            hyq()
+                .arg("model")
+                .arg(&urdf)
+                .arg("--package-path")
+                .arg(&packages),
+        );
+        assert!(bare.contains("(mesh)"), "{robot}: {bare}");
+    }
+}
