@@ -12,7 +12,7 @@ use crate::error::ModelError;
 
 mod checks;
 pub mod mesh;
-use crate::model::shapes::{MESH_SKIPPED, Shape, VisualShape, spheres_for_shape};
+use crate::model::shapes::{Shape, VisualShape, spheres_for_shape};
 use crate::model::{CollisionSphere, Frame, JointInfo, JointKind, Model};
 use crate::spatial::{Mat3, Mat3Ext, RigidInertia, Transform, Vec3, Vec3Ext};
 use checks::{check_dynamically_valid, check_finite, check_inertial, check_name, pose_values};
@@ -148,6 +148,8 @@ struct Builder<'a> {
     packages: &'a [PathBuf],
     /// The spheres of each mesh file read so far (a leg's mesh serves four legs), by path and scale.
     mesh_spheres: HashMap<(PathBuf, [u64; 3]), Spheres>,
+    /// Collision meshes not found: element, filename, why.
+    skipped_meshes: Vec<(String, String, String)>,
     children: HashMap<&'a str, Vec<usize>>,
     link_index: HashMap<&'a str, usize>,
     model: Model<f64>,
@@ -163,10 +165,8 @@ impl<'a> Builder<'a> {
         let path = match mesh::resolve(filename, self.urdf_dir, self.packages) {
             Ok(path) => path,
             Err(why) => {
-                self.model.warnings.push(format!(
-                    "{element}: {MESH_SKIPPED}, '{filename}' not found: {why} (or give the link \
-                     spheres in a robot description)"
-                ));
+                self.skipped_meshes
+                    .push((element.to_string(), filename.clone(), why));
                 return Ok(None);
             }
         };
@@ -423,6 +423,7 @@ fn build(
         urdf_dir,
         packages,
         mesh_spheres: HashMap::new(),
+        skipped_meshes: vec![],
         children,
         link_index,
         model: Model {
@@ -448,7 +449,9 @@ fn build(
         },
     };
     b.visit(roots[0], 0, Transform::identity())?;
+    let skipped = std::mem::take(&mut b.skipped_meshes);
     let mut model = b.model;
+    model.warnings.extend(mesh::skipped_warnings(&skipped));
     model.body_inertia_origin = model
         .body_inertia
         .iter()

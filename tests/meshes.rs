@@ -405,3 +405,25 @@ fn builtin_descriptions_give_the_same_robot_with_the_meshes_or_without() {
         assert!(bare.contains("(mesh)"), "{robot}: {bare}");
     }
 }
+
+/// Regression: Solo12's URDF without its package printed 17 warnings of four lines each, one per
+/// collision element, all for the same missing package; now one, with the count.
+#[test]
+fn meshes_missing_for_one_reason_give_one_warning() {
+    let Some((urdf, _)) = solo12() else {
+        return;
+    };
+    let model = hyq_gpu::urdf::load_from_file_with(&urdf, &[]).unwrap();
+    let skipped: Vec<&String> = model
+        .warnings
+        .iter()
+        .filter(|w| w.contains("collision mesh skipped"))
+        .collect();
+    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert!(
+        skipped[0].contains("and 16 other collision elements")
+            && skipped[0].contains("package 'example-robot-data'"),
+        "{}",
+        skipped[0]
+    );
+}

@@ -16,7 +16,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::RwLock;
 
-use crate::model::shapes::MAX_PER_AXIS;
+use crate::model::shapes::{MAX_PER_AXIS, MESH_SKIPPED};
 use crate::spatial::Vec3;
 
 static PACKAGE_PATH: RwLock<Vec<PathBuf>> = RwLock::new(Vec::new());
@@ -113,6 +113,35 @@ pub fn collision_mesh_files(
         }
     }
     found
+}
+
+/// One warning per reason the collision meshes were not found (a missing package is the reason
+/// for all of a robot's meshes), naming the first mesh and how many others it held back.
+pub(crate) fn skipped_warnings(skipped: &[(String, String, String)]) -> Vec<String> {
+    let mut reasons: Vec<&str> = vec![];
+    for (_, _, why) in skipped {
+        if !reasons.contains(&why.as_str()) {
+            reasons.push(why);
+        }
+    }
+    reasons
+        .into_iter()
+        .map(|why| {
+            let mut these = skipped.iter().filter(|(_, _, w)| w == why);
+            let (element, filename, _) = these.next().expect("a reason has a mesh");
+            match these.count() {
+                0 => format!(
+                    "{element}: {MESH_SKIPPED}, '{filename}' not found: {why} (or give the link \
+                     spheres in a robot description)"
+                ),
+                n => format!(
+                    "{element} and {n} other collision element{s}: {MESH_SKIPPED}, '{filename}' and \
+                     the others not found: {why} (or give the links spheres in a robot description)",
+                    s = if n == 1 { "" } else { "s" }
+                ),
+            }
+        })
+        .collect()
 }
 
 /// A mesh file's vertices (scaled) and triangles.
