@@ -51,6 +51,7 @@ fn stage() -> StageSpec {
         restart_population_factor: None,
         max_evals: None,
         cost: None,
+        range_scale: None,
         require_goal: false,
     }
 }
@@ -252,6 +253,39 @@ fn optimize_worlds_1_dropped_the_nominal_stage_cost_weights() {
 }
 
 #[test]
+fn a_stage_range_scale_draws_its_worlds_within_the_ranges_shrunk_about_the_nominal_world() {
+    let mut task = Task::load("rear").unwrap();
+    task.search.stages[1].range_scale = Some(0.5);
+    let stage = task.stage_task(1, 0);
+    let r = stage.robust.as_ref().unwrap();
+    // Friction 0.6 to 1.2 about the nominal 0.9; effort 0.9 to 1.0 about its upper end 1.0;
+    // delay 0 to 10 steps about 0; stiffness 5e4 to 2e5 N/m about 1e5.
+    let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9;
+    assert!(close(r.friction.unwrap(), [0.75, 1.05]), "{:?}", r.friction);
+    assert!(
+        close(r.effort_scale.unwrap(), [0.95, 1.0]),
+        "{:?}",
+        r.effort_scale
+    );
+    assert!(close(r.trunk_com_offset.unwrap(), [-0.01, 0.01]));
+    assert_eq!(r.delay_steps, Some([0, 5]));
+    let k = r.contact_stiffness.unwrap();
+    assert!(
+        (k[0] / 7.5e4 - 1.0).abs() < 1e-3 && (k[1] / 1.5e5 - 1.0).abs() < 1e-3,
+        "{k:?}"
+    );
+    for i in 0..64 {
+        let w = r.draw(7, i, &stage.sim, 13, 12);
+        assert!((0.75..=1.05).contains(&w.friction), "{}", w.friction);
+        assert!(w.delay_steps <= 5);
+    }
+    // The other stages keep the full ranges, and scale 1 changes nothing.
+    assert_eq!(task.stage_task(2, 0).robust, task.robust);
+    task.search.stages[1].range_scale = Some(1.0);
+    assert_eq!(task.stage_task(1, 0).robust, task.robust);
+}
+
+#[test]
 fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
     let dir = tmpdir("stages-bad");
     let base = staged_rear().to_toml();
@@ -281,6 +315,11 @@ fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
             "sigma0 = 0.05",
             "sigma0 = 0.05\ncost = { effort = -1.0 }",
             "search.stages[1].cost: cost.effort",
+        ),
+        (
+            "sigma0 = 0.05",
+            "sigma0 = 0.05\nrange_scale = 1.5",
+            "search.stages[1].range_scale is 1.5",
         ),
         (
             "sigma0 = 0.05",

@@ -157,6 +157,36 @@ impl RobustSpec {
         }
     }
 
+    /// The ranges shrunk about the nominal world by `scale` (0: the nominal world, 1: as they
+    /// are): [n + scale (lo - n), n + scale (hi - n)], n the nominal value clamped into the range.
+    pub fn shrunk(&self, scale: f64, sim: &SimSpec) -> Self {
+        let about = |range: Option<Range>, nominal: f64| {
+            range.map(|[lo, hi]| {
+                let n = nominal.clamp(lo, hi);
+                [n + scale * (lo - n), n + scale * (hi - n)]
+            })
+        };
+        Self {
+            friction: about(self.friction, sim.friction),
+            contact_stiffness: about(self.contact_stiffness, sim.contact_stiffness),
+            contact_damping: about(self.contact_damping, sim.contact_damping),
+            trunk_mass_scale: about(self.trunk_mass_scale, 1.0),
+            trunk_com_offset: about(self.trunk_com_offset, 0.0),
+            link_mass_scale: about(self.link_mass_scale, 1.0),
+            effort_scale: about(self.effort_scale, 1.0),
+            gain_scale: about(self.gain_scale, 1.0),
+            // Whole control steps: the upper end rounded to the nearest step.
+            delay_steps: self.delay_steps.map(|[lo, hi]| {
+                let n = lo as f64;
+                [lo, (n + scale * (hi as f64 - n)).round() as usize]
+            }),
+            joint_noise: about(self.joint_noise, 0.0),
+            height_noise: about(self.height_noise, 0.0),
+            roll_pitch_noise_deg: about(self.roll_pitch_noise_deg, 0.0),
+            ..self.clone()
+        }
+    }
+
     /// Whether any range is set (else every world is the nominal one).
     pub fn randomises(&self) -> bool {
         ranges_of(self).iter().any(|(_, r)| r.is_some())

@@ -37,6 +37,10 @@ pub struct StageSpec {
     /// stage without a term that only pays once worlds vary.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cost: Option<toml::Table>,
+    /// The `[robust]` ranges shrunk about the nominal world by this factor (0 to 1; default 1,
+    /// the ranges as they are): a stage of narrower worlds before the full ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_scale: Option<f64>,
     /// The stages after this one need its goal: when its budget ends without it, so does the
     /// run (a robust search from a motion that never reached the goal finds nothing).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -117,6 +121,9 @@ impl Task {
             }
             None => {}
         }
+        if let (Some(scale), Some(r)) = (stage.range_scale, &mut t.robust) {
+            *r = r.shrunk(scale, &t.sim);
+        }
         t
     }
 
@@ -193,7 +200,10 @@ impl Task {
                 let t = self.stage_task(i, spent);
                 spent += t.search.max_evals;
                 let worlds = match &t.robust {
-                    Some(r) if r.randomises() => format!("{} worlds", r.scenarios),
+                    Some(r) if r.randomises() => match self.search.stages[i].range_scale {
+                        Some(s) if s != 1.0 => format!("{} worlds (ranges x{s})", r.scenarios),
+                        _ => format!("{} worlds", r.scenarios),
+                    },
                     _ => "the nominal world".to_string(),
                 };
                 let ends = match (self.stage_has_next(i), t.robust.is_none()) {
@@ -274,6 +284,14 @@ impl Task {
                     }
                 }
                 None => {}
+            }
+            if let Some(scale) = s.range_scale
+                && !(scale.is_finite() && (0.0..=1.0).contains(&scale))
+            {
+                return Err(self.invalid(format!(
+                    "{} is {scale}, it must be 0 (the nominal world) to 1 (the [robust] ranges)",
+                    field("range_scale")
+                )));
             }
             if let Some(m) = s.max_evals
                 && !(1..=MAX_EVALS).contains(&m)
