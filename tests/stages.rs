@@ -129,6 +129,25 @@ fn a_nominal_stage_hands_over_at_its_goal_and_a_randomised_one_ends_the_run_at_i
 }
 
 #[test]
+fn a_stage_of_narrowed_ranges_hands_over_at_its_goal_and_its_kept_candidate_is_not_the_runs() {
+    let mut task = staged_rear();
+    task.search.stages[1].range_scale = Some(0.5);
+    let mut opts = run_options(&task, tmpdir("stages-narrowed"), 5, 0);
+    opts.stop_on_success = true;
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let ck = &done.checkpoint;
+    // Nominal goal at rollout 4, the narrowed worlds' at 16: both hand over; the full worlds'
+    // first generation passes all 3 and ends the run, keeping its own candidate.
+    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    assert_eq!(stages, [0, 1, 2], "{:?}", ck.rows);
+    assert_eq!(ck.rows[2].rollouts, 4 + 12 + 12);
+    assert_eq!(ck.stage, 2);
+    assert_eq!(ck.chosen.as_ref().unwrap().generation, 3);
+    assert_eq!(ck.first_success_rollouts, Some(28), "the full ranges' goal");
+}
+
+#[test]
 fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identically() {
     let task = staged_rear();
     let opts = |out| run_options(&task, out, 7, 0);

@@ -16,7 +16,7 @@ use crate::task::{Task, TaskError};
 pub const CPU_STEPS_PER_SECOND_PER_THREAD: f64 = 2.0e5;
 
 /// Control steps of each rollout timed by [`CpuSpeed::measure`].
-const MEASURED_STEPS: usize = 10;
+const MEASURED_STEPS: usize = 100;
 
 /// How fast the CPU backend steps a run's robot: its threads, its lanes, and the physics steps
 /// per second one thread takes in those lanes.

@@ -9,7 +9,7 @@ use std::time::Instant;
 use crate::backend::Backend;
 use crate::cmaes::{Cma, StopReason};
 use crate::task::problem::Problem;
-use crate::task::robust::{self, RobustSpec};
+use crate::task::robust::{self, Range, RobustSpec, ranges_of};
 use crate::task::system::System;
 use crate::task::{SearchSpec, Task};
 
@@ -37,6 +37,9 @@ pub(super) struct Stage {
     /// The first stage of the run of stages that judge candidates as this one does: a kept
     /// candidate of an earlier stage is replaced by this stage's first, not compared with it.
     alike_from: usize,
+    /// Whether the stage draws its worlds from narrower ranges than the task's (`range_scale`):
+    /// its goal, like the nominal stage's, hands over to the next stage instead of ending the run.
+    narrowed: bool,
 }
 
 impl Stage {
@@ -72,7 +75,14 @@ impl Stage {
             .take_while(|&j| worlds_of(&task.stage_task(j, 0)) == worlds)
             .last()
             .unwrap_or(ck.stage);
+        let narrowed = task
+            .search
+            .stages
+            .get(ck.stage)
+            .and_then(|s| s.range_scale)
+            .is_some_and(|s| s < 1.0);
         Ok(Self {
+            narrowed,
             from_scratch: ck.stage == 0 && start.is_none(),
             alike_from,
             problem,
@@ -166,13 +176,15 @@ fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize, fallb
     ck.stage_start = Some(start);
 }
 
-/// How a stage's task judges a candidate: its worlds per candidate and validation worlds (None:
-/// the nominal world alone). Kept candidates of stages that judge alike compare.
-fn worlds_of(t: &Task) -> Option<(usize, usize)> {
+/// How a stage's task judges a candidate: its worlds per candidate, validation worlds and the
+/// ranges they are drawn from (None: the nominal world alone). Kept candidates of stages that
+/// judge alike compare.
+type Judged = (usize, usize, Vec<(&'static str, Option<Range>)>);
+fn worlds_of(t: &Task) -> Option<Judged> {
     t.robust
         .as_ref()
         .filter(|r| r.randomises())
-        .map(|r| (r.scenarios, t.search.validation_worlds))
+        .map(|r| (r.scenarios, t.search.validation_worlds, ranges_of(r)))
 }
 
 /// Runs the search from `ck` until the last stage ends, the goal is reached or `on_generation`
@@ -249,7 +261,7 @@ pub(super) fn run_stages(
         let (row, reached) = generation(&stage, meta, &mut ck, &mut cma, backend, wall0, started)?;
         let mut next_stage = false;
         if reached && meta.stop_on_success {
-            if stage.nominal() && task.stage_has_next(ck.stage) {
+            if (stage.nominal() || stage.narrowed) && task.stage_has_next(ck.stage) {
                 next_stage = true;
             } else {
                 ck.stop_reason = Some(goal_reason(&stage, &row));
