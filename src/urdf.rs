@@ -224,7 +224,14 @@ impl<'a> Builder<'a> {
             let el = format!("link '{}' <visual> #{}", link.name, k + 1);
             check_finite(&el, "origin", &pose_values(&v.origin))?;
             let shape = shape_of(&v.geometry, &el)?;
+            let mesh_file = match &shape {
+                Shape::Mesh { filename, .. } => {
+                    mesh::resolve(filename, self.urdf_dir, self.packages).ok()
+                }
+                _ => None,
+            };
             self.model.visuals.push(VisualShape {
+                mesh_file,
                 body,
                 link: link.name.clone(),
                 x_body_from_shape: x_body_from_link.compose(&pose_transform(&v.origin)),

@@ -390,6 +390,9 @@ pub fn headless(browser: &std::path::Path, url: &str, args: &[&str]) -> (String,
             "--headless",
             "--no-sandbox",
             "--disable-gpu",
+            // WebGL (the replay's three.js) on the software rasteriser, without the warning that
+            // Chromium prints when it falls back to it by itself.
+            "--enable-unsafe-swiftshader",
             "--disable-quic",
             "--no-first-run",
             "--disable-background-networking",
@@ -409,6 +412,14 @@ pub fn headless(browser: &std::path::Path, url: &str, args: &[&str]) -> (String,
         String::from_utf8_lossy(&out.stdout).to_string(),
         String::from_utf8_lossy(&out.stderr).to_string(),
     )
+}
+
+/// The console messages of a page in `headless`'s log, less the software WebGL driver's notes on
+/// its own performance (read-backs of the canvas for the screenshot), which no page causes.
+pub fn page_messages(log: &str) -> Vec<&str> {
+    log.lines()
+        .filter(|l| l.contains(":CONSOLE") && !l.contains("GL Driver Message"))
+        .collect()
 }
 
 #[test]
@@ -434,10 +445,16 @@ fn the_replay_runs_in_a_real_browser_without_console_errors() {
     let out = stdout_of(hyq().arg("view").arg(&run));
     assert!(out.contains("view.html"), "{out}");
     let html = std::fs::read_to_string(run.join("view.html")).unwrap();
+    // No address but the XHTML namespace's, a name that three.js creates elements in (the
+    // Content-Security-Policy, default-src 'none', is what keeps the page off the network).
+    let addresses = html.replace("http://www.w3.org/1999/xhtml", "");
     assert!(
-        !html.contains("http://") && !html.contains("https://") && !html.contains("<script src"),
+        !addresses.contains("http://")
+            && !addresses.contains("https://")
+            && !html.contains("<script src"),
         "the page must be self-contained"
     );
+    assert!(html.contains("default-src 'none'"));
     let url = format!("file://{}", run.join("view.html").display());
     let (dom, log) = headless(&browser, &format!("{url}#t=1"), &["--dump-dom"]);
     assert!(
@@ -445,7 +462,7 @@ fn the_replay_runs_in_a_real_browser_without_console_errors() {
         "page did not finish: {}",
         &dom[..dom.len().min(300)]
     );
-    let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
+    let console = page_messages(&log);
     assert!(console.is_empty(), "console messages: {console:?}");
     // Screenshots at two times: not blank, and different.
     let mut shots = vec![];

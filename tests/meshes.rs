@@ -427,3 +427,133 @@ fn meshes_missing_for_one_reason_give_one_warning() {
         skipped[0]
     );
 }
+
+/// The page's data of a `view` file: the JSON of its view-data element.
+fn view_data(html: &Path) -> serde_json::Value {
+    let html = std::fs::read_to_string(html).unwrap();
+    let start = html.find("id=\"view-data\">").unwrap() + "id=\"view-data\">".len();
+    let end = start + html[start..].find("</script>").unwrap();
+    serde_json::from_str(&html[start..end]).unwrap()
+}
+
+/// Issue 11: `view` drew no mesh (contact spheres stood in for them); Solo12's visuals, STL files,
+/// are drawn with three.js from their triangles where the files are found: every visual a mesh,
+/// each file's triangles those its binary header counts, and no contact spheres. In a browser
+/// (WebGL) the page draws it without an error.
+#[test]
+fn the_view_draws_solo12_from_its_visual_meshes_in_a_browser() {
+    let Some((urdf, packages)) = solo12() else {
+        return;
+    };
+    let d = tmpdir("view-solo-meshes");
+    let csv = d.join("solo.csv");
+    let with_packages = |cmd: &mut assert_cmd::Command| {
+        cmd.arg("--package-path").arg(&packages);
+    };
+    let mut sim = hyq();
+    sim.args(["simulate", "--duration", "0.3", "--substeps", "16"])
+        .args(["--robot", "solo12", "--urdf"])
+        .arg(&urdf)
+        .arg("--out")
+        .arg(&csv);
+    with_packages(&mut sim);
+    stdout_of(&mut sim);
+    let mut view = hyq();
+    view.arg("view").arg(&csv);
+    with_packages(&mut view);
+    stdout_of(&mut view);
+    let html = d.join("solo.html");
+    let data = view_data(&html);
+    let visuals = data["visuals"].as_array().unwrap();
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    assert_eq!(visuals.len(), text.matches("<visual").count());
+    assert!(visuals.iter().all(|v| v["shape"]["kind"] == "mesh"));
+    // Each distinct file once; its triangles as many as the STL's header says (a count read here
+    // from the file's bytes, not by the mesh reader).
+    let files: std::collections::BTreeSet<&str> = text
+        .split("<visual")
+        .skip(1)
+        .map(|v| {
+            let f = v.split("filename=\"").nth(1).unwrap();
+            &f[..f.find('"').unwrap()]
+        })
+        .collect();
+    let meshes = data["meshes"].as_array().unwrap();
+    assert_eq!(meshes.len(), files.len());
+    use base64::Engine;
+    let decoded = |m: &serde_json::Value, key: &str| {
+        base64::engine::general_purpose::STANDARD
+            .decode(m[key].as_str().unwrap())
+            .unwrap()
+    };
+    let mut want: Vec<usize> = files
+        .iter()
+        .map(|f| {
+            let path = packages.join(f.strip_prefix("package://").unwrap());
+            let bytes = std::fs::read(path).unwrap();
+            u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as usize
+        })
+        .collect();
+    let mut got: Vec<usize> = meshes
+        .iter()
+        .map(|m| decoded(m, "indices").len() / 12)
+        .collect();
+    want.sort();
+    got.sort();
+    assert_eq!(got, want);
+    for m in meshes {
+        let vertices = decoded(m, "positions").len() / 12;
+        let indices = decoded(m, "indices");
+        assert!(
+            indices
+                .chunks(4)
+                .all(|c| (u32::from_le_bytes(c.try_into().unwrap()) as usize) < vertices)
+        );
+    }
+    // Without the package path the same robot is drawn by its contact spheres.
+    stdout_of(hyq().arg("view").arg(&csv));
+    let bare = view_data(&html);
+    assert!(bare["meshes"].as_array().unwrap().is_empty());
+    let Some(browser) = crate::cli::chromium() else {
+        return;
+    };
+    let mut view = hyq();
+    view.arg("view").arg(&csv);
+    with_packages(&mut view);
+    stdout_of(&mut view);
+    let url = format!("file://{}#t=0.2", html.display());
+    let (dom, log) = crate::cli::headless(&browser, &url, &["--dump-dom"]);
+    assert!(
+        dom.contains("data-status=\"ok\""),
+        "{}",
+        &dom[..dom.len().min(300)]
+    );
+    let errors = crate::cli::page_messages(&log);
+    assert!(errors.is_empty(), "console messages: {errors:?}");
+    let png = d.join("solo.png");
+    crate::cli::headless(
+        &browser,
+        &url,
+        &[
+            "--window-size=1000,600",
+            &format!("--screenshot={}", png.display()),
+        ],
+    );
+    // The robot's grey meshes in the middle of the 3D view, on the light background.
+    let img = image::open(&png).unwrap().to_rgb8();
+    let background = *img.get_pixel(5, 5);
+    let robot = (200..440)
+        .flat_map(|x| (150..450).map(move |y| (x, y)))
+        .filter(|&(x, y)| {
+            let p = img.get_pixel(x, y);
+            (0..3)
+                .map(|k| p[k].abs_diff(background[k]) as u32)
+                .sum::<u32>()
+                > 60
+        })
+        .count();
+    assert!(
+        robot > 2000,
+        "the robot covers {robot} pixels of the view's middle"
+    );
+}

@@ -106,7 +106,7 @@ fn script_payloads_in_names_never_run_in_the_replay_page() {
             "{}: a payload ran",
             page.display()
         );
-        let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
+        let console = crate::cli::page_messages(&log);
         assert!(console.is_empty(), "console messages: {console:?}");
         if page.starts_with(&run) {
             // The task's name is shown, as text.

@@ -81,6 +81,8 @@ pub struct VisualShape {
     pub shape: Shape,
     /// RGBA colour, from the URDF material where it has one.
     pub rgba: [f64; 4],
+    /// Where a mesh visual's file is (None: a primitive, or the file was not found).
+    pub mesh_file: Option<std::path::PathBuf>,
 }
 
 /// Sphere centres (in the shape's frame) and radius that stand in for a shape; `None` for meshes

@@ -1,6 +1,7 @@
-//! `hyq-gpu view`: one self-contained HTML file that replays a motion in 3D (our own small
-//! canvas renderer, no network, no third-party script).
+//! `hyq-gpu view`: one self-contained HTML file that replays a motion in 3D (three.js, vendored
+//! into the page: WebGL, no network).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
@@ -12,8 +13,12 @@ use crate::report::{ReportError, Table};
 use crate::run::{load_run_task, write_atomic};
 use crate::spatial::{Mat3, Mat3Ext, Quat, QuatExt, Transform, Vec3};
 use crate::task::problem::Problem;
+use crate::urdf::mesh::{self, TriangleMesh};
 
 const TEMPLATE: &str = include_str!("view.html");
+
+/// three.js, bundled into one classic script (scripts/vendor-three.sh; MIT, vendor/three.LICENSE).
+const THREE_JS: &str = include_str!("vendor/three.min.js");
 
 /// JSON made safe inside an HTML element: `<`, `>`, `&`, U+2028 and U+2029 as `\u` escapes (JSON
 /// reads them back unchanged), so no name in the data can end the element or open markup.
@@ -56,15 +61,19 @@ fn csp_hash(text: &str) -> String {
 pub fn page(json: &str) -> String {
     // Browsers hash the text with LF line ends; a CRLF checkout of the template must not differ.
     let template = TEMPLATE.replace("\r\n", "\n");
+    let three = THREE_JS.replace("\r\n", "\n");
     let script = element_text(&template, "<script>", "</script>");
     let style = element_text(&template, "<style>", "</style>");
     let csp = format!(
-        "default-src 'none'; script-src {}; style-src {}; base-uri 'none'; form-action 'none'",
+        "default-src 'none'; script-src {} {}; style-src {}; base-uri 'none'; form-action 'none'",
+        csp_hash(&three),
         csp_hash(script),
         csp_hash(style)
     );
+    // The data last: no text of it is taken for a placeholder.
     template
         .replacen("/*CSP*/", &csp, 1)
+        .replacen("/*THREE*/", &three, 1)
         .replacen("/*DATA*/", &json_for_html(json), 1)
 }
 /// Frames per second of the replay.
@@ -79,6 +88,42 @@ struct ShapeJson {
     radius: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     length: Option<f64>,
+    /// A mesh: its index in [`ViewJson::meshes`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mesh: Option<usize>,
+}
+
+/// A visual mesh's triangles, in the mesh's frame (its URDF scale applied), as base64 of
+/// little-endian arrays: the page makes typed arrays of them.
+#[derive(Serialize)]
+struct MeshJson {
+    /// x y z of each vertex, f32.
+    positions: String,
+    /// Three vertex indices per triangle, u32.
+    indices: String,
+}
+
+impl MeshJson {
+    fn of(mesh: &TriangleMesh) -> Self {
+        use base64::Engine;
+        let b64 = |bytes: Vec<u8>| base64::engine::general_purpose::STANDARD.encode(bytes);
+        let positions = mesh
+            .vertices
+            .iter()
+            .flat_map(|v| [v.x, v.y, v.z])
+            .flat_map(|c| (c as f32).to_le_bytes())
+            .collect();
+        let indices = mesh
+            .triangles
+            .iter()
+            .flatten()
+            .flat_map(|&i| (i as u32).to_le_bytes())
+            .collect();
+        Self {
+            positions: b64(positions),
+            indices: b64(indices),
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -122,6 +167,7 @@ struct PlotJson {
 struct ViewJson {
     title: String,
     visuals: Vec<VisualJson>,
+    meshes: Vec<MeshJson>,
     boxes: Vec<BoxJson>,
     frames: Vec<FrameJson>,
     goal: Option<[f64; 12]>,
@@ -258,16 +304,54 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
         plot.z.push(row[iz]);
         plot.pitch.push(row[ip].to_degrees());
     }
+    // Each mesh file (at each scale) once, where it is found and reads.
+    let mut meshes: Vec<MeshJson> = vec![];
+    // Each mesh's bounding-box size in its frame.
+    let mut mesh_sizes: Vec<[f64; 3]> = vec![];
+    let mut mesh_index: HashMap<(PathBuf, [u64; 3]), Option<usize>> = HashMap::new();
+    let mut mesh_of = |file: &Option<PathBuf>, scale: &[f64; 3]| {
+        let file = file.as_ref()?;
+        *mesh_index
+            .entry((file.clone(), scale.map(f64::to_bits)))
+            .or_insert_with(|| {
+                let mesh = mesh::read(file, *scale).ok()?;
+                meshes.push(MeshJson::of(&mesh));
+                let (lo, hi) = mesh.vertices.iter().fold(
+                    ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                    |(lo, hi), v| {
+                        (
+                            [lo[0].min(v.x), lo[1].min(v.y), lo[2].min(v.z)],
+                            [hi[0].max(v.x), hi[1].max(v.y), hi[2].max(v.z)],
+                        )
+                    },
+                );
+                mesh_sizes.push([hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]);
+                Some(meshes.len() - 1)
+            })
+    };
+    let shown: Vec<Option<usize>> = model
+        .visuals
+        .iter()
+        .map(|v| match &v.shape {
+            Shape::Mesh { scale, .. } => mesh_of(&v.mesh_file, scale),
+            _ => None,
+        })
+        .collect();
+    let drawable =
+        |i: usize| !matches!(model.visuals[i].shape, Shape::Mesh { .. }) || shown[i].is_some();
     let mut visuals: Vec<VisualJson> = model
         .visuals
         .iter()
-        .filter_map(|v| {
+        .enumerate()
+        .filter(|&(i, _)| drawable(i))
+        .map(|(i, v)| {
             let shape = match &v.shape {
                 Shape::Box { size } => ShapeJson {
                     kind: "box",
                     size: Some(*size),
                     radius: None,
                     length: None,
+                    mesh: None,
                 },
                 Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => {
                     ShapeJson {
@@ -275,6 +359,7 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
                         size: None,
                         radius: Some(*radius),
                         length: Some(*length),
+                        mesh: None,
                     }
                 }
                 Shape::Sphere { radius } => ShapeJson {
@@ -282,25 +367,34 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
                     size: None,
                     radius: Some(*radius),
                     length: None,
+                    mesh: None,
                 },
-                Shape::Mesh { .. } => return None,
+                Shape::Mesh { .. } => ShapeJson {
+                    kind: "mesh",
+                    size: None,
+                    radius: None,
+                    length: None,
+                    mesh: shown[i],
+                },
             };
-            Some(VisualJson {
+            VisualJson {
                 body: v.body,
                 x: flat(&v.x_body_from_shape),
                 rgb: v.rgba.map(|c| (c.clamp(0.0, 1.0) * 255.0) as u8)[..3]
                     .try_into()
                     .unwrap(),
                 shape,
-            })
+            }
         })
         .collect();
-    // A body the page cannot draw whole (a visual of it is a mesh, or it has none) shows its
-    // contact spheres too: what touches the ground in the simulation.
+    // A body the page cannot draw whole (a visual of it is a mesh whose file is not there, or it
+    // has none) shows its contact spheres too: what touches the ground in the simulation.
     let drawn: Vec<usize> = (0..model.body_name.len())
         .filter(|&b| {
-            let mut own = model.visuals.iter().filter(|v| v.body == b).peekable();
-            own.peek().is_some() && own.all(|v| !matches!(v.shape, Shape::Mesh { .. }))
+            let mut own = (0..model.visuals.len())
+                .filter(|&i| model.visuals[i].body == b)
+                .peekable();
+            own.peek().is_some() && own.all(drawable)
         })
         .collect();
     visuals.extend(
@@ -317,16 +411,19 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
                     size: None,
                     radius: Some(s.radius),
                     length: None,
+                    mesh: None,
                 },
             }),
     );
-    let trunk_size = model
-        .visuals
-        .iter()
-        .find_map(|v| match v.shape {
-            Shape::Box { size } if v.body == 0 => Some(size),
+    // The goal's ghost: the trunk's largest box or drawn mesh (its bounding box), else HyQ2Max's.
+    let trunk_size = (0..model.visuals.len())
+        .filter(|&i| model.visuals[i].body == 0)
+        .filter_map(|i| match model.visuals[i].shape {
+            Shape::Box { size } => Some(size),
+            Shape::Mesh { .. } => shown[i].map(|m| mesh_sizes[m]),
             _ => None,
         })
+        .max_by(|a, b| (a[0] * a[1] * a[2]).total_cmp(&(b[0] * b[1] * b[2])))
         .unwrap_or([1.22, 0.29, 0.30]);
     let last = table.rows.last().expect("a table has rows");
     let goal_pose = goal.as_ref().map(|g| {
@@ -343,6 +440,7 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
     let json = serde_json::to_string(&ViewJson {
         title,
         visuals,
+        meshes,
         boxes,
         frames,
         goal: goal_pose,
