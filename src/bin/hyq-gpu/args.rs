@@ -44,7 +44,9 @@ pub enum Command {
     Tasks,
     /// Write PNG and SVG figures of a run directory or of a `simulate` trajectory CSV.
     Plot(PlotArgs),
-    /// Write a self-contained HTML file that replays the motion in 3D (opens from file://).
+    /// Write a self-contained HTML file that replays the motion in 3D (three.js, WebGL; opens
+    /// from file://). The robot's visual meshes are drawn where found (give --package-path for
+    /// package:// meshes); other bodies show their contact spheres.
     View(ViewArgs),
     /// List the GPU adapters wgpu can see, with their backend, type and limits.
     Info,

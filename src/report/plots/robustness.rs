@@ -24,7 +24,7 @@ impl Figure for Robustness<'_> {
         let root = root
             .titled(
                 &format!(
-                    "{}: success in {} of {} held-out worlds ({:.0}%), by parameter",
+                    "{}: success in {} of {} held-out worlds ({:.1}%), by parameter",
                     r.task,
                     r.successes,
                     r.worlds,
