@@ -900,6 +900,49 @@ fn the_peak_foot_force_cost_counts_the_peak_the_success_check_judges() {
 }
 
 #[test]
+fn the_still_peak_cost_counts_the_peak_speed_the_still_window_check_judges() {
+    // The bug: recover's settle cost is a mean square over the window, so stances still moving at
+    // 0.45 to 1.1 m/s in the last 0.5 s cost under 25 and failed the 0.1 m/s check. The peak is
+    // found here from the recorded trunk positions (finite differences over 1 ms steps).
+    let mut task = short_rear(None);
+    task.success.still_window = 0.1;
+    task.success.max_linear_velocity = Some(0.02);
+    task.success.max_angular_velocity = None;
+    task.cost.still_peak = 100.0;
+    let p = Problem::new(&task).unwrap();
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), Some(&mut traj));
+    let end = traj.samples.last().unwrap().time;
+    let window: Vec<_> = traj
+        .samples
+        .iter()
+        .filter(|x| x.time >= end - 0.1 - 1.5e-3)
+        .collect();
+    let peak = window
+        .windows(2)
+        .map(|w| {
+            let d: Vec<f64> = (0..3)
+                .map(|k| w[1].base_pos[k] - w[0].base_pos[k])
+                .collect();
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / (w[1].time - w[0].time)
+        })
+        .fold(0.0, f64::max);
+    assert!(peak > 0.05, "the limit binds ({peak} m/s)");
+    let expected = 100.0 * (peak / 0.02 - 1.0);
+    assert!(
+        (s.terms.still_peak - expected).abs() <= 0.05 * expected,
+        "{} against {expected}",
+        s.terms.still_peak
+    );
+    // It is part of the cost, and nothing without its weight.
+    assert!(s.cost >= s.terms.still_peak);
+    task.cost.still_peak = 0.0;
+    let p = Problem::new(&task).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    assert_eq!(s.terms.still_peak, 0.0);
+}
+
+#[test]
 fn redraw_every_keeps_a_generations_worlds_for_that_many_generations() {
     let p = Problem::new(&short_rear(None)).unwrap();
     let frictions = |every: usize, generation: usize| -> Vec<f32> {

@@ -189,6 +189,12 @@ pub struct CostSpec {
     /// x max(0, peak |F_foot| over the policy / max_foot_force - 1): what the success check
     /// looks at (a 1 ms landing spike costs `foot_force` next to nothing).
     pub foot_force_peak: f64,
+    /// x the trunk's peak speeds where the success check reads them (over
+    /// `success.still_window`, else at T) beyond its limits: max(0, |v| / max_linear_velocity - 1)
+    /// + max(0, |omega| / max_angular_velocity - 1). The settle cost is a mean square: a stance
+    /// still moving at 0.5 m/s in the window cost it next to nothing against a 0.1 m/s check.
+    #[serde(default)]
+    pub still_peak: f64,
     /// x integral over the policy of the height of the success spec's `support_feet` above the
     /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
     pub support_lift: f64,

@@ -59,6 +59,9 @@ pub struct CostTerms {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub foot_force_peak: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub still_peak: f64,
 }
 
 impl CostTerms {
@@ -83,6 +86,7 @@ impl CostTerms {
             + self.support_flight
             + self.friction_excess
             + self.foot_force_peak
+            + self.still_peak
     }
 }
 
@@ -438,7 +442,23 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         } else {
             0.0
         },
+        still_peak: 0.0,
     };
+    if c.still_peak > 0.0 {
+        // The peaks as `success` reads them: over the still window (T included), else at T.
+        let still = t.success.still_window > 0.0;
+        let peak = |at_t: [f64; 3], window: f32| {
+            let at_t = sq(at_t).sqrt();
+            if still { at_t.max(window as f64) } else { at_t }
+        };
+        let beyond = |speed: f64, max: Option<f64>| max.map_or(0.0, |m| (speed / m - 1.0).max(0.0));
+        terms.still_peak = c.still_peak
+            * (beyond(peak(v, running.still_speed), t.success.max_linear_velocity)
+                + beyond(
+                    peak(w, running.still_angular_speed),
+                    t.success.max_angular_velocity,
+                ));
+    }
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);
         let clearance = problem.system.sphere_clearance(state, &mut data);

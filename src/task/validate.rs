@@ -253,6 +253,7 @@ impl Task {
             ("cost.support_lift", c.support_lift),
             ("cost.support_flight", c.support_flight),
             ("cost.foot_force_peak", c.foot_force_peak),
+            ("cost.still_peak", c.still_peak),
             ("cost.friction_excess", c.friction_excess),
             ("cost.friction_ratio", c.friction_ratio),
         ] {
