@@ -190,9 +190,10 @@ pub struct CostSpec {
     /// looks at (a 1 ms landing spike costs `foot_force` next to nothing).
     pub foot_force_peak: f64,
     /// x the trunk's peak speeds where the success check reads them (over
-    /// `success.still_window`, else at T) beyond its limits: max(0, |v| / max_linear_velocity -
-    /// 1) plus max(0, |omega| / max_angular_velocity - 1). The settle cost is a mean square: a
-    /// stance still moving at 0.5 m/s in the window cost it next to nothing against 0.1 m/s.
+    /// `success.still_window`, else at T) beyond its limits, the sum of
+    /// max(0, |v| / max_linear_velocity - 1) and max(0, |omega| / max_angular_velocity - 1).
+    /// The settle cost is a mean square: a stance still moving at 0.5 m/s in the window cost it
+    /// next to nothing against a 0.1 m/s check.
     #[serde(default)]
     pub still_peak: f64,
     /// x integral over the policy of the height of the success spec's `support_feet` above the
