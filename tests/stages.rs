@@ -429,3 +429,25 @@ fn run_to_end(task: &Task, name: &str, holdout: usize) -> run::RunOutcome {
     )
     .unwrap()
 }
+
+/// The staged recover of BENCHMARKS.md ("Recover in stages"), shipped as an example task file,
+/// loads and is the built-in recover but for its stages, their budget and `still_peak`.
+#[test]
+fn the_staged_recover_example_is_the_builtin_recover_in_stages() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/tasks/recover-staged.toml"
+    );
+    let file = Task::load(path).unwrap();
+    assert_eq!(file.search.stages.len(), 3);
+    assert!(file.search.stages[0].nominal() && file.search.stages[0].require_goal);
+    assert_eq!(file.search.stages[1].range_scale, Some(0.5));
+    assert_eq!(file.cost.still_peak, 50.0);
+    let mut builtin = Task::load("recover").unwrap();
+    builtin.name = file.name.clone();
+    builtin.cost.still_peak = file.cost.still_peak;
+    builtin.search.stages = file.search.stages.clone();
+    builtin.search.max_evals = file.search.max_evals;
+    builtin.base_dir = file.base_dir.clone();
+    assert_eq!(builtin, file);
+}
