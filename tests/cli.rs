@@ -173,8 +173,9 @@ fn every_task_optimises_replays_and_exports_end_to_end() {
             assert!(run.join(f).exists(), "{task}: {f} missing");
         }
         let gens = std::fs::read_to_string(run.join("generations.csv")).unwrap();
-        // The rear's first stage is its nominal world alone (6 generations of 6 rollouts).
-        let generations = if task == "rear" { 6 } else { 3 };
+        // The rear's and recover's first stages are their nominal world alone (6 generations of
+        // 6 rollouts).
+        let generations = if task == "recover-side" { 3 } else { 6 };
         assert_eq!(gens.lines().count(), generations + 1, "{task}: {gens}");
         assert!(gens.starts_with(
             "generation,rollouts,best,median,best_so_far,sigma,axis_ratio,wall_seconds"

@@ -403,15 +403,16 @@ fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message()
             "{err}"
         );
     }
-    // 2048 x 8 rollouts of 100 physics steps in one dispatch take lavapipe seconds (recover: its
-    // first generation meets its 8 worlds; the rear's first stage is its nominal world alone).
+    // 2048 x 8 rollouts of 100 physics steps in one dispatch take lavapipe seconds (recover-side:
+    // its first generation meets its 8 worlds; the rear's and recover's first stages are their
+    // nominal world alone).
     let (code, err) = failure_of(
         hyq()
             .env("HYQ_GPU_WAIT_TIMEOUT_S", "1")
             .args([
                 "optimize",
                 "--task",
-                "recover",
+                "recover-side",
                 "--backend",
                 "gpu",
                 "--pop",

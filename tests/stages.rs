@@ -430,20 +430,22 @@ fn run_to_end(task: &Task, name: &str, holdout: usize) -> run::RunOutcome {
     .unwrap()
 }
 
-/// The staged recover of BENCHMARKS.md ("Recover in stages"), shipped as an example task file,
-/// loads and is the built-in recover but for its stages, their budget and `still_peak`.
+/// The staged recover-side of BENCHMARKS.md ("Recover in stages"), shipped as an example task
+/// file, loads and is the built-in recover-side but for the built-in recover's stages, budget and
+/// `still_peak`.
 #[test]
-fn the_staged_recover_example_is_the_builtin_recover_in_stages() {
+fn the_staged_recover_side_example_is_the_builtin_recover_side_with_recovers_stages() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/examples/tasks/recover-staged.toml"
+        "/examples/tasks/recover-side-staged.toml"
     );
     let file = Task::load(path).unwrap();
-    assert_eq!(file.search.stages.len(), 3);
-    assert!(file.search.stages[0].nominal() && file.search.stages[0].require_goal);
-    assert_eq!(file.search.stages[1].range_scale, Some(0.5));
-    assert_eq!(file.cost.still_peak, 50.0);
-    let mut builtin = Task::load("recover").unwrap();
+    let recover = Task::load("recover").unwrap();
+    assert_eq!(file.search.stages, recover.search.stages);
+    assert_eq!(file.search.max_evals, recover.search.max_evals);
+    assert_eq!(file.cost.still_peak, recover.cost.still_peak);
+    let mut builtin = Task::load("recover-side").unwrap();
+    assert!(builtin.search.stages.is_empty());
     builtin.name = file.name.clone();
     builtin.cost.still_peak = file.cost.still_peak;
     builtin.search.stages = file.search.stages.clone();
