@@ -552,6 +552,47 @@ fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
 }
 
 #[test]
+fn the_pose_excess_cost_counts_the_final_pose_beyond_the_success_tolerances() {
+    // The bug: recover's nominal search stalled at stances pitched 4.9 and 7.7 deg against a
+    // 3 deg tolerance, which its 1000 rad^-2 pitch cost priced at 7 and 18. The pose is read here
+    // from the recorded last sample, the tolerances set so that each binds.
+    let mut task = short_rear(None);
+    task.goal.roll_deg = 0.0;
+    task.goal.pitch_deg = 0.0;
+    task.success.roll_tolerance_deg = Some(1e-3);
+    task.success.pitch_tolerance_deg = Some(1e-3);
+    task.success.height_tolerance = Some(1e-3);
+    task.cost.pose_excess = 10.0;
+    let p = Problem::new(&task).unwrap();
+    let mut traj = hyq_gpu::sim::Trajectory::default();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), Some(&mut traj));
+    let last = traj.samples.last().unwrap();
+    let (roll, pitch) = (last.base_rpy[0].to_degrees(), last.base_rpy[1].to_degrees());
+    let dz = last.base_pos[2] - task.goal.height;
+    assert!(roll.abs() > 2e-3 && pitch.abs() > 2e-3 && dz.abs() > 2e-3);
+    let expected =
+        10.0 * ((roll.abs() / 1e-3 - 1.0) + (pitch.abs() / 1e-3 - 1.0) + (dz.abs() / 1e-3 - 1.0));
+    assert!(
+        (s.terms.pose_excess - expected).abs() <= 1e-3 * expected,
+        "{} against {expected}",
+        s.terms.pose_excess
+    );
+    assert!(s.cost >= s.terms.pose_excess);
+    // Within the tolerances it costs nothing; without its weight, nothing.
+    task.success.roll_tolerance_deg = Some(roll.abs() + 1.0);
+    task.success.pitch_tolerance_deg = Some(pitch.abs() + 1.0);
+    task.success.height_tolerance = Some(dz.abs() + 0.01);
+    let p = Problem::new(&task).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    assert_eq!(s.terms.pose_excess, 0.0);
+    task.success.roll_tolerance_deg = Some(1e-3);
+    task.cost.pose_excess = 0.0;
+    let p = Problem::new(&task).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    assert_eq!(s.terms.pose_excess, 0.0);
+}
+
+#[test]
 fn recover_thrown_through_the_goal_at_t_is_not_at_rest_over_the_still_window() {
     // Regression: recover's kept motions sat on the ground until 0.5 s before T, then stood up
     // at up to 1.4 m/s and swept through 0.61 m at T with |v| 0.08 m/s: every check at T passed.

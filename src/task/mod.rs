@@ -6,6 +6,7 @@
 //! plus what scoring needs; [`rollout`] simulates and scores one candidate on the CPU (its WGSL
 //! twin is `rollout.wgsl` beside it), [`success`] judges a rollout against the thresholds.
 
+pub mod cost_terms;
 pub mod lanes;
 mod load;
 mod phases;
@@ -196,6 +197,12 @@ pub struct CostSpec {
     /// next to nothing against a 0.1 m/s check.
     #[serde(default)]
     pub still_peak: f64,
+    /// x the final pose's errors beyond the success tolerances, in tolerances: the sum of
+    /// max(0, |e| / tolerance - 1) over roll, pitch and height where `success` sets their
+    /// tolerances. The roll and pitch costs are squares of radians: a stance pitched 7.7 deg
+    /// against a 3 deg tolerance cost 18 where one within it costs 2.7.
+    #[serde(default)]
+    pub pose_excess: f64,
     /// x integral over the policy of the height of the success spec's `support_feet` above the
     /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
     pub support_lift: f64,

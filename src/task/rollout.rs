@@ -7,88 +7,9 @@ use crate::dynamics::contact::{box_hit, ground_hit};
 use crate::dynamics::{Control, Data, State, World, advance};
 use crate::sim::{Sample, Trajectory};
 use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm, splat_vec};
+pub use crate::task::cost_terms::CostTerms;
 use crate::task::problem::Problem;
 use crate::task::system::System;
-
-/// Each cost term's contribution (already weighted).
-#[serde_with::serde_as]
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct CostTerms {
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub effort: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub torque_excess: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub limit_violation: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub roll: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub pitch: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub yaw: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub height_below: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub height: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub linear_velocity: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub angular_velocity: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub feet_height: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub feet_off_ground: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub other_contacts: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub trunk_contact: f64,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub settle: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub foot_force: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub support_lift: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub support_flight: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub friction_excess: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub foot_force_peak: f64,
-    #[serde(default)]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub still_peak: f64,
-}
-
-impl CostTerms {
-    pub fn total(&self) -> f64 {
-        self.effort
-            + self.torque_excess
-            + self.limit_violation
-            + self.roll
-            + self.pitch
-            + self.yaw
-            + self.height_below
-            + self.height
-            + self.linear_velocity
-            + self.angular_velocity
-            + self.feet_height
-            + self.feet_off_ground
-            + self.other_contacts
-            + self.trunk_contact
-            + self.settle
-            + self.foot_force
-            + self.support_lift
-            + self.support_flight
-            + self.friction_excess
-            + self.foot_force_peak
-            + self.still_peak
-    }
-}
 
 /// What a rollout reports besides its cost.
 #[serde_with::serde_as]
@@ -443,6 +364,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
             0.0
         },
         still_peak: 0.0,
+        pose_excess: 0.0,
     };
     if c.still_peak > 0.0 {
         // The peaks as `success` reads them: over the still window (T included), else at T.
@@ -458,6 +380,16 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
                     peak(w, running.still_angular_speed),
                     t.success.max_angular_velocity,
                 ));
+    }
+    if c.pose_excess > 0.0 {
+        // The errors as `success` reads them: roll and pitch in degrees from the goal's, the
+        // height in metres.
+        let beyond = |e: f64, tol: Option<f64>| tol.map_or(0.0, |t| (e.abs() / t - 1.0).max(0.0));
+        let s = &t.success;
+        terms.pose_excess = c.pose_excess
+            * (beyond(rpy[0].to_degrees() - g.roll_deg, s.roll_tolerance_deg)
+                + beyond(rpy[1].to_degrees() - g.pitch_deg, s.pitch_tolerance_deg)
+                + beyond(pos[2] - g.height, s.height_tolerance));
     }
     if c.feet_height > 0.0 {
         let mut data = Data::new(model, ngeom);

@@ -254,6 +254,7 @@ impl Task {
             ("cost.support_flight", c.support_flight),
             ("cost.foot_force_peak", c.foot_force_peak),
             ("cost.still_peak", c.still_peak),
+            ("cost.pose_excess", c.pose_excess),
             ("cost.friction_excess", c.friction_excess),
             ("cost.friction_ratio", c.friction_ratio),
         ] {
