@@ -977,6 +977,17 @@ fn the_still_peak_cost_counts_the_peak_speed_the_still_window_check_judges() {
     );
     // It is part of the cost, and nothing without its weight.
     assert!(s.cost >= s.terms.still_peak);
+    // With a margin it counts from that share of the limit below it: the kept recovers of seeds
+    // 1, 2 and 5 failed held-out worlds at 0.101 to 0.112 m/s against the 0.1 m/s check.
+    task.cost.still_margin = 0.5;
+    let p = Problem::new(&task).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    let expected = 100.0 * (peak / 0.02 - 0.5);
+    assert!(
+        (s.terms.still_peak - expected).abs() <= 0.05 * expected,
+        "{} against {expected} with the margin",
+        s.terms.still_peak
+    );
     task.cost.still_peak = 0.0;
     let p = Problem::new(&task).unwrap();
     let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
@@ -1020,6 +1031,22 @@ fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
         .unwrap_or_default();
     assert!(err.contains("cost.friction_ratio"), "{err}");
     task.cost.friction_ratio = 0.5;
+    assert!(task.validate().is_ok());
+}
+
+#[test]
+fn a_still_margin_of_the_whole_limit_or_more_is_refused() {
+    let mut task = short_rear(None);
+    task.cost.still_margin = 1.0;
+    let err = task
+        .validate()
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(err.contains("cost.still_margin"), "{err}");
+    task.cost.still_margin = -0.5;
+    assert!(task.validate().is_err(), "a negative margin");
+    task.cost.still_margin = 0.5;
     assert!(task.validate().is_ok());
 }
 

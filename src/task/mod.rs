@@ -197,6 +197,12 @@ pub struct CostSpec {
     /// next to nothing against a 0.1 m/s check.
     #[serde(default)]
     pub still_peak: f64,
+    /// Share of the still checks' limits below them from which `still_peak` counts (0: the
+    /// limits themselves; 0.5: from half of them, per limit over): a stance that is just still
+    /// enough in the nominal world is not in worlds a little softer or later. The success check
+    /// uses the limits themselves.
+    #[serde(default)]
+    pub still_margin: f64,
     /// x the final pose's errors beyond the success tolerances, in tolerances: the sum of
     /// max(0, |e| / tolerance - 1) over roll, pitch and height where `success` sets their
     /// tolerances. The roll and pitch costs are squares of radians: a stance pitched 7.7 deg

@@ -373,7 +373,10 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
             let at_t = sq(at_t).sqrt();
             if still { at_t.max(window as f64) } else { at_t }
         };
-        let beyond = |speed: f64, max: Option<f64>| max.map_or(0.0, |m| (speed / m - 1.0).max(0.0));
+        // Per limit over, counted from `still_margin` of the limit below it.
+        let from = 1.0 - c.still_margin;
+        let beyond =
+            |speed: f64, max: Option<f64>| max.map_or(0.0, |m| (speed / m - from).max(0.0));
         terms.still_peak = c.still_peak
             * (beyond(peak(v, running.still_speed), t.success.max_linear_velocity)
                 + beyond(

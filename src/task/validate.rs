@@ -254,11 +254,19 @@ impl Task {
             ("cost.support_flight", c.support_flight),
             ("cost.foot_force_peak", c.foot_force_peak),
             ("cost.still_peak", c.still_peak),
+            ("cost.still_margin", c.still_margin),
             ("cost.pose_excess", c.pose_excess),
             ("cost.friction_excess", c.friction_excess),
             ("cost.friction_ratio", c.friction_ratio),
         ] {
             non_negative(what, v)?;
+        }
+        if c.still_margin >= 1.0 {
+            return Err(self.invalid(format!(
+                "cost.still_margin is {}: a share of the still checks' limits, below 1 (0.5 counts \
+                 from half of them)",
+                c.still_margin
+            )));
         }
         if c.friction_excess > 0.0 && c.friction_ratio <= 0.0 {
             return Err(self.invalid(
