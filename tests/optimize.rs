@@ -141,15 +141,21 @@ fn an_interrupted_and_resumed_run_ends_with_bit_identical_parameters() {
 
 #[test]
 fn a_resumed_run_crosses_restarts_identically() {
-    resumed_run_crosses_restarts_identically("rear", 120, 3, 1e-13);
+    resumed_run_crosses_restarts_identically("rear", 120, 3, 1e-13, false);
 }
 
 #[test]
 fn a_resumed_run_crosses_from_the_start_map_to_the_full_map_identically() {
     // recover's first run searches the shared policies (96), its restarts all 192: interrupted
     // inside the first run, and right after the switch (the checkpoint holds the 192-dim state).
-    resumed_run_crosses_restarts_identically("recover", 16, 2, 0.1);
-    resumed_run_crosses_restarts_identically("recover", 60, 1, 1e-13);
+    resumed_run_crosses_restarts_identically("recover", 16, 2, 0.1, false);
+    resumed_run_crosses_restarts_identically("recover", 60, 1, 1e-13, false);
+}
+
+#[test]
+fn restarts_in_the_start_map_stay_in_it_and_resume_identically() {
+    // search.restart_in_start_map: every restart searches the 96 shared policies again.
+    resumed_run_crosses_restarts_identically("recover", 60, 2, 1e-13, true);
 }
 
 #[test]
@@ -197,9 +203,11 @@ fn resumed_run_crosses_restarts_identically(
     evals: usize,
     stop_after: usize,
     sigma0: f64,
+    restart_in_start_map: bool,
 ) {
     let mut task = small_task(name, 4, evals);
     task.search.sigma0 = sigma0;
+    task.search.restart_in_start_map = restart_in_start_map;
     let opts = |out| options(&task, out, 4);
     let mut be = CpuBackend::new(2).unwrap();
     let straight = run::optimize(
@@ -223,11 +231,29 @@ fn resumed_run_crosses_restarts_identically(
             .unwrap();
     assert_eq!(interrupted.rows.len(), stop_after);
     if name == "recover" {
-        let dims = if interrupted.restarts == 0 { 96 } else { 192 };
+        let dims = if interrupted.restarts == 0 || restart_in_start_map {
+            96
+        } else {
+            192
+        };
         assert_eq!(interrupted.cma.mean.len(), dims);
         assert_eq!(interrupted.restarts == 0, sigma0 > 1e-3);
     }
     let done = run::resume(&dir, &mut be, &mut |_, _| true).unwrap();
+    if restart_in_start_map {
+        // The last run searched the shared policies too; its candidates are the start's, mirrored.
+        let p = Problem::new(&task).unwrap();
+        assert_eq!(done.checkpoint.cma.mean.len(), 96);
+        assert!(done.checkpoint.restarts >= 2);
+        let mirrored = p.expand_start_params(&p.initial_start_params());
+        assert_ne!(mirrored, p.initial_params(), "the restarts' start differs");
+        let kept = &done.checkpoint.chosen.as_ref().unwrap().params;
+        assert!(
+            kept.iter()
+                .zip(&mirrored)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+        );
+    }
     assert_eq!(done.checkpoint, {
         let mut c = straight.checkpoint.clone();
         c.wall_seconds = done.checkpoint.wall_seconds;

@@ -286,7 +286,9 @@ pub fn resume(
     // The first CMA-ES run of a search from scratch may search the start map's smaller space.
     let from_scratch = checkpoint.stage == 0 && meta.initial_params.is_none();
     let dims = match (&problem.start_map, checkpoint.restarts) {
-        (Some(m), 0) if from_scratch => m.nparams(),
+        (Some(m), r) if from_scratch && (r == 0 || stage_task.search.restart_in_start_map) => {
+            m.nparams()
+        }
         _ => problem.nparams(),
     };
     checks::check_checkpoint(dir, &checkpoint, dims, stage_task.search.population)?;

@@ -110,7 +110,9 @@ impl Stage {
 
     /// Whether this stage's first CMA-ES run searches the start map's smaller space.
     pub(super) fn uses_start_map(&self, restarts: usize) -> bool {
-        self.from_scratch && restarts == 0
+        self.from_scratch
+            && self.problem.start_map.is_some()
+            && (restarts == 0 || self.search.restart_in_start_map)
     }
 
     /// Rollouts spent in the run so far.
@@ -218,10 +220,14 @@ pub(super) fn run_stages(
                 .seed
                 .wrapping_add(1_000_003 * ck.restarts as u64)
                 .wrapping_add(7_000_003 * ck.stage as u64);
-            let x0 = stage
-                .start
-                .clone()
-                .unwrap_or_else(|| stage.problem.initial_params());
+            let x0 = if stage.uses_start_map(ck.restarts) {
+                stage.problem.initial_start_params()
+            } else {
+                stage
+                    .start
+                    .clone()
+                    .unwrap_or_else(|| stage.problem.initial_params())
+            };
             cma = Cma::new(&x0, search.sigma0, ck.population, meta.active_cma, seed);
             stage.set_limits(&mut cma, &ck);
         } else if let Some(reason) = reason {

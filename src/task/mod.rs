@@ -330,6 +330,10 @@ pub struct SearchSpec {
     /// from the start.
     #[serde(default)]
     pub start_map: Option<MapKind>,
+    /// Restarts of the first stage search `start_map` again, a fresh try in the same smaller
+    /// space, instead of the task's map in full (default false).
+    #[serde(default)]
+    pub restart_in_start_map: bool,
     /// The share of its worlds in which the kept candidate must succeed before the search stops
     /// (with stop-on-success). Default 1.0: all of them.
     #[serde(default = "default_target_success")]
