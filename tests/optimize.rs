@@ -310,9 +310,12 @@ fn a_start_map_searches_mirrored_policies_first_then_every_joint() {
         rollout(&p, &full, None).0.cost,
         rollout(&pm, &x, None).0.cost
     );
-    // A run whose CMA-ES stops at once restarts (IPOP) in the full map.
+    // A run whose CMA-ES stops at once restarts (IPOP) in the full map, unless its restarts
+    // search the start map too (as the built-in's).
+    assert!(task.search.restart_in_start_map);
     let mut t = small_task("recover", 4, 40);
     t.search.sigma0 = 1e-13;
+    t.search.restart_in_start_map = false;
     let opts = options(&t, tmp("start-map"), 2);
     let mut be = CpuBackend::new(2).unwrap();
     let out = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();

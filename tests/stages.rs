@@ -444,12 +444,17 @@ fn the_staged_recover_side_example_is_the_builtin_recover_side_with_recovers_sta
     assert_eq!(file.search.stages, recover.search.stages);
     assert_eq!(file.search.max_evals, recover.search.max_evals);
     assert_eq!(file.cost.still_peak, recover.cost.still_peak);
+    assert_eq!(
+        file.search.restart_in_start_map,
+        recover.search.restart_in_start_map
+    );
     let mut builtin = Task::load("recover-side").unwrap();
     assert!(builtin.search.stages.is_empty());
     builtin.name = file.name.clone();
     builtin.cost.still_peak = file.cost.still_peak;
     builtin.search.stages = file.search.stages.clone();
     builtin.search.max_evals = file.search.max_evals;
+    builtin.search.restart_in_start_map = recover.search.restart_in_start_map;
     builtin.base_dir = file.base_dir.clone();
     assert_eq!(builtin, file);
 }
