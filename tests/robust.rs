@@ -1020,15 +1020,19 @@ fn redraw_every_keeps_a_generations_worlds_for_that_many_generations() {
     assert_eq!(RobustSpec::nominal().redraw_every, 1);
 }
 
+/// What `validate` says of `task` (empty where it passes).
+fn validation_error(task: &Task) -> String {
+    task.validate()
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default()
+}
+
 #[test]
 fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
     let mut task = short_rear(None);
     task.cost.friction_excess = 1000.0;
-    let err = task
-        .validate()
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let err = validation_error(&task);
     assert!(err.contains("cost.friction_ratio"), "{err}");
     task.cost.friction_ratio = 0.5;
     assert!(task.validate().is_ok());
@@ -1038,11 +1042,7 @@ fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
 fn a_still_margin_of_the_whole_limit_or_more_is_refused() {
     let mut task = short_rear(None);
     task.cost.still_margin = 1.0;
-    let err = task
-        .validate()
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let err = validation_error(&task);
     assert!(err.contains("cost.still_margin"), "{err}");
     task.cost.still_margin = -0.5;
     assert!(task.validate().is_err(), "a negative margin");

@@ -285,12 +285,9 @@ pub fn resume(
     let problem = Problem::new(&stage_task)?;
     // The first CMA-ES run of a search from scratch may search the start map's smaller space.
     let from_scratch = checkpoint.stage == 0 && meta.initial_params.is_none();
-    let dims = match (&problem.start_map, checkpoint.restarts) {
-        (Some(m), r) if from_scratch && (r == 0 || stage_task.search.restart_in_start_map) => {
-            m.nparams()
-        }
-        _ => problem.nparams(),
-    };
+    let dims = problem
+        .searched_start_map(&stage_task.search, from_scratch, checkpoint.restarts)
+        .map_or(problem.nparams(), |m| m.nparams());
     checks::check_checkpoint(dir, &checkpoint, dims, stage_task.search.population)?;
     if let Some(start) = &checkpoint.stage_start
         && start.len() != problem.nparams()

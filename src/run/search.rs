@@ -108,11 +108,11 @@ impl Stage {
         Ok((stage, cma))
     }
 
-    /// Whether this stage's first CMA-ES run searches the start map's smaller space.
+    /// Whether this stage's CMA-ES run after `restarts` restarts searches the start map.
     pub(super) fn uses_start_map(&self, restarts: usize) -> bool {
-        self.from_scratch
-            && self.problem.start_map.is_some()
-            && (restarts == 0 || self.search.restart_in_start_map)
+        self.problem
+            .searched_start_map(&self.search, self.from_scratch, restarts)
+            .is_some()
     }
 
     /// Rollouts spent in the run so far.

@@ -9,7 +9,7 @@ use crate::spatial::{Lane, Vec3, Vec3Ext};
 use crate::task::phases::{scenario_start, scenario_starts_lanes};
 use crate::task::robust::{RobustSpec, WorldParams};
 use crate::task::system::{System, trunk_spheres};
-use crate::task::{CostSpec, SuccessSpec, Task, TaskError};
+use crate::task::{CostSpec, SearchSpec, SuccessSpec, Task, TaskError};
 
 /// A task compiled for evaluation: the [`System`] every backend simulates, and what scoring and
 /// the run around it need besides.
@@ -384,6 +384,20 @@ impl Problem {
             .as_ref()
             .unwrap_or(&self.system.map)
             .holding(&self.initial_pose)
+    }
+
+    /// The start map that CMA-ES run number `restarts` (0: the first) of a stage searches, if
+    /// any: the first run of a search from scratch does, and its restarts with
+    /// `search.restart_in_start_map`.
+    pub fn searched_start_map(
+        &self,
+        search: &SearchSpec,
+        from_scratch: bool,
+        restarts: usize,
+    ) -> Option<&ParamMap> {
+        self.start_map
+            .as_ref()
+            .filter(|_| from_scratch && (restarts == 0 || search.restart_in_start_map))
     }
 
     /// A parameter vector of `start_map` as the task map's: each joint takes the weights of the

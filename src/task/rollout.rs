@@ -316,6 +316,12 @@ pub fn rollout_steps(
     (running, state)
 }
 
+/// max(0, value / limit - from): how far `value` is beyond `from` times `limit`, in limits (0
+/// without a limit).
+fn excess(value: f64, limit: Option<f64>, from: f64) -> f64 {
+    limit.map_or(0.0, |l| (value / l - from).max(0.0))
+}
+
 /// The rollout's summary and total cost (running plus terminal, in f64) from its running cost and
 /// final state. Both backends score with this function.
 pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -> RolloutSummary {
@@ -375,8 +381,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         };
         // Per limit over, counted from `still_margin` of the limit below it.
         let from = 1.0 - c.still_margin;
-        let beyond =
-            |speed: f64, max: Option<f64>| max.map_or(0.0, |m| (speed / m - from).max(0.0));
+        let beyond = |speed: f64, max: Option<f64>| excess(speed, max, from);
         terms.still_peak = c.still_peak
             * (beyond(peak(v, running.still_speed), t.success.max_linear_velocity)
                 + beyond(
@@ -387,7 +392,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
     if c.pose_excess > 0.0 {
         // The errors as `success` reads them: roll and pitch in degrees from the goal's, the
         // height in metres.
-        let beyond = |e: f64, tol: Option<f64>| tol.map_or(0.0, |t| (e.abs() / t - 1.0).max(0.0));
+        let beyond = |e: f64, tol: Option<f64>| excess(e.abs(), tol, 1.0);
         let s = &t.success;
         terms.pose_excess = c.pose_excess
             * (beyond(rpy[0].to_degrees() - g.roll_deg, s.roll_tolerance_deg)
