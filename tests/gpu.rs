@@ -220,7 +220,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 still_speed,
                 still_angular_speed,
                 near_limit,
-                friction_excess
+                friction_excess,
+                airborne
             )
         );
         assert_eq!(
@@ -932,6 +933,50 @@ fn the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box() 
                     .count();
                 assert!(within * 100 >= 95 * n, "{name}: {within}/{n} within 1e-3");
             }
+        },
+    );
+}
+
+#[test]
+fn airborne_seconds_on_the_gpu_agree_with_the_cpu_backend() {
+    with_gpu(
+        "airborne_seconds_on_the_gpu_agree_with_the_cpu_backend",
+        |gpu| {
+            let mut cpu = CpuBackend::new(0).unwrap();
+            let mut task = Task::load("recover").unwrap();
+            task.robust = None;
+            let p = Problem::new(&task).unwrap();
+            // Seed 5's hop and its neighbours: most of them leave the ground too.
+            let hop = crate::flight::seed_5_hop();
+            let mut rng = StdRng::seed_from_u64(5);
+            let cands: Vec<Vec<f64>> = (0..16)
+                .map(|i| {
+                    hop.iter()
+                        .map(|&x| {
+                            let (u1, u2): (f64, f64) =
+                                (rng.random::<f64>().max(1e-300), rng.random());
+                            let n = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+                            if i == 0 { x } else { x + 0.02 * n }
+                        })
+                        .collect()
+                })
+                .collect();
+            let g = gpu.evaluate(&p, &cands).unwrap();
+            let c = cpu.evaluate(&p, &cands).unwrap();
+            let hops = c.iter().filter(|c| c.airborne_seconds > 0.1).count();
+            assert!(hops * 2 >= cands.len(), "the candidates hop ({hops})");
+            // Chaotic 3 s contact rollouts part in f32: the same seconds to 5 ms on nearly all.
+            let within = g
+                .iter()
+                .zip(&c)
+                .filter(|(g, c)| (g.airborne_seconds - c.airborne_seconds).abs() <= 0.005)
+                .count();
+            assert!(
+                within * 100 >= 90 * cands.len(),
+                "{within}/{} within 5 ms",
+                cands.len()
+            );
+            assert!((g[0].airborne_seconds - c[0].airborne_seconds).abs() <= 0.002);
         },
     );
 }

@@ -7,6 +7,7 @@ mod cmaes;
 mod conservation;
 mod contact;
 mod cross_check;
+mod flight;
 mod full_disk;
 mod gpu;
 mod gpu_spatial;

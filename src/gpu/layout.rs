@@ -160,6 +160,7 @@ pub struct GpuAccum {
     pub still_angular_speed: f32,
     pub near_limit: f32,
     pub friction_excess: f32,
+    pub airborne: f32,
 }
 
 /// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
@@ -192,7 +193,7 @@ const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
 const _: () = assert!(size_of::<GpuSimParams>() == 112);
 const _: () = assert!(size_of::<GpuBaseState>() == 64);
 const _: () = assert!(size_of::<GpuAnchor>() == 16);
-const _: () = assert!(size_of::<GpuAccum>() == 68);
+const _: () = assert!(size_of::<GpuAccum>() == 72);
 const _: () = assert!(size_of::<GpuWorld>() == 32);
 const _: () = assert!(size_of::<GpuWorldBody>() == 64);
 
@@ -462,6 +463,7 @@ impl GpuAccum {
             still_speed: self.still_speed,
             still_angular_speed: self.still_angular_speed,
             friction_excess: self.friction_excess,
+            airborne: self.airborne,
             non_finite: self.non_finite != 0,
         }
     }

@@ -173,4 +173,6 @@ struct Accum {
     near_limit: f32,
     // Sum over steps and foot contacts of max(0, |F_t| - friction_ratio F_n), N.
     friction_excess: f32,
+    // Steps with no sphere of the robot touching anything.
+    airborne: f32,
 }

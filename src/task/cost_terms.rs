@@ -57,6 +57,9 @@ pub struct CostTerms {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub pose_excess: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub airborne: f64,
 }
 
 impl CostTerms {
@@ -83,5 +86,6 @@ impl CostTerms {
             + self.foot_force_peak
             + self.still_peak
             + self.pose_excess
+            + self.airborne
     }
 }

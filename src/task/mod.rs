@@ -216,6 +216,9 @@ pub struct CostSpec {
     /// feet: what `success.max_support_flight` counts, however low the foot (a foot skimming the
     /// ground at 0.1 mm costs `support_lift` next to nothing).
     pub support_flight: f64,
+    /// x seconds during the policy with nothing of the robot touching anything (a flight): what
+    /// `success.max_airborne` counts.
+    pub airborne: f64,
     /// x integral over the policy of sum over foot contacts of max(0, |F_t| - friction_ratio F_n)
     /// / the robot's weight (s): friction the motion demands beyond `friction_ratio`. A foot
     /// that needs the whole friction cone slides as soon as the ground is a little slicker.
@@ -259,6 +262,9 @@ pub struct SuccessSpec {
     pub support_feet: Vec<String>,
     /// Seconds those feet may spend off the ground in total (summed over the feet).
     pub max_support_flight: f64,
+    /// Seconds the whole robot may spend off the ground during the policy, in total (a flight
+    /// the task never asked for: a recovery that hops through the air is not one).
+    pub max_airborne: Option<f64>,
 }
 
 impl Default for SuccessSpec {
@@ -281,6 +287,7 @@ impl Default for SuccessSpec {
             max_foot_force: None,
             support_feet: vec![],
             max_support_flight: 0.0,
+            max_airborne: None,
         }
     }
 }

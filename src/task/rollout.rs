@@ -49,6 +49,10 @@ pub struct RolloutSummary {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub still_angular_velocity: f64,
+    /// Seconds during the policy with nothing of the robot touching anything: a flight.
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub airborne_seconds: f64,
     /// Seconds beyond a joint limit, summed over joints.
     #[serde_as(as = "crate::lossless::Lossless")]
     pub limit_violation_seconds: f64,
@@ -103,6 +107,8 @@ pub struct RunningCost<L: Lane = f32> {
     pub still_angular_speed: L,
     /// Sum over steps and foot contacts of max(0, |F_t| - friction_ratio F_n), N.
     pub friction_excess: L,
+    /// Steps with no sphere of the robot touching anything.
+    pub airborne: L,
     pub non_finite: bool,
 }
 
@@ -205,6 +211,11 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             }
         }
         self.trunk_steps += count(trunk);
+        let mut touching = L::mask(false);
+        for depth in &data.contact_depth {
+            touching = touching | depth.vgt(zero);
+        }
+        self.airborne += L::select(touching, zero, one);
     }
 
     /// Lane `i`'s running cost.
@@ -225,6 +236,7 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             still_speed: self.still_speed.lane(i),
             still_angular_speed: self.still_angular_speed.lane(i),
             friction_excess: self.friction_excess.lane(i),
+            airborne: self.airborne.lane(i),
             non_finite: self.non_finite,
         }
     }
@@ -361,6 +373,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         foot_force: c.foot_force * running.foot_excess as f64 * dt,
         support_lift: c.support_lift * running.support_lift as f64 * dt,
         support_flight: c.support_flight * running.support_off as f64 * dt,
+        airborne: c.airborne * running.airborne as f64 * dt,
         friction_excess: c.friction_excess * running.friction_excess as f64 * dt
             / (model.total_mass() as f64 * 9.81),
         foot_force_peak: if c.foot_force_peak > 0.0 {
@@ -433,6 +446,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         trunk_contact_seconds: running.trunk_steps as f64 * dt,
         peak_foot_force: running.peak_foot_force as f64,
         support_flight_seconds: running.support_off as f64 * dt,
+        airborne_seconds: running.airborne as f64 * dt,
         still_linear_velocity: running.still_speed as f64,
         still_angular_velocity: running.still_angular_speed as f64,
         touching,

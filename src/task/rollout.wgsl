@@ -121,6 +121,13 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     if trunk {
         (*a).trunk_steps += 1.0;
     }
+    var touching = false;
+    for (var p = 0u; p < NPAIR; p++) {
+        touching = touching || contact_depth[p] > 0.0;
+    }
+    if !touching {
+        (*a).airborne += 1.0;
+    }
     // Foot forces against their limit, and support feet off the ground.
     for (var s = 0u; s < NSPHERE; s++) {
         let role = model.spheres[s].role;

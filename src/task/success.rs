@@ -273,6 +273,14 @@ pub fn judge(
             s.support_flight_seconds <= spec.max_support_flight,
         );
     }
+    if let Some(max) = spec.max_airborne {
+        add(
+            "off the ground in the policy",
+            format!("{:.3} s", s.airborne_seconds),
+            format!("<= {max} s"),
+            s.airborne_seconds <= max,
+        );
+    }
     if let (Some(secs), Some(tilt)) = (spec.balance_seconds, spec.balance_tilt_deg) {
         match balance {
             Some(b) => {

@@ -137,6 +137,7 @@ impl Task {
             ("success.max_angular_velocity", sc.max_angular_velocity),
             ("success.balance_seconds", sc.balance_seconds),
             ("success.balance_tilt_deg", sc.balance_tilt_deg),
+            ("success.max_airborne", sc.max_airborne),
         ] {
             if let Some(v) = v {
                 non_negative(what, v)?;
@@ -252,6 +253,7 @@ impl Task {
             ("cost.foot_force", c.foot_force),
             ("cost.support_lift", c.support_lift),
             ("cost.support_flight", c.support_flight),
+            ("cost.airborne", c.airborne),
             ("cost.foot_force_peak", c.foot_force_peak),
             ("cost.still_peak", c.still_peak),
             ("cost.still_margin", c.still_margin),
