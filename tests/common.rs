@@ -143,6 +143,18 @@ pub fn optimize_task_file(file: &std::path::Path, out: &std::path::Path) -> (i32
     )
 }
 
+/// `task` written to `dir` and optimised: refused with exit code 2 naming `field`, and no run
+/// directory written.
+pub fn assert_refused_naming(task: &hyq_gpu::task::Task, field: &str, dir: &std::path::Path) {
+    let file = dir.join("task.toml");
+    std::fs::write(&file, task.to_toml()).unwrap();
+    let out = dir.join("run");
+    let (code, err) = optimize_task_file(&file, &out);
+    assert_eq!(code, 2, "{field}: {err}");
+    assert!(err.contains(field), "{field}: {err}");
+    assert!(!out.exists(), "{field}: a run directory was written");
+}
+
 /// A resumed run's checkpoint equals the straight run's, wall times aside.
 pub fn assert_same_checkpoint(
     straight: &hyq_gpu::run::Checkpoint,

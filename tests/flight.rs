@@ -7,7 +7,7 @@ use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_in;
 use hyq_gpu::task::success::{SuccessReport, judge_with_balance};
 
-use crate::common::{optimize_task_file, tmpdir};
+use crate::common::{assert_refused_naming, tmpdir};
 
 /// The kept recover of seed 5 before recover checked flights (our own run's parameters): it
 /// throws itself off the ground for about 0.31 s and lands with 3.2 kN on one foot.
@@ -98,12 +98,6 @@ fn a_negative_airborne_limit_or_weight_exits_2_naming_it() {
     for (field, edit) in edits {
         let mut task = Task::load("recover").unwrap();
         edit(&mut task);
-        let file = d.join("task.toml");
-        std::fs::write(&file, task.to_toml()).unwrap();
-        let out = d.join("run");
-        let (code, err) = optimize_task_file(&file, &out);
-        assert_eq!(code, 2, "{field}: {err}");
-        assert!(err.contains(field), "{field}: {err}");
-        assert!(!out.exists(), "{field}: a run directory was written");
+        assert_refused_naming(&task, field, &d);
     }
 }

@@ -10,8 +10,8 @@ use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
 use hyq_gpu::task::success::judge;
 
 use crate::common::{
-    assert_same_checkpoint, brief_optimize, failure_of, hyq, optimize_task_file, run_options,
-    stdout_of, tmpdir,
+    assert_refused_naming, assert_same_checkpoint, brief_optimize, failure_of, hyq,
+    optimize_task_file, run_options, stdout_of, tmpdir,
 };
 
 /// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
@@ -830,13 +830,7 @@ fn a_negative_still_window_or_limit_margin_or_a_window_past_the_horizon_exits_2_
     for (field, edit) in edits {
         let mut task = short_rear(None);
         edit(&mut task);
-        let file = d.join("task.toml");
-        std::fs::write(&file, task.to_toml()).unwrap();
-        let out = d.join("run");
-        let (code, err) = optimize_task_file(&file, &out);
-        assert_eq!(code, 2, "{field}: {err}");
-        assert!(err.contains(field), "{field}: {err}");
-        assert!(!out.exists(), "{field}: a run directory was written");
+        assert_refused_naming(&task, field, &d);
     }
 }
 
