@@ -53,6 +53,7 @@ fn stage() -> StageSpec {
         cost: None,
         range_scale: None,
         require_goal: false,
+        success_scale: None,
     }
 }
 

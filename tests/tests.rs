@@ -9,6 +9,7 @@ mod contact;
 mod cross_check;
 mod flight;
 mod full_disk;
+mod goal_margin;
 mod gpu;
 mod gpu_spatial;
 mod house;

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::task::robust::MAX_SCENARIOS;
 use crate::task::validate::restart_population_factor_error;
-use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, Task, TaskError};
+use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, SuccessSpec, Task, TaskError};
 
 /// One stage of the search; what it leaves out it takes from `[search]` and `[robust]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -45,6 +45,12 @@ pub struct StageSpec {
     /// run (a robust search from a motion that never reached the goal finds nothing).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub require_goal: bool,
+    /// The success checks' tolerances at the goal (roll, pitch, height, |v|, |omega|, the
+    /// balancing tilt) times this factor in this stage (0 to 1; default 1): a nominal stage whose
+    /// goal is a pass with a margin, not at the edge of the checks that the next stages' worlds
+    /// then push it over.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_scale: Option<f64>,
 }
 
 impl StageSpec {
@@ -123,6 +129,9 @@ impl Task {
         }
         if let (Some(scale), Some(r)) = (stage.range_scale, &mut t.robust) {
             *r = r.shrunk(scale, &t.sim);
+        }
+        if let Some(f) = stage.success_scale {
+            scale_tolerances(&mut t.success, f);
         }
         t
     }
@@ -206,6 +215,10 @@ impl Task {
                     },
                     _ => "the nominal world".to_string(),
                 };
+                let checks = match self.search.stages[i].success_scale {
+                    Some(f) if f != 1.0 => format!(", checks at x{f} of their tolerances"),
+                    _ => String::new(),
+                };
                 let ends = match (self.stage_has_next(i), t.robust.is_none()) {
                     (true, true) if self.search.stages[i].require_goal => {
                         ", until the goal, which the next stages need"
@@ -224,7 +237,7 @@ impl Task {
                     )
                 };
                 format!(
-                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{ends}",
+                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{checks}{ends}",
                     i + 1,
                     self.search.stages.len(),
                     t.search.sigma0,
@@ -293,6 +306,14 @@ impl Task {
                     field("range_scale")
                 )));
             }
+            if let Some(f) = s.success_scale
+                && !(f.is_finite() && f > 0.0 && f <= 1.0)
+            {
+                return Err(self.invalid(format!(
+                    "{} is {f}, it must be above 0 and at most 1 (the checks' own tolerances)",
+                    field("success_scale")
+                )));
+            }
             if let Some(m) = s.max_evals
                 && !(1..=MAX_EVALS).contains(&m)
             {
@@ -303,5 +324,23 @@ impl Task {
             }
         }
         Ok(())
+    }
+}
+
+/// The goal's tolerances of `success` times `f` (`success_scale`): the final pose's, the trunk's
+/// speeds' and the balancing tilt's.
+fn scale_tolerances(success: &mut SuccessSpec, f: f64) {
+    for tolerance in [
+        &mut success.roll_tolerance_deg,
+        &mut success.pitch_tolerance_deg,
+        &mut success.height_tolerance,
+        &mut success.max_linear_velocity,
+        &mut success.max_angular_velocity,
+        &mut success.balance_tilt_deg,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        *tolerance *= f;
     }
 }

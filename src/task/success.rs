@@ -139,7 +139,7 @@ pub fn judge(
         add(
             "roll at T",
             format!("{:.2} deg", deg(s.final_rpy[0])),
-            format!("{} +- {tol} deg", goal.roll_deg),
+            format!("{} +- {} deg", goal.roll_deg, shown(tol)),
             e.abs() <= tol,
         );
     }
@@ -148,7 +148,7 @@ pub fn judge(
         add(
             "pitch at T",
             format!("{:.2} deg", deg(s.final_rpy[1])),
-            format!("{} +- {tol} deg", goal.pitch_deg),
+            format!("{} +- {} deg", goal.pitch_deg, shown(tol)),
             e.abs() <= tol,
         );
     }
@@ -165,7 +165,7 @@ pub fn judge(
         add(
             "trunk height at T",
             format!("{z:.3} m"),
-            format!("{} +- {tol} m", goal.height),
+            format!("{} +- {} m", goal.height, shown(tol)),
             (z - goal.height).abs() <= tol,
         );
     }
@@ -185,7 +185,7 @@ pub fn judge(
         add(
             &format!("|v| {when}"),
             format!("{v:.3} m/s"),
-            format!("< {max} m/s"),
+            format!("< {} m/s", shown(max)),
             v < max,
         );
     }
@@ -197,7 +197,7 @@ pub fn judge(
         add(
             &format!("|omega| {when}"),
             format!("{w:.3} rad/s"),
-            format!("< {max} rad/s"),
+            format!("< {} rad/s", shown(max)),
             w < max,
         );
     }
@@ -288,14 +288,14 @@ pub fn judge(
                 add(
                     &format!("upright for {secs} s after T"),
                     format!("max tilt {worst:.2} deg"),
-                    format!("|roll|, |pitch| < {tilt} deg"),
+                    format!("|roll|, |pitch| < {} deg", shown(tilt)),
                     b.finite && worst < tilt,
                 );
             }
             None => add(
                 &format!("upright for {secs} s after T"),
                 NOT_RUN.into(),
-                format!("|roll|, |pitch| < {tilt} deg"),
+                format!("|roll|, |pitch| < {} deg", shown(tilt)),
                 false,
             ),
         }
@@ -334,4 +334,10 @@ pub fn judge_with_balance(
     }
     let b = balance(problem, world, final_state, secs, None);
     judge(problem, summary, Some(&b))
+}
+
+/// A requirement's number as written, not as f64 arithmetic left it (a stage's
+/// `success_scale` makes 0.1 x 0.8 0.08000000000000002).
+fn shown(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
 }
