@@ -168,3 +168,27 @@ pub fn assert_same_checkpoint(
     expected.first_success_seconds = resumed.first_success_seconds;
     assert_eq!(*resumed, expected);
 }
+
+/// The `params` of a run's motion kept as a fixture (tests/fixtures/NAME.json).
+pub fn fixture_params(name: &str) -> Vec<f64> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(format!("{name}.json"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// Whether the check called `name` of a success report passes (a missing check panics).
+pub fn passes(r: &hyq_gpu::task::success::SuccessReport, name: &str) -> bool {
+    r.checks
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no check '{name}' in {r}"))
+        .pass
+}

@@ -5,33 +5,14 @@ use hyq_gpu::sim::Trajectory;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_in;
-use hyq_gpu::task::success::{SuccessReport, judge_with_balance};
+use hyq_gpu::task::success::judge_with_balance;
 
-use crate::common::{assert_refused_naming, tmpdir};
+use crate::common::{assert_refused_naming, fixture_params, passes, tmpdir};
 
 /// The kept recover of seed 5 before recover checked flights (our own run's parameters): it
 /// throws itself off the ground for about 0.31 s and lands with 3.2 kN on one foot.
 pub fn seed_5_hop() -> Vec<f64> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/recover-seed-5-hop.json"
-    );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v["params"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
-
-fn passes(r: &SuccessReport, name: &str) -> bool {
-    r.checks
-        .iter()
-        .find(|c| c.name == name)
-        .unwrap_or_else(|| panic!("no check '{name}' in {r}"))
-        .pass
+    fixture_params("recover-seed-5-hop")
 }
 
 #[test]

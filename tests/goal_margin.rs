@@ -4,33 +4,14 @@
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_in;
-use hyq_gpu::task::success::{SuccessReport, judge_with_balance};
+use hyq_gpu::task::success::judge_with_balance;
 
-use crate::common::{assert_refused_naming, tmpdir};
+use crate::common::{assert_refused_naming, fixture_params, passes, tmpdir};
 
 /// The nominal stage's motion of the built-in recover at seed 4 (our own run's parameters): it
 /// passes the nominal world at the edges of its checks and 1 of 200 held-out worlds.
 fn seed_4_nominal_edge() -> Vec<f64> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/recover-seed-4-nominal-edge.json"
-    );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v["params"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
-
-fn passes(r: &SuccessReport, name: &str) -> bool {
-    r.checks
-        .iter()
-        .find(|c| c.name == name)
-        .unwrap_or_else(|| panic!("no check '{name}' in {r}"))
-        .pass
+    fixture_params("recover-seed-4-nominal-edge")
 }
 
 #[test]
