@@ -262,7 +262,7 @@ proptest! {
         let back = run::parse_checkpoint(&written, &path).unwrap();
         prop_assert_eq!(serde_json::to_string(&back).unwrap(), written);
         let dims = original.cma.mean.len();
-        if let Err(e) = run::check_checkpoint(dir, &ck, dims, original.population) {
+        if let Err(e) = run::check_checkpoint(dir, &ck, dims, original.population, 2) {
             assert_names(&e, "checkpoint.json");
             return Ok(());
         }
@@ -323,7 +323,7 @@ fn a_checkpoint_decomposed_after_its_evaluations_is_refused() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
     let path = root.join("regressions/checkpoint/eig-evaluations-past-evaluations.json");
     let ck = run::parse_checkpoint(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
-    let err = run::check_checkpoint(&root, &ck, 6, 4)
+    let err = run::check_checkpoint(&root, &ck, 6, 4, 2)
         .unwrap_err()
         .to_string();
     assert!(

@@ -13,7 +13,7 @@ use crate::common::{
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
 /// within the joint limits (a candidate near the standing pose passes every world), in three
 /// stages: the nominal world, then 3 worlds at sigma0 0.05, then 3 worlds at 0.02.
-fn staged_rear() -> Task {
+pub(crate) fn staged_rear() -> Task {
     let mut t = Task::load("rear").unwrap();
     t.scenario.phases[0].duration = 0.2;
     t.policy.horizon = 0.3;
@@ -54,6 +54,7 @@ fn stage() -> StageSpec {
         range_scale: None,
         require_goal: false,
         success_scale: None,
+        handover_success: None,
     }
 }
 

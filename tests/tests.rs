@@ -12,6 +12,7 @@ mod full_disk;
 mod goal_margin;
 mod gpu;
 mod gpu_spatial;
+mod handover;
 mod house;
 mod kill_points;
 mod lanes;

@@ -24,7 +24,7 @@ fuzz_target!(|data: &[u8]| {
     let written = serde_json::to_string(&ck).expect("a checkpoint serialises");
     let back = run::parse_checkpoint(&written, path).expect("a checkpoint's own JSON reads back");
     assert_eq!(serde_json::to_string(&back).unwrap(), written);
-    if run::check_checkpoint(Path::new("fuzz"), &ck, DIMS, POPULATION).is_err() {
+    if run::check_checkpoint(Path::new("fuzz"), &ck, DIMS, POPULATION, 2).is_err() {
         return;
     }
     let mut cma = Cma::from_state(&ck.cma, ck.population, false);

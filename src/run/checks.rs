@@ -17,13 +17,14 @@ pub(super) fn mismatch(dir: &Path, file: &str, message: String) -> RunError {
 }
 
 /// Checks a checkpoint against the task it continues: the CMA-ES state's dimensions (`dims`
-/// parameters), the population IPOP gives after its restarts (`initial` doubled each time), a
-/// finite positive step size.
+/// parameters), the population IPOP gives after its restarts (`initial` times `factor` each
+/// time), a finite positive step size.
 pub fn check_checkpoint(
     dir: &Path,
     ck: &Checkpoint,
     dims: usize,
     initial: usize,
+    factor: usize,
 ) -> Result<(), RunError> {
     let bad = |m: String| Err(mismatch(dir, "checkpoint.json", m));
     let c = &ck.cma;
@@ -105,11 +106,11 @@ pub fn check_checkpoint(
     }
     let expected = u32::try_from(ck.restarts)
         .ok()
-        .and_then(|r| 1usize.checked_shl(r))
+        .and_then(|r| factor.checked_pow(r))
         .and_then(|f| initial.checked_mul(f));
     if expected != Some(ck.population) {
         return bad(format!(
-            "population is {}, but the task's {initial} after {} IPOP restarts gives {}",
+            "population is {}, but the task's {initial} after {} IPOP restarts (x{factor} each) gives {}",
             ck.population,
             ck.restarts,
             expected.map_or("more than fits".to_string(), |p| p.to_string())

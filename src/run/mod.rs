@@ -19,6 +19,7 @@ pub mod replace;
 pub mod replay;
 pub mod robustness;
 mod search;
+mod stage;
 mod stats;
 pub mod worlds;
 
@@ -288,7 +289,9 @@ pub fn resume(
     let dims = problem
         .searched_start_map(&stage_task.search, from_scratch, checkpoint.restarts)
         .map_or(problem.nparams(), |m| m.nparams());
-    checks::check_checkpoint(dir, &checkpoint, dims, stage_task.search.population)?;
+    let search = &stage_task.search;
+    let factor = search.restart_population_factor;
+    checks::check_checkpoint(dir, &checkpoint, dims, search.population, factor)?;
     if let Some(start) = &checkpoint.stage_start
         && start.len() != problem.nparams()
     {

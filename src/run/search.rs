@@ -8,186 +8,17 @@ use std::time::Instant;
 
 use crate::backend::Backend;
 use crate::cmaes::{Cma, StopReason};
+use crate::task::Task;
 use crate::task::problem::Problem;
-use crate::task::robust::{self, Range, RobustSpec, ranges_of};
-use crate::task::system::System;
-use crate::task::{SearchSpec, Task};
+use crate::task::robust;
 
 use crate::run::files::save_checkpoint;
 use crate::run::replay::write_best;
 use crate::run::robustness::write_holdout;
+use crate::run::stage::{Stage, advance};
 use crate::run::stats::{median, stalled};
 use crate::run::worlds::{self, generation_worlds, success_rates};
 use crate::run::{Checkpoint, Chosen, GenerationRow, OnGeneration, RunError, RunMeta, RunOutcome};
-
-/// What one stage searches: its task's problem, CMA-ES settings and worlds.
-pub(super) struct Stage {
-    pub problem: Problem,
-    search: SearchSpec,
-    robust: RobustSpec,
-    /// Rollouts per candidate evaluation: one per world.
-    k: usize,
-    validation: Vec<System>,
-    /// Where CMA-ES starts and restarts: the run's warm start in the first stage, the previous
-    /// stage's kept motion in the others; None: the parameters that hold the initial pose.
-    start: Option<Vec<f64>>,
-    /// Whether the stage is the run's first, searched from scratch (its first CMA-ES run may then
-    /// search `search.start_map`).
-    from_scratch: bool,
-    /// The first stage of the run of stages that judge candidates as this one does: a kept
-    /// candidate of an earlier stage is replaced by this stage's first, not compared with it.
-    alike_from: usize,
-    /// Whether the stage draws its worlds from narrower ranges than the task's (`range_scale`):
-    /// its goal, like the nominal stage's, hands over to the next stage instead of ending the run.
-    narrowed: bool,
-}
-
-impl Stage {
-    /// Stage `ck.stage` of `task`, as the checkpoint left it.
-    fn new(
-        task: &Task,
-        meta: &RunMeta,
-        ck: &Checkpoint,
-        backend: &dyn Backend,
-    ) -> Result<Self, RunError> {
-        let stage_task = task.stage_task(ck.stage, ck.stage_rollouts_before);
-        let problem = Problem::new(&stage_task)?;
-        let robust = stage_task
-            .robust
-            .clone()
-            .unwrap_or_else(RobustSpec::nominal);
-        let k = RobustSpec::worlds_per_candidate(Some(&robust));
-        let validation = worlds::validation_worlds(
-            &problem,
-            &robust,
-            stage_task.search.validation_worlds,
-            meta.seed,
-            worlds::world_lanes(backend),
-        )?;
-        let start = if ck.stage == 0 {
-            meta.initial_params.clone()
-        } else {
-            ck.stage_start.clone()
-        };
-        let worlds = worlds_of(&stage_task);
-        let alike_from = (0..ck.stage)
-            .rev()
-            .take_while(|&j| worlds_of(&task.stage_task(j, 0)) == worlds)
-            .last()
-            .unwrap_or(ck.stage);
-        let narrowed = task
-            .search
-            .stages
-            .get(ck.stage)
-            .and_then(|s| s.range_scale)
-            .is_some_and(|s| s < 1.0);
-        Ok(Self {
-            narrowed,
-            from_scratch: ck.stage == 0 && start.is_none(),
-            alike_from,
-            problem,
-            search: stage_task.search,
-            robust,
-            k,
-            validation,
-            start,
-        })
-    }
-
-    /// The stage the checkpoint is in and its CMA-ES, as the checkpoint left them, with the
-    /// stage's budget and target applied.
-    pub(super) fn enter(
-        task: &Task,
-        meta: &RunMeta,
-        ck: &Checkpoint,
-        backend: &dyn Backend,
-    ) -> Result<(Self, Cma), RunError> {
-        let stage = Self::new(task, meta, ck, backend)?;
-        let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
-        stage.set_limits(&mut cma, ck);
-        Ok((stage, cma))
-    }
-
-    /// Whether this stage's CMA-ES run after `restarts` restarts searches the start map.
-    pub(super) fn uses_start_map(&self, restarts: usize) -> bool {
-        self.problem
-            .searched_start_map(&self.search, self.from_scratch, restarts)
-            .is_some()
-    }
-
-    /// Rollouts spent in the run so far.
-    fn spent(&self, ck: &Checkpoint, cma: &Cma) -> usize {
-        ck.stage_rollouts_before + (ck.evals_before + cma.evaluations) * self.k + ck.extra_rollouts
-    }
-
-    /// The budget left to this CMA-ES run, in candidates, and the target cost.
-    fn set_limits(&self, cma: &mut Cma, ck: &Checkpoint) {
-        cma.stop_criteria.max_evals = self
-            .search
-            .max_evals
-            .saturating_sub(ck.evals_before * self.k + ck.extra_rollouts)
-            / self.k;
-        if let Some(t) = self.search.target_cost {
-            cma.stop_criteria.target_cost = t;
-        }
-    }
-
-    /// Counts `n` rollouts beside CMA-ES's samples (the mean's, the validation worlds') in the
-    /// stage's budget, and shrinks what is left to CMA-ES accordingly.
-    fn spend_extra(&self, n: usize, cma: &mut Cma, ck: &mut Checkpoint) {
-        ck.extra_rollouts += n;
-        self.set_limits(cma, ck);
-    }
-
-    /// A stage judged in the nominal world alone: its goal hands over to the next stage.
-    fn nominal(&self) -> bool {
-        self.k == 1 && self.validation.is_empty()
-    }
-}
-
-/// Moves the checkpoint on to the next stage, started from the kept motion (the lowest cost if
-/// none succeeded). The kept candidate stays until the new stage has one to replace it with.
-fn advance(task: &Task, meta: &RunMeta, ck: &mut Checkpoint, spent: usize, fallback: &[f64]) {
-    let start = ck
-        .chosen
-        .as_ref()
-        .map(|c| c.params.clone())
-        .or_else(|| ck.stage_start.clone())
-        .unwrap_or_else(|| fallback.to_vec());
-    ck.stage += 1;
-    ck.stage_rollouts_before = spent;
-    let next = task.stage_task(ck.stage, spent);
-    if worlds_of(&task.stage_task(ck.stage - 1, 0)) != worlds_of(&next) {
-        // The goal first reached counts in the stages that judge as the last ones do.
-        ck.first_success_rollouts = None;
-        ck.first_success_seconds = None;
-    }
-    ck.population = next.search.population;
-    ck.restarts = 0;
-    ck.evals_before = 0;
-    ck.extra_rollouts = 0;
-    let seed = meta.seed.wrapping_add(7_000_003 * ck.stage as u64);
-    ck.cma = Cma::new(
-        &start,
-        next.search.sigma0,
-        ck.population,
-        meta.active_cma,
-        seed,
-    )
-    .state();
-    ck.stage_start = Some(start);
-}
-
-/// How a stage's task judges a candidate: its worlds per candidate, validation worlds and the
-/// ranges they are drawn from (None: the nominal world alone). Kept candidates of stages that
-/// judge alike compare.
-type Judged = (usize, usize, Vec<(&'static str, Option<Range>)>);
-fn worlds_of(t: &Task) -> Option<Judged> {
-    t.robust
-        .as_ref()
-        .filter(|r| r.randomises())
-        .map(|r| (r.scenarios, t.search.validation_worlds, ranges_of(r)))
-}
 
 /// Runs the search from `ck` until the last stage ends, the goal is reached or `on_generation`
 /// interrupts it; then writes the results.
@@ -210,6 +41,7 @@ pub(super) fn run_stages(
         let restart = budget_left
             && search.restarts
             && (stalled
+                || stage.missed_handover(&ck)
                 || matches!(reason, Some(ref r) if !matches!(r, StopReason::MaxEvals(_) | StopReason::TargetCost(_))));
         if restart {
             // IPOP: start again from the stage's start with a larger population (twice, by default).
@@ -237,7 +69,10 @@ pub(super) fn run_stages(
                 .stages
                 .get(ck.stage)
                 .is_some_and(|s| s.require_goal);
-            let reached = ck.rows.iter().any(|r| r.stage == ck.stage && r.success);
+            let reached = ck
+                .rows
+                .iter()
+                .any(|r| r.stage == ck.stage && stage.gave_next(r));
             if task.stage_has_next(ck.stage) && spent < ck.max_evals {
                 if required && !reached {
                     ck.stop_reason = Some(format!(
@@ -267,7 +102,7 @@ pub(super) fn run_stages(
         let (row, reached) = generation(&stage, meta, &mut ck, &mut cma, backend, wall0, started)?;
         let mut next_stage = false;
         if reached && meta.stop_on_success {
-            if (stage.nominal() || stage.narrowed) && task.stage_has_next(ck.stage) {
+            if stage.hands_over && task.stage_has_next(ck.stage) {
                 next_stage = true;
             } else {
                 ck.stop_reason = Some(goal_reason(&stage, &row));
@@ -443,7 +278,7 @@ fn generation(
     } else {
         validation_rate
     };
-    let reached = rate.is_some_and(|r| r > 0.0 && r >= stage.search.target_success);
+    let reached = rate.is_some_and(|r| r > 0.0 && r >= stage.goal_share);
     let wall = wall0 + started.elapsed().as_secs_f64();
     let total = stage.spent(ck, cma);
     if reached && ck.first_success_rollouts.is_none() {

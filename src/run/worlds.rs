@@ -35,6 +35,12 @@ pub fn validation_seed(run_seed: u64) -> u64 {
     robust::mix(run_seed ^ 0x0000_7A11_DA7E_0000, u64::MAX - 1)
 }
 
+/// The seed of the worlds nominal stage `stage` is judged in before it hands over
+/// (`handover_success`; apart from the next stage's own validation worlds).
+pub fn handover_seed(run_seed: u64, stage: usize) -> u64 {
+    robust::mix(run_seed ^ 0x0000_4A4D_0FE2_0000, stage as u64)
+}
+
 /// The run's validation worlds (`search.validation_worlds`; none where nothing is randomised):
 /// drawn once from a seed of their own, the same after a resume.
 pub(crate) fn validation_worlds(

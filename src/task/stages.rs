@@ -51,6 +51,14 @@ pub struct StageSpec {
     /// then push it over.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub success_scale: Option<f64>,
+    /// A nominal stage's goal also asks this share (above 0, at most 1) of
+    /// `search.validation_worlds` worlds drawn from the next stage's ranges: it hands over a
+    /// motion that some perturbed worlds pass, not one at the edge of its checks that every world
+    /// pushes over. A pass that misses the share starts the stage's CMA-ES again (a restart, as
+    /// after a stall: searching on from it kept the same motion); at its budget's end the stage
+    /// hands over the pass that the most of the worlds passed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub handover_success: Option<f64>,
 }
 
 impl StageSpec {
@@ -151,11 +159,16 @@ impl Task {
         }
         let one = stages.len() == 1;
         self.search.stages = stages;
+        for s in &mut self.search.stages {
+            // No worlds follow to hand over to.
+            s.handover_success = None;
+        }
         if one {
             // One nominal stage: it becomes `[search]` and `[cost]` themselves.
             let t = self.stage_task(0, 0);
             self.search = t.search;
             self.cost = t.cost;
+            self.success = t.success;
         }
     }
 
@@ -219,6 +232,14 @@ impl Task {
                     Some(f) if f != 1.0 => format!(", checks at x{f} of their tolerances"),
                     _ => String::new(),
                 };
+                let handover = match self.search.stages[i].handover_success {
+                    Some(f) => format!(
+                        ", hands over at {:.0}% of {} worlds of the next stage's ranges",
+                        f * 100.0,
+                        self.search.validation_worlds
+                    ),
+                    None => String::new(),
+                };
                 let ends = match (self.stage_has_next(i), t.robust.is_none()) {
                     (true, true) if self.search.stages[i].require_goal => {
                         ", until the goal, which the next stages need"
@@ -237,7 +258,7 @@ impl Task {
                     )
                 };
                 format!(
-                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{checks}{ends}",
+                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{checks}{ends}{handover}",
                     i + 1,
                     self.search.stages.len(),
                     t.search.sigma0,
@@ -313,6 +334,32 @@ impl Task {
                     "{} is {f}, it must be above 0 and at most 1 (the checks' own tolerances)",
                     field("success_scale")
                 )));
+            }
+            if let Some(f) = s.handover_success {
+                let next_randomises = self.stage_has_next(i)
+                    && self
+                        .stage_task(i + 1, 0)
+                        .robust
+                        .is_some_and(|r| r.randomises());
+                let why = if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+                    Some(format!(
+                        "is {f}, it must be above 0 and at most 1 (a share of worlds)"
+                    ))
+                } else if !s.nominal() {
+                    Some("is set, but only a nominal stage (worlds = 1) hands over on it".into())
+                } else if !next_randomises {
+                    Some("is set, but no stage of randomised worlds follows this one".into())
+                } else if self.search.validation_worlds == 0 {
+                    Some(
+                        "is set, but search.validation_worlds is 0: no worlds to judge it in"
+                            .into(),
+                    )
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(self.invalid(format!("{} {why}", field("handover_success"))));
+                }
             }
             if let Some(m) = s.max_evals
                 && !(1..=MAX_EVALS).contains(&m)
