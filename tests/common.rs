@@ -192,3 +192,35 @@ pub fn passes(r: &hyq_gpu::task::success::SuccessReport, name: &str) -> bool {
         .unwrap_or_else(|| panic!("no check '{name}' in {r}"))
         .pass
 }
+
+/// A run of `task` at `seed` interrupted after each of its first `at_most` generations (all but
+/// the last where it has fewer) and resumed on another thread count ends as the straight run
+/// does; returns the straight run's generation count.
+pub fn assert_resumes_bit_identically(
+    task: &hyq_gpu::task::Task,
+    name: &str,
+    seed: u64,
+    at_most: usize,
+) -> usize {
+    use hyq_gpu::backend::CpuBackend;
+    let opts = |out| run_options(task, out, seed, 0);
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = hyq_gpu::run::optimize(
+        &opts(tmpdir(&format!("{name}-straight"))),
+        &mut be,
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let generations = straight.checkpoint.rows.len();
+    for stop_after in 1..generations.min(at_most.saturating_add(1)) {
+        let dir = tmpdir(&format!("{name}-{stop_after}"));
+        hyq_gpu::run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
+            row.generation < stop_after
+        })
+        .unwrap();
+        let mut be1 = CpuBackend::new(1).unwrap();
+        let done = hyq_gpu::run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
+        assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
+    }
+    generations
+}

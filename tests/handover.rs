@@ -9,7 +9,7 @@ use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::robust::RobustSpec;
 
 use crate::common::{
-    assert_refused_naming, assert_same_checkpoint, fixture_params, run_options, tmpdir,
+    assert_refused_naming, assert_resumes_bit_identically, fixture_params, run_options, tmpdir,
 };
 use crate::stages::staged_rear;
 
@@ -127,26 +127,13 @@ fn a_run_interrupted_after_a_restart_at_population_factor_1_resumes_bit_identica
     // restart of their nominal stage (factor 1), refused to resume ("population is 48, but the
     // task's 48 after 1 IPOP restarts gives 96"). Here every generation of the nominal stage,
     // waiting to hand over, restarts.
-    let task = staged_rear_missing_its_handover();
-    let opts = |out| run_options(&task, out, 7, 0);
-    let mut be = CpuBackend::new(2).unwrap();
-    let straight = run::optimize(
-        &opts(tmpdir("handover-resume-straight")),
-        &mut be,
-        &mut |_, _| true,
-    )
-    .unwrap();
-    let generations = straight.checkpoint.rows.len();
-    for stop_after in 1..generations.min(7) {
-        let dir = tmpdir(&format!("handover-resume-{stop_after}"));
-        run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
-            row.generation < stop_after
-        })
-        .unwrap();
-        let mut be1 = CpuBackend::new(1).unwrap();
-        let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-        assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
-    }
+    let generations = assert_resumes_bit_identically(
+        &staged_rear_missing_its_handover(),
+        "handover-resume",
+        7,
+        6,
+    );
+    assert!(generations >= 6);
 }
 
 #[test]

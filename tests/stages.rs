@@ -7,7 +7,8 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::stages::StageSpec;
 
 use crate::common::{
-    assert_same_checkpoint, failure_of, hyq, optimize_task_file, run_options, stdout_of, tmpdir,
+    assert_resumes_bit_identically, failure_of, hyq, optimize_task_file, run_options, stdout_of,
+    tmpdir,
 };
 
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
@@ -151,28 +152,10 @@ fn a_stage_of_narrowed_ranges_hands_over_at_its_goal_and_its_kept_candidate_is_n
 
 #[test]
 fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identically() {
-    let task = staged_rear();
-    let opts = |out| run_options(&task, out, 7, 0);
-    let mut be = CpuBackend::new(2).unwrap();
-    let straight = run::optimize(
-        &opts(tmpdir("stages-resume-straight")),
-        &mut be,
-        &mut |_, _| true,
-    )
-    .unwrap();
-    let generations = straight.checkpoint.rows.len();
-    assert!(generations >= 6);
     // Every generation: the last of a stage (the checkpoint then in the next), the first of one.
-    for stop_after in 1..generations {
-        let dir = tmpdir(&format!("stages-resume-{stop_after}"));
-        run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
-            row.generation < stop_after
-        })
-        .unwrap();
-        let mut be1 = CpuBackend::new(1).unwrap();
-        let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-        assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
-    }
+    let generations =
+        assert_resumes_bit_identically(&staged_rear(), "stages-resume", 7, usize::MAX);
+    assert!(generations >= 6);
 }
 
 #[test]
