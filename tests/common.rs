@@ -224,3 +224,17 @@ pub fn assert_resumes_bit_identically(
     }
     generations
 }
+
+/// A run of `task` at `seed` that stops at its goal (`stop_on_success`), on two CPU threads;
+/// `on_generation` sees every generation.
+pub fn run_to_goal(
+    task: &hyq_gpu::task::Task,
+    name: &str,
+    seed: u64,
+    on_generation: &mut hyq_gpu::run::OnGeneration,
+) -> hyq_gpu::run::RunOutcome {
+    let mut opts = run_options(task, tmpdir(name), seed, 0);
+    opts.stop_on_success = true;
+    let mut be = hyq_gpu::backend::CpuBackend::new(2).unwrap();
+    hyq_gpu::run::optimize(&opts, &mut be, on_generation).unwrap()
+}

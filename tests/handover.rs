@@ -1,15 +1,15 @@
 //! A nominal stage that hands over only a motion some perturbed worlds pass
 //! (`search.stages[].handover_success`): judged in worlds of the next stage's ranges before it
-//! hands over, it searches on from a pass at the edge of its checks.
+//! hands over, it starts its search again from a pass at the edge of its checks.
 
 use hyq_gpu::backend::{Backend, CpuBackend};
-use hyq_gpu::run::{self, worlds};
+use hyq_gpu::run::worlds;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::robust::RobustSpec;
 
 use crate::common::{
-    assert_refused_naming, assert_resumes_bit_identically, fixture_params, run_options, tmpdir,
+    assert_refused_naming, assert_resumes_bit_identically, fixture_params, run_to_goal, tmpdir,
 };
 use crate::stages::staged_rear;
 
@@ -17,7 +17,7 @@ use crate::stages::staged_rear;
 /// seed `seed`, that `params` passes.
 fn handover_rate(task: &Task, seed: u64, params: &[f64]) -> f64 {
     let own = Problem::new(&task.stage_task(0, 0)).unwrap();
-    let next = task.stage_task(1, 0).robust.unwrap();
+    let next = task.next_stage_ranges(0).unwrap();
     let n = task.search.validation_worlds;
     let mut be = CpuBackend::new(2).unwrap();
     let lanes = worlds::world_lanes(&be);
@@ -66,10 +66,7 @@ fn staged_rear_missing_its_handover() -> Task {
 fn a_nominal_stage_hands_over_once_its_pick_passes_the_share_of_the_next_stages_worlds() {
     // At a share every pass meets: the first nominal pass hands over, judged in the 4 worlds.
     let task = staged_rear_with_handover(0.25);
-    let mut opts = run_options(&task, tmpdir("handover-met"), 5, 0);
-    opts.stop_on_success = true;
-    let mut be = CpuBackend::new(2).unwrap();
-    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let done = run_to_goal(&task, "handover-met", 5, &mut |_, _| true);
     let ck = &done.checkpoint;
     let first = &ck.rows[0];
     assert_eq!(first.stage, 0);
@@ -85,20 +82,16 @@ fn a_nominal_stage_hands_over_once_its_pick_passes_the_share_of_the_next_stages_
 #[test]
 fn a_nominal_stage_whose_passes_miss_the_share_starts_again_and_hands_over_the_best_of_them() {
     let task = staged_rear_missing_its_handover();
-    let mut opts = run_options(&task, tmpdir("handover-missed"), 5, 0);
-    opts.stop_on_success = true;
-    let mut be = CpuBackend::new(2).unwrap();
     // The kept candidate after each generation of the nominal stage, and where stage 1 began.
     let (mut kept, mut start) = (None, None);
-    let done = run::optimize(&opts, &mut be, &mut |_, ck| {
+    let done = run_to_goal(&task, "handover-missed", 5, &mut |_, ck| {
         match ck.stage {
             0 => kept = ck.chosen.clone(),
             _ if start.is_none() => start = ck.stage_start.clone(),
             _ => {}
         }
         true
-    })
-    .unwrap();
+    });
     let ck = &done.checkpoint;
     let nominal: Vec<_> = ck.rows.iter().filter(|r| r.stage == 0).collect();
     let rates: Vec<f64> = nominal.iter().filter_map(|r| r.validation_rate).collect();

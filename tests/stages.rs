@@ -7,8 +7,8 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::stages::StageSpec;
 
 use crate::common::{
-    assert_resumes_bit_identically, failure_of, hyq, optimize_task_file, run_options, stdout_of,
-    tmpdir,
+    assert_resumes_bit_identically, failure_of, hyq, optimize_task_file, run_options, run_to_goal,
+    stdout_of, tmpdir,
 };
 
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
@@ -115,10 +115,7 @@ fn each_stage_starts_from_the_motion_the_one_before_kept_within_its_own_budget()
 #[test]
 fn a_nominal_stage_hands_over_at_its_goal_and_a_randomised_one_ends_the_run_at_its_goal() {
     let task = staged_rear();
-    let mut opts = run_options(&task, tmpdir("stages-goal"), 5, 0);
-    opts.stop_on_success = true;
-    let mut be = CpuBackend::new(2).unwrap();
-    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let done = run_to_goal(&task, "stages-goal", 5, &mut |_, _| true);
     let ck = &done.checkpoint;
     // The first generation passes the nominal world: the next stage starts at rollout 4; its
     // first generation passes all 3 worlds, which ends the run.
@@ -135,10 +132,7 @@ fn a_nominal_stage_hands_over_at_its_goal_and_a_randomised_one_ends_the_run_at_i
 fn a_stage_of_narrowed_ranges_hands_over_at_its_goal_and_its_kept_candidate_is_not_the_runs() {
     let mut task = staged_rear();
     task.search.stages[1].range_scale = Some(0.5);
-    let mut opts = run_options(&task, tmpdir("stages-narrowed"), 5, 0);
-    opts.stop_on_success = true;
-    let mut be = CpuBackend::new(2).unwrap();
-    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let done = run_to_goal(&task, "stages-narrowed", 5, &mut |_, _| true);
     let ck = &done.checkpoint;
     // Nominal goal at rollout 4, the narrowed worlds' at 16: both hand over; the full worlds'
     // first generation passes all 3 and ends the run, keeping its own candidate.

@@ -32,9 +32,6 @@ pub(super) struct Stage {
     /// nominal stage's, or one that draws its worlds from narrower ranges than the task's
     /// (`range_scale`).
     pub hands_over: bool,
-    /// Whether the stage is nominal and judged, before it hands over, in worlds of the next
-    /// stage's ranges (`handover_success`).
-    pub judged_for_handover: bool,
     /// The share of the validation worlds the stage's goal asks: `search.target_success`, or in
     /// a nominal stage with `handover_success`, that share of worlds drawn from the next stage's
     /// ranges (its validation worlds).
@@ -59,7 +56,6 @@ impl Stage {
         let lanes = worlds::world_lanes(backend);
         let n = stage_task.search.validation_worlds;
         let handover = handover_ranges(task, ck.stage, &robust);
-        let judged_for_handover = handover.is_some();
         let (validation, goal_share) = match handover {
             // A nominal stage judged, before it hands over, in worlds of the next stage's ranges
             // (drawn apart from that stage's own validation worlds).
@@ -91,7 +87,6 @@ impl Stage {
             .and_then(|s| s.range_scale)
             .is_some_and(|s| s < 1.0);
         Ok(Self {
-            judged_for_handover,
             hands_over: narrowed || !robust.randomises(),
             goal_share,
             from_scratch: ck.stage == 0 && start.is_none(),
@@ -154,7 +149,7 @@ impl Stage {
     /// next stage's worlds: converged on a motion at the edge of its checks, the run starts again
     /// (searching on from it kept the same pass for 290 generations: recover, seed 4).
     pub(super) fn missed_handover(&self, ck: &Checkpoint) -> bool {
-        self.judged_for_handover
+        self.judged_for_handover()
             && ck.rows.last().is_some_and(|r| {
                 r.stage == ck.stage
                     && r.restart == ck.restarts
@@ -166,18 +161,23 @@ impl Stage {
     /// (`require_goal`): the goal, or in a nominal stage judged in the next stage's worlds
     /// before it hands over, a nominal pass (its pick was judged there only then).
     pub(super) fn gave_next(&self, row: &GenerationRow) -> bool {
-        row.success || (self.k == 1 && row.validation_rate.is_some())
+        row.success || (self.judged_for_handover() && row.validation_rate.is_some())
+    }
+
+    /// Whether the stage is nominal and judged, before it hands over, in worlds of the next
+    /// stage's ranges (`handover_success`): the only nominal stage with validation worlds.
+    fn judged_for_handover(&self) -> bool {
+        self.k == 1 && !self.validation.is_empty()
     }
 }
 
 /// `handover_success` of nominal stage `i` and the next stage's ranges, where it has both.
 fn handover_ranges(task: &Task, i: usize, robust: &RobustSpec) -> Option<(f64, RobustSpec)> {
     let share = task.search.stages.get(i)?.handover_success?;
-    if robust.randomises() || !task.stage_has_next(i) {
+    if robust.randomises() {
         return None;
     }
-    let next = task.stage_task(i + 1, 0).robust?;
-    next.randomises().then_some((share, next))
+    Some((share, task.next_stage_ranges(i)?))
 }
 
 /// Moves the checkpoint on to the next stage, started from the kept motion (the lowest cost if

@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::task::robust::MAX_SCENARIOS;
+use crate::task::robust::{MAX_SCENARIOS, RobustSpec};
 use crate::task::validate::restart_population_factor_error;
 use crate::task::{CostSpec, MAX_EVALS, MAX_POPULATION, MAX_SIGMA, SuccessSpec, Task, TaskError};
 
@@ -95,6 +95,15 @@ impl Task {
     /// Whether stage `i` is followed by another one.
     pub fn stage_has_next(&self, i: usize) -> bool {
         i + 1 < self.stage_count()
+    }
+
+    /// The ranges the stage after `i` draws its worlds from, where one follows and randomises
+    /// (what a nominal stage's `handover_success` judges it in).
+    pub fn next_stage_ranges(&self, i: usize) -> Option<RobustSpec> {
+        if !self.stage_has_next(i) {
+            return None;
+        }
+        self.stage_task(i + 1, 0).robust.filter(|r| r.randomises())
     }
 
     /// The task that stage `i` searches, `spent` rollouts into the run: `[search]` with the
@@ -336,18 +345,13 @@ impl Task {
                 )));
             }
             if let Some(f) = s.handover_success {
-                let next_randomises = self.stage_has_next(i)
-                    && self
-                        .stage_task(i + 1, 0)
-                        .robust
-                        .is_some_and(|r| r.randomises());
                 let why = if !(f.is_finite() && f > 0.0 && f <= 1.0) {
                     Some(format!(
                         "is {f}, it must be above 0 and at most 1 (a share of worlds)"
                     ))
                 } else if !s.nominal() {
                     Some("is set, but only a nominal stage (worlds = 1) hands over on it".into())
-                } else if !next_randomises {
+                } else if self.next_stage_ranges(i).is_none() {
                     Some("is set, but no stage of randomised worlds follows this one".into())
                 } else if self.search.validation_worlds == 0 {
                     Some(
