@@ -183,7 +183,14 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 limit_grace_steps,
                 still_steps,
                 limit_margin,
-                friction_ratio
+                friction_ratio,
+                stance_up,
+                stance_steps,
+                stance_tilt_scale,
+                stance_height,
+                stance_height_scale,
+                stance_height_min,
+                stance_below_scale
             )
         );
         assert_eq!(
@@ -221,7 +228,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 still_angular_speed,
                 near_limit,
                 friction_excess,
-                airborne
+                airborne,
+                stance
             )
         );
         assert_eq!(
@@ -932,6 +940,39 @@ fn the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box() 
                     })
                     .count();
                 assert!(within * 100 >= 95 * n, "{name}: {within}/{n} within 1e-3");
+            }
+        },
+    );
+}
+
+#[test]
+fn the_stance_cost_on_the_gpu_agrees_with_the_cpu_backend() {
+    with_gpu(
+        "the_stance_cost_on_the_gpu_agrees_with_the_cpu_backend",
+        |gpu| {
+            let mut cpu = CpuBackend::new(0).unwrap();
+            // recover: roll, pitch and height tolerances; rear: pitch and height_min, a goal
+            // pitched 60 deg.
+            for name in ["recover", "rear"] {
+                let mut task = Task::load(name).unwrap();
+                task.robust = None;
+                task.cost.stance = 1.0;
+                task.cost.stance_window = 1.0;
+                let p = Problem::new(&task).unwrap();
+                let n = 32;
+                let cands = candidates(&p, n, 0.1, 11);
+                let g = gpu.evaluate(&p, &cands).unwrap();
+                let c = cpu.evaluate(&p, &cands).unwrap();
+                assert!(c.iter().all(|c| c.terms.stance > 1.0), "{name}: it counts");
+                let within = g
+                    .iter()
+                    .zip(&c)
+                    .filter(|(g, c)| {
+                        let (a, b) = (g.terms.stance, c.terms.stance);
+                        (a - b).abs() <= 1e-3 * b.abs().max(1.0)
+                    })
+                    .count();
+                assert!(within * 100 >= 90 * n, "{name}: {within}/{n} within 1e-3");
             }
         },
     );

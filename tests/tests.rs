@@ -26,5 +26,6 @@ mod robust;
 mod run_dir;
 mod safe_files;
 mod stages;
+mod stance;
 mod task_sim;
 mod urdf_errors;

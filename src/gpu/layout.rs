@@ -113,6 +113,15 @@ pub struct GpuSimParams {
     pub limit_margin: f32,
     /// Friction coefficient a foot may use before the friction cost counts (0: off).
     pub friction_ratio: f32,
+    /// The stance cost's pose error ([`crate::task::system::Stance`]).
+    pub stance_up: [f32; 3],
+    pub stance_steps: u32,
+    pub stance_tilt_scale: f32,
+    pub stance_height: f32,
+    pub stance_height_scale: f32,
+    pub stance_height_min: f32,
+    pub stance_below_scale: f32,
+    pub _pad: [u32; 3],
 }
 
 /// `trace_candidate` when no candidate is traced.
@@ -161,6 +170,7 @@ pub struct GpuAccum {
     pub near_limit: f32,
     pub friction_excess: f32,
     pub airborne: f32,
+    pub stance: f32,
 }
 
 /// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
@@ -190,10 +200,10 @@ const _: () = assert!(size_of::<GpuBody>() == 144);
 const _: () = assert!(size_of::<GpuJoint>() == 32);
 const _: () = assert!(size_of::<GpuSphere>() == 32);
 const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
-const _: () = assert!(size_of::<GpuSimParams>() == 112);
+const _: () = assert!(size_of::<GpuSimParams>() == 160);
 const _: () = assert!(size_of::<GpuBaseState>() == 64);
 const _: () = assert!(size_of::<GpuAnchor>() == 16);
-const _: () = assert!(size_of::<GpuAccum>() == 72);
+const _: () = assert!(size_of::<GpuAccum>() == 76);
 const _: () = assert!(size_of::<GpuWorld>() == 32);
 const _: () = assert!(size_of::<GpuWorldBody>() == 64);
 
@@ -350,6 +360,14 @@ pub fn sim_params(
         still_steps: system.still_steps as u32,
         limit_margin: system.limit_margin,
         friction_ratio: system.friction_ratio,
+        stance_up: system.stance.up,
+        stance_steps: system.stance.steps as u32,
+        stance_tilt_scale: system.stance.tilt_scale,
+        stance_height: system.stance.height,
+        stance_height_scale: system.stance.height_scale,
+        stance_height_min: system.stance.height_min,
+        stance_below_scale: system.stance.below_scale,
+        _pad: [0; 3],
     }
 }
 
@@ -464,6 +482,7 @@ impl GpuAccum {
             still_angular_speed: self.still_angular_speed,
             friction_excess: self.friction_excess,
             airborne: self.airborne,
+            stance: self.stance,
             non_finite: self.non_finite != 0,
         }
     }

@@ -101,6 +101,19 @@ struct SimParams {
     limit_margin: f32,
     // Friction coefficient a foot may use before the friction cost counts (0: off).
     friction_ratio: f32,
+    // The stance cost's pose error (Rust's `Stance`): over the last stance_steps control steps,
+    // stance_tilt_scale |u - stance_up|^2 + stance_height_scale (z - stance_height)^2
+    // + stance_below_scale max(0, stance_height_min - z)^2, u the world's vertical in the trunk.
+    stance_up: vec3<f32>,
+    stance_steps: u32,
+    stance_tilt_scale: f32,
+    stance_height: f32,
+    stance_height_scale: f32,
+    stance_height_min: f32,
+    stance_below_scale: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // What differs in one world of a candidate, besides its inertias (WorldBody) and start state.
@@ -175,4 +188,6 @@ struct Accum {
     friction_excess: f32,
     // Steps with no sphere of the robot touching anything.
     airborne: f32,
+    // Sum of the trunk's pose error in tolerances^2 over the stance window.
+    stance: f32,
 }

@@ -59,6 +59,9 @@ pub struct CostTerms {
     pub pose_excess: f64,
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
+    pub stance: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub airborne: f64,
 }
 
@@ -86,6 +89,7 @@ impl CostTerms {
             + self.foot_force_peak
             + self.still_peak
             + self.pose_excess
+            + self.stance
             + self.airborne
     }
 }

@@ -209,6 +209,16 @@ pub struct CostSpec {
     /// against a 3 deg tolerance cost 18 where one within it costs 2.7.
     #[serde(default)]
     pub pose_excess: f64,
+    /// x the mean over the last `stance_window` seconds of the trunk's pose error in the success
+    /// check's tolerances: (tilt from the goal's up direction / the smaller of the roll and pitch
+    /// tolerances)^2 + (height error / `height_tolerance`)^2 + (shortfall below `height_min` /
+    /// (goal height - `height_min`))^2, each where `success` sets it. A motion that reaches its
+    /// pose in the last instant is still on its way there in a world a little slower.
+    #[serde(default)]
+    pub stance: f64,
+    /// Length of that window, s.
+    #[serde(default)]
+    pub stance_window: f64,
     /// x integral over the policy of the height of the success spec's `support_feet` above the
     /// terrain, summed over those feet (m s): a foot lifted 1 cm for 1 s adds 0.01.
     pub support_lift: f64,

@@ -8,7 +8,7 @@ use crate::sim::{Sample, Trajectory};
 use crate::spatial::{Lane, Vec3, Vec3Ext};
 use crate::task::phases::{scenario_start, scenario_starts_lanes};
 use crate::task::robust::{RobustSpec, WorldParams};
-use crate::task::system::{System, trunk_spheres};
+use crate::task::system::{Stance, System, trunk_spheres};
 use crate::task::{CostSpec, SearchSpec, SuccessSpec, Task, TaskError};
 
 /// A task compiled for evaluation: the [`System`] every backend simulates, and what scoring and
@@ -182,6 +182,7 @@ impl Problem {
                 } else {
                     0.0
                 },
+                stance: Stance::of(task, cfg.dt as f64, steps),
                 model,
                 cfg,
                 start: state,
@@ -352,6 +353,7 @@ impl Problem {
                 still_steps: 0,
                 limit_margin: 0.0,
                 friction_ratio: 0.0,
+                stance: Stance::default(),
                 held: targets.to_vec(),
                 delay_steps: 0,
                 effort_scale: 1.0,

@@ -6,10 +6,10 @@ use serde::{Deserialize, Serialize};
 use crate::dynamics::contact::{box_hit, ground_hit};
 use crate::dynamics::{Control, Data, State, World, advance};
 use crate::sim::{Sample, Trajectory};
-use crate::spatial::{Lane, Mat3Ext, Vec3, Vec3Ext, norm, splat_vec};
+use crate::spatial::{Lane, Mat3, Mat3Ext, Vec3, Vec3Ext, norm, splat_vec};
 pub use crate::task::cost_terms::CostTerms;
 use crate::task::problem::Problem;
-use crate::task::system::System;
+use crate::task::system::{Stance, System};
 
 /// What a rollout reports besides its cost.
 #[serde_with::serde_as]
@@ -109,6 +109,8 @@ pub struct RunningCost<L: Lane = f32> {
     pub friction_excess: L,
     /// Steps with no sphere of the robot touching anything.
     pub airborne: L,
+    /// Sum of the trunk's pose error in tolerances^2 over the stance window.
+    pub stance: L,
     pub non_finite: bool,
 }
 
@@ -149,8 +151,12 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
         // The trunk's twist in the world frame, once, where a window at the horizon's end needs it.
         let in_settle = k + system.settle_steps() >= system.steps;
         let in_still = k + system.still_steps >= system.steps;
-        if in_settle || in_still {
+        let in_stance = k + system.stance.steps >= system.steps;
+        if in_settle || in_still || in_stance {
             let rot = state.base_rot();
+            if in_stance {
+                self.stance += stance_error(&system.stance, &rot, state.base_pos.z);
+            }
             let v = rot.mul_vec(state.base_vel.lin);
             let w = rot.mul_vec(state.base_vel.ang);
             if in_settle {
@@ -237,6 +243,7 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             still_angular_speed: self.still_angular_speed.lane(i),
             friction_excess: self.friction_excess.lane(i),
             airborne: self.airborne.lane(i),
+            stance: self.stance.lane(i),
             non_finite: self.non_finite,
         }
     }
@@ -328,6 +335,23 @@ pub fn rollout_steps(
     (running, state)
 }
 
+/// The trunk's pose error in tolerances^2 (`Stance`'s formula), from its rotation and height.
+#[inline(always)]
+fn stance_error<L: Lane<Elem = f32>>(stance: &Stance, rot: &Mat3<L>, z: L) -> L {
+    let zero = L::zero();
+    // The world's vertical in the trunk's frame: the rotation's third row.
+    let tilt = Vec3::new(
+        rot[(2, 0)] - L::splat(stance.up[0]),
+        rot[(2, 1)] - L::splat(stance.up[1]),
+        rot[(2, 2)] - L::splat(stance.up[2]),
+    );
+    let dz = z - L::splat(stance.height);
+    let below = (L::splat(stance.height_min) - z).vmax(zero);
+    L::splat(stance.tilt_scale) * tilt.dot(&tilt)
+        + L::splat(stance.height_scale) * dz * dz
+        + L::splat(stance.below_scale) * below * below
+}
+
 /// max(0, value / limit - from): how far `value` is beyond `from` times `limit`, in limits (0
 /// without a limit).
 fn excess(value: f64, limit: Option<f64>, from: f64) -> f64 {
@@ -384,6 +408,11 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         },
         still_peak: 0.0,
         pose_excess: 0.0,
+        stance: if c.stance > 0.0 {
+            c.stance * running.stance as f64 / problem.system.stance.steps.max(1) as f64
+        } else {
+            0.0
+        },
     };
     if c.still_peak > 0.0 {
         // The peaks as `success` reads them: over the still window (T included), else at T.

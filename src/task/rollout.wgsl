@@ -76,6 +76,16 @@ fn eval_policy(r: u32, k: u32) {
     }
 }
 
+// The trunk's pose error in tolerances^2 (Rust's stance_error), from its rotation and height.
+fn stance_error(rot: mat3x3<f32>, z: f32) -> f32 {
+    // The world's vertical in the trunk's frame: the rotation's third row.
+    let tilt = vec3<f32>(rot[0][2], rot[1][2], rot[2][2]) - params.stance_up;
+    let dz = z - params.stance_height;
+    let below = max(params.stance_height_min - z, 0.0);
+    return params.stance_tilt_scale * dot(tilt, tilt) + params.stance_height_scale * dz * dz
+        + params.stance_below_scale * below * below;
+}
+
 // Stage running_cost: effort, torque beyond the limits, joint-limit violations, trunk contact,
 // the trunk's motion over the settle window, and its peak speeds over the still window.
 fn running_cost(a: ptr<function, Accum>, k: u32) {
@@ -98,8 +108,12 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     // The trunk's twist in the world frame, once, where a window at the horizon's end needs it.
     let in_settle = k + params.settle_steps >= params.steps;
     let in_still = k + params.still_steps >= params.steps;
-    if in_settle || in_still {
+    let in_stance = k + params.stance_steps >= params.steps;
+    if in_settle || in_still || in_stance {
         let rot = quat_to_mat3(base_quat);
+        if in_stance {
+            (*a).stance += stance_error(rot, base_pos.z);
+        }
         let v = rot * base_vel.lin;
         let w = rot * base_vel.ang;
         if in_settle {

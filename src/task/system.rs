@@ -55,6 +55,66 @@ pub struct System {
     /// Friction coefficient a foot may use before the friction cost counts (`cost.friction_ratio`;
     /// 0: the cost is off).
     pub friction_ratio: f32,
+    /// The pose error the stance cost accumulates (`cost.stance`).
+    pub stance: Stance,
+}
+
+/// The trunk's pose error in the success check's tolerances, accumulated over the last `steps`
+/// control steps (0: off): `tilt_scale |u - up|^2 + height_scale (z - height)^2 + below_scale
+/// max(0, height_min - z)^2`, with `u` the world's vertical in the trunk's frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stance {
+    pub steps: usize,
+    /// The goal's vertical in the trunk's frame: (-sin pitch, cos pitch sin roll, cos pitch cos roll).
+    pub up: [f32; 3],
+    /// 1 / (2 sin(tolerance / 2))^2: a tilt of one tolerance counts 1.
+    pub tilt_scale: f32,
+    pub height: f32,
+    /// 1 / tolerance^2.
+    pub height_scale: f32,
+    pub height_min: f32,
+    /// 1 / (height - height_min)^2.
+    pub below_scale: f32,
+}
+
+impl Stance {
+    /// The stance of a task's cost and success checks, for a horizon of `steps` control steps of
+    /// `dt` seconds (off where `cost.stance` is 0).
+    pub fn of(task: &crate::task::Task, dt: f64, steps: usize) -> Stance {
+        let (c, s, g) = (&task.cost, &task.success, &task.goal);
+        if c.stance <= 0.0 {
+            return Stance::default();
+        }
+        let (roll, pitch) = (g.roll_deg.to_radians(), g.pitch_deg.to_radians());
+        // A tolerance of 0 gives the stance nothing to count in.
+        let positive = |t: Option<f64>| t.filter(|&t| t > 0.0);
+        let tilt = match (
+            positive(s.roll_tolerance_deg),
+            positive(s.pitch_tolerance_deg),
+        ) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        let inverse_square = |x: f64| 1.0 / (x * x);
+        Stance {
+            steps: ((c.stance_window / dt).round() as usize).clamp(1, steps.max(1)),
+            up: [
+                -pitch.sin() as f32,
+                (pitch.cos() * roll.sin()) as f32,
+                (pitch.cos() * roll.cos()) as f32,
+            ],
+            tilt_scale: tilt.map_or(0.0, |t| {
+                inverse_square(2.0 * (t.to_radians() / 2.0).sin()) as f32
+            }),
+            height: g.height as f32,
+            height_scale: positive(s.height_tolerance).map_or(0.0, |t| inverse_square(t) as f32),
+            height_min: s.height_min.unwrap_or(0.0) as f32,
+            below_scale: s
+                .height_min
+                .filter(|&m| m < g.height)
+                .map_or(0.0, |m| inverse_square(g.height - m) as f32),
+        }
+    }
 }
 
 impl System {

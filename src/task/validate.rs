@@ -258,6 +258,8 @@ impl Task {
             ("cost.still_peak", c.still_peak),
             ("cost.still_margin", c.still_margin),
             ("cost.pose_excess", c.pose_excess),
+            ("cost.stance", c.stance),
+            ("cost.stance_window", c.stance_window),
             ("cost.friction_excess", c.friction_excess),
             ("cost.friction_ratio", c.friction_ratio),
         ] {
@@ -269,6 +271,27 @@ impl Task {
                  from half of them)",
                 c.still_margin
             )));
+        }
+        if c.stance > 0.0 {
+            let sc = &self.success;
+            if c.stance_window <= 0.0 {
+                return Err(self.invalid(
+                    "cost.stance needs cost.stance_window, the seconds at the end of the policy \
+                     over which the pose error counts (1.0 say)",
+                ));
+            }
+            let positive = |t: Option<f64>| t.is_some_and(|t| t > 0.0);
+            let has_tolerance = positive(sc.roll_tolerance_deg)
+                || positive(sc.pitch_tolerance_deg)
+                || positive(sc.height_tolerance)
+                || sc.height_min.is_some_and(|m| m < self.goal.height);
+            if !has_tolerance {
+                return Err(self.invalid(
+                    "cost.stance counts the pose error in the success check's tolerances: set \
+                     a positive success.roll_tolerance_deg, pitch_tolerance_deg or \
+                     height_tolerance, or a height_min below goal.height",
+                ));
+            }
         }
         if c.friction_excess > 0.0 && c.friction_ratio <= 0.0 {
             return Err(self.invalid(
