@@ -27,7 +27,7 @@ fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
         .iter()
         .enumerate()
         .map(|(i, x)| {
-            x + if (i / m) % 2 == 0 {
+            x + if (i / m).is_multiple_of(2) {
                 amplitude
             } else {
                 -amplitude
