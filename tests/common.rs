@@ -238,3 +238,31 @@ pub fn run_to_goal(
     let mut be = hyq_gpu::backend::CpuBackend::new(2).unwrap();
     hyq_gpu::run::optimize(&opts, &mut be, on_generation).unwrap()
 }
+
+/// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
+pub fn short_rear(robust: Option<hyq_gpu::task::robust::RobustSpec>) -> hyq_gpu::task::Task {
+    let mut t = hyq_gpu::task::Task::load("rear").unwrap();
+    t.scenario.phases[0].duration = 0.2;
+    t.policy.horizon = 0.3;
+    t.robust = robust;
+    // One stage: these tests are of the search within it (tests/stages.rs has the stages).
+    t.search.stages.clear();
+    t
+}
+
+/// The initial pose with every joint policy's targets moved by `amplitude`, alternately up and
+/// down (a kernel-by-kernel spread averages out over the kernels' width).
+pub fn offset_candidate(p: &hyq_gpu::task::problem::Problem, amplitude: f64) -> Vec<f64> {
+    let m = p.system.policy.kernels;
+    p.initial_params()
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            x + if (i / m).is_multiple_of(2) {
+                amplitude
+            } else {
+                -amplitude
+            }
+        })
+        .collect()
+}

@@ -11,19 +11,8 @@ use hyq_gpu::task::success::judge;
 
 use crate::common::{
     assert_refused_naming, assert_same_checkpoint, brief_optimize, failure_of, hyq,
-    optimize_task_file, run_options, stdout_of, tmpdir,
+    offset_candidate, optimize_task_file, run_options, short_rear, stdout_of, tmpdir,
 };
-
-/// The built-in rear, cut short (0.2 s settle, 0.3 s policy), with `robust` as its `[robust]`.
-fn short_rear(robust: Option<RobustSpec>) -> Task {
-    let mut t = Task::load("rear").unwrap();
-    t.scenario.phases[0].duration = 0.2;
-    t.policy.horizon = 0.3;
-    t.robust = robust;
-    // One stage: these tests are of the search within it (tests/stages.rs has the stages).
-    t.search.stages.clear();
-    t
-}
 
 /// The short rear in `ranges`' worlds, population 4, `max_evals` rollouts.
 fn short_robust_rear(ranges: RobustSpec, max_evals: usize) -> Task {
@@ -532,23 +521,6 @@ fn a_world_that_fails_at_t_does_not_count_as_failing_the_balancing_hold() {
         "{:?}",
         report.failures_per_check
     );
-}
-
-/// The initial pose with every joint policy's targets moved by `amplitude`, alternately up and
-/// down (a kernel-by-kernel spread averages out over the kernels' width).
-fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
-    let m = p.system.policy.kernels;
-    p.initial_params()
-        .iter()
-        .enumerate()
-        .map(|(i, x)| {
-            x + if (i / m).is_multiple_of(2) {
-                amplitude
-            } else {
-                -amplitude
-            }
-        })
-        .collect()
 }
 
 #[test]

@@ -2,39 +2,11 @@
 //! seconds of the policy (recover's motions stood up in the policy's last 0.5 to 0.7 s, so in a
 //! world with a delay or less friction they were still moving in the still check's window).
 
-use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_in;
 use nalgebra::{Rotation3, Vector3};
 
-use crate::common::{assert_refused_naming, tmpdir};
-
-/// The built-in rear cut short (0.2 s settle, 0.3 s policy), one stage, no worlds.
-fn short_rear() -> Task {
-    let mut t = Task::load("rear").unwrap();
-    t.scenario.phases[0].duration = 0.2;
-    t.policy.horizon = 0.3;
-    t.robust = None;
-    t.search.stages.clear();
-    t
-}
-
-/// Every joint policy's targets moved from the initial pose by `amplitude`, alternately up and
-/// down: the trunk tilts and sinks.
-fn offset_candidate(p: &Problem, amplitude: f64) -> Vec<f64> {
-    let m = p.system.policy.kernels;
-    p.initial_params()
-        .iter()
-        .enumerate()
-        .map(|(i, x)| {
-            x + if (i / m).is_multiple_of(2) {
-                amplitude
-            } else {
-                -amplitude
-            }
-        })
-        .collect()
-}
+use crate::common::{assert_refused_naming, offset_candidate, short_rear, tmpdir};
 
 /// The angle between the world's vertical seen from a trunk at `rpy` and from one at the goal's
 /// roll and pitch, rad (nalgebra's rotations: independent of the engine's own).
@@ -46,7 +18,7 @@ fn tilt_from_goal(rpy: [f64; 3], goal_roll: f64, goal_pitch: f64) -> f64 {
 
 #[test]
 fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
-    let mut task = short_rear();
+    let mut task = short_rear(None);
     task.cost.stance = 2.0;
     task.cost.stance_window = 0.1;
     task.success.roll_tolerance_deg = Some(2.0);
@@ -103,7 +75,7 @@ fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
 #[test]
 fn a_stance_cost_without_a_window_or_a_tolerance_is_refused_naming_the_field() {
     let dir = tmpdir("stance-refused");
-    let mut task = short_rear();
+    let mut task = short_rear(None);
     task.cost.stance = 1.0;
     task.cost.stance_window = 0.0;
     assert_refused_naming(&task, "cost.stance_window", &dir);
