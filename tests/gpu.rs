@@ -21,6 +21,7 @@ use hyq_gpu::gpu::{AdapterChoice, GpuBackend, shaders};
 use hyq_gpu::spatial::{Quat, QuatExt, Vec3};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::rollout::RolloutSummary;
 use hyq_gpu::task::rollout::{eval_policy, joint_weights_f32, rollout_steps};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -912,6 +913,21 @@ fn mirror_signs_reach_the_gpu_policy_as_the_cpus() {
     });
 }
 
+/// How many rollouts the GPU and the CPU give the same `term` to 1e-3 (relative, absolute below 1).
+fn agreeing(
+    gpu: &[RolloutSummary],
+    cpu: &[RolloutSummary],
+    term: impl Fn(&RolloutSummary) -> f64,
+) -> usize {
+    gpu.iter()
+        .zip(cpu)
+        .filter(|(g, c)| {
+            let (a, b) = (term(g), term(c));
+            (a - b).abs() <= 1e-3 * b.abs().max(1.0)
+        })
+        .count()
+}
+
 #[test]
 fn the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box() {
     with_gpu(
@@ -931,14 +947,7 @@ fn the_friction_cost_on_the_gpu_agrees_with_the_cpu_backend_on_ground_and_box() 
                 let c = cpu.evaluate(&p, &cands).unwrap();
                 let used = c.iter().filter(|c| c.terms.friction_excess > 1.0).count();
                 assert!(used * 2 >= n, "{name}: the ratio binds ({used}/{n})");
-                let within = g
-                    .iter()
-                    .zip(&c)
-                    .filter(|(g, c)| {
-                        let (a, b) = (g.terms.friction_excess, c.terms.friction_excess);
-                        (a - b).abs() <= 1e-3 * b.abs().max(1.0)
-                    })
-                    .count();
+                let within = agreeing(&g, &c, |s| s.terms.friction_excess);
                 assert!(within * 100 >= 95 * n, "{name}: {within}/{n} within 1e-3");
             }
         },
@@ -964,14 +973,7 @@ fn the_stance_cost_on_the_gpu_agrees_with_the_cpu_backend() {
                 let g = gpu.evaluate(&p, &cands).unwrap();
                 let c = cpu.evaluate(&p, &cands).unwrap();
                 assert!(c.iter().all(|c| c.terms.stance > 1.0), "{name}: it counts");
-                let within = g
-                    .iter()
-                    .zip(&c)
-                    .filter(|(g, c)| {
-                        let (a, b) = (g.terms.stance, c.terms.stance);
-                        (a - b).abs() <= 1e-3 * b.abs().max(1.0)
-                    })
-                    .count();
+                let within = agreeing(&g, &c, |s| s.terms.stance);
                 assert!(within * 100 >= 90 * n, "{name}: {within}/{n} within 1e-3");
             }
         },

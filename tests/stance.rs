@@ -16,6 +16,12 @@ fn tilt_from_goal(rpy: [f64; 3], goal_roll: f64, goal_pitch: f64) -> f64 {
     up(rpy[0], rpy[1], rpy[2]).angle(&up(goal_roll, goal_pitch, 0.0))
 }
 
+/// The task's rollout of the offset candidate.
+fn stance_rollout(task: &hyq_gpu::task::Task) -> hyq_gpu::task::rollout::RolloutSummary {
+    let p = Problem::new(task).unwrap();
+    rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None).0
+}
+
 #[test]
 fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
     let mut task = short_rear(None);
@@ -30,14 +36,15 @@ fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
     let mut traj = hyq_gpu::sim::Trajectory::default();
     let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), Some(&mut traj));
     let window = &traj.samples[traj.samples.len() - 100..];
-    let (goal_roll, goal_pitch) = (0.0, task.goal.pitch_deg.to_radians());
-    // The tilt in chords: a tilt of the smaller tolerance (2 deg) counts 1.
+    let goal_pitch = task.goal.pitch_deg.to_radians();
+    // The tilt in chords, squared: a tilt of the smaller tolerance (2 deg) counts 1.
     let chord = |angle: f64| 2.0 * (angle / 2.0).sin();
+    let tilt = |x: &hyq_gpu::sim::Sample| {
+        (chord(tilt_from_goal(x.base_rpy, 0.0, goal_pitch)) / chord(2f64.to_radians())).powi(2)
+    };
     let error = |x: &hyq_gpu::sim::Sample| {
-        let tilt =
-            chord(tilt_from_goal(x.base_rpy, goal_roll, goal_pitch)) / chord(2f64.to_radians());
         let dz = (x.base_pos[2] - task.goal.height) / 0.05;
-        tilt * tilt + dz * dz
+        tilt(x) + dz * dz
     };
     let expected = 2.0 * window.iter().map(error).sum::<f64>() / 100.0;
     assert!(expected > 10.0, "the pose is off its goal ({expected})");
@@ -51,13 +58,10 @@ fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
     task.success.height_tolerance = None;
     let min = task.goal.height - 0.1;
     task.success.height_min = Some(min);
-    let p = Problem::new(&task).unwrap();
-    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    let s = stance_rollout(&task);
     let error = |x: &hyq_gpu::sim::Sample| {
-        let tilt =
-            chord(tilt_from_goal(x.base_rpy, goal_roll, goal_pitch)) / chord(2f64.to_radians());
         let below = (min - x.base_pos[2]).max(0.0) / 0.1;
-        tilt * tilt + below * below
+        tilt(x) + below * below
     };
     let expected = 2.0 * window.iter().map(error).sum::<f64>() / 100.0;
     assert!(
@@ -67,9 +71,7 @@ fn the_stance_cost_is_the_mean_pose_error_in_tolerances_over_its_window() {
     );
     // Without its weight, nothing.
     task.cost.stance = 0.0;
-    let p = Problem::new(&task).unwrap();
-    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
-    assert_eq!(s.terms.stance, 0.0);
+    assert_eq!(stance_rollout(&task).terms.stance, 0.0);
 }
 
 #[test]

@@ -408,11 +408,8 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         },
         still_peak: 0.0,
         pose_excess: 0.0,
-        stance: if c.stance > 0.0 {
-            c.stance * running.stance as f64 / problem.system.stance.steps.max(1) as f64
-        } else {
-            0.0
-        },
+        // Nothing accumulates with the cost off (its window is then 0 steps).
+        stance: c.stance * running.stance as f64 / problem.system.stance.steps.max(1) as f64,
     };
     if c.still_peak > 0.0 {
         // The peaks as `success` reads them: over the still window (T included), else at T.

@@ -97,7 +97,7 @@ impl Stance {
         };
         let inverse_square = |x: f64| 1.0 / (x * x);
         Stance {
-            steps: ((c.stance_window / dt).round() as usize).clamp(1, steps.max(1)),
+            steps: window_steps(c.stance_window, dt, steps),
             up: [
                 -pitch.sin() as f32,
                 (pitch.cos() * roll.sin()) as f32,
@@ -115,6 +115,17 @@ impl Stance {
                 .map_or(0.0, |m| inverse_square(g.height - m) as f32),
         }
     }
+
+    /// Whether any of its errors counts (a stance cost needs a tolerance to count in).
+    pub fn counts(&self) -> bool {
+        self.tilt_scale > 0.0 || self.height_scale > 0.0 || self.below_scale > 0.0
+    }
+}
+
+/// Control steps of `dt` seconds in a window of `seconds` at the end of a `steps`-step horizon:
+/// at least 1, at most the horizon.
+fn window_steps(seconds: f64, dt: f64, steps: usize) -> usize {
+    ((seconds / dt).round() as usize).clamp(1, steps.max(1))
 }
 
 impl System {
@@ -125,7 +136,7 @@ impl System {
 
     /// Control steps at the end of the horizon over which the settle cost accumulates (at least 1).
     pub fn settle_steps(&self) -> usize {
-        ((self.settle_window / self.cfg.dt as f64).round() as usize).clamp(1, self.steps.max(1))
+        window_steps(self.settle_window, self.cfg.dt as f64, self.steps)
     }
 
     /// Height of each sphere's lowest point above the terrain under it (ground or box top).

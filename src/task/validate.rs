@@ -1,5 +1,6 @@
 //! The checks on a task's values that TOML's types cannot make: finite, positive, in range.
 
+use crate::task::system::Stance;
 use crate::task::{Height, MAX_SUBSTEPS, Pose, Task, TaskError};
 
 /// The most control steps one stretch of simulation may take (the policy's horizon, a phase, the
@@ -273,19 +274,13 @@ impl Task {
             )));
         }
         if c.stance > 0.0 {
-            let sc = &self.success;
             if c.stance_window <= 0.0 {
                 return Err(self.invalid(
                     "cost.stance needs cost.stance_window, the seconds at the end of the policy \
                      over which the pose error counts (1.0 say)",
                 ));
             }
-            let positive = |t: Option<f64>| t.is_some_and(|t| t > 0.0);
-            let has_tolerance = positive(sc.roll_tolerance_deg)
-                || positive(sc.pitch_tolerance_deg)
-                || positive(sc.height_tolerance)
-                || sc.height_min.is_some_and(|m| m < self.goal.height);
-            if !has_tolerance {
+            if !Stance::of(self, self.sim.dt, 1).counts() {
                 return Err(self.invalid(
                     "cost.stance counts the pose error in the success check's tolerances: set \
                      a positive success.roll_tolerance_deg, pitch_tolerance_deg or \
