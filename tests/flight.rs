@@ -1,5 +1,6 @@
-//! Flights and hard landings: the seconds with nothing of the robot touching, their cost and
-//! check, and the built-in recover's verdict on a motion that hops.
+//! Flights and hard landings: the seconds with nothing of the robot touching, the knocks the body
+//! takes, their costs and checks, and the built-in recover's verdict on a motion that hops and on
+//! one that drops onto its trunk.
 
 use hyq_gpu::sim::Trajectory;
 use hyq_gpu::task::Task;
@@ -13,6 +14,12 @@ use crate::common::{assert_refused_naming, fixture_params, passes, tmpdir};
 /// throws itself off the ground for about 0.31 s and lands with 3.2 kN on one foot.
 pub fn seed_5_hop() -> Vec<f64> {
     fixture_params("recover-seed-5-hop")
+}
+
+/// The kept recover of seed 5 before recover checked the body's contact force (our own run's
+/// parameters): it passes every other check but drops onto its trunk and knees at 4.9 s.
+fn seed_5_trunk_drop() -> Vec<f64> {
+    fixture_params("recover-seed-5-trunk-drop")
 }
 
 #[test]
@@ -58,9 +65,12 @@ fn recover_seed_5s_hop_through_the_air_is_not_a_recovery() {
     assert!(!passes(&r, "off the ground in the policy"), "{r}");
     assert!(!passes(&r, "peak foot force"), "{r}");
     assert!(s.peak_foot_force > 3100.0, "{r}");
-    // Everything else about it holds: these two checks are what fails it.
+    // Everything else about it holds: these checks are what fails it (and the knock its trunk
+    // takes as it lands).
     task.success.max_airborne = None;
     task.success.max_foot_force = None;
+    task.success.max_body_force = None;
+    task.cost.body_force_peak = 0.0;
     let p = Problem::new(&task).unwrap();
     let r = judge_with_balance(&p, &p.system, &s, &end);
     assert!(r.success, "{r}");
@@ -75,6 +85,99 @@ fn a_negative_airborne_limit_or_weight_exits_2_naming_it() {
             t.success.max_airborne = Some(-0.01)
         }),
         ("cost.airborne", |t| t.cost.airborne = -1.0),
+    ];
+    for (field, edit) in edits {
+        let mut task = Task::load("recover").unwrap();
+        edit(&mut task);
+        assert_refused_naming(&task, field, &d);
+    }
+}
+
+#[test]
+fn the_peak_body_force_is_the_recorded_force_on_every_sphere_not_a_foot() {
+    // Read here from the trajectory recorder's per-sphere forces (a copy of the model with every
+    // sphere recorded as a foot: the dynamics do not look at the tag), summed in f64.
+    let task = Task::load("recover").unwrap();
+    let p = Problem::new(&task).unwrap();
+    let drop = seed_5_trunk_drop();
+    let (s, _) = rollout_in(&p, &p.system, &drop, None);
+    let body: Vec<usize> = (0..p.system.model.spheres.len())
+        .filter(|&i| !p.system.model.spheres[i].is_foot)
+        .collect();
+    assert!(
+        body.len() >= 8,
+        "trunk, hips, knees: {} spheres",
+        body.len()
+    );
+    let mut every = p.system.clone();
+    for sphere in &mut every.model.spheres {
+        sphere.is_foot = true;
+    }
+    let mut traj = Trajectory::default();
+    rollout_in(&p, &every, &drop, Some(&mut traj));
+    let peak = traj
+        .samples
+        .iter()
+        .map(|x| {
+            let f = body.iter().fold([0.0f64; 3], |a, &i| {
+                let g = x.foot_forces[i];
+                [a[0] + g[0], a[1] + g[1], a[2] + g[2]]
+            });
+            (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+        })
+        .fold(0.0f64, f64::max);
+    assert!(peak > 4000.0, "it drops onto its trunk ({peak:.0} N)");
+    assert!(
+        (s.peak_body_force - peak).abs() <= 1e-3 * peak,
+        "{} N against {peak} N recorded",
+        s.peak_body_force
+    );
+    let limit = task.success.max_body_force.unwrap();
+    let expected = task.cost.body_force_peak * (s.peak_body_force / limit - 1.0);
+    assert!((s.terms.body_force_peak - expected).abs() <= 1e-9 * expected);
+    // Standing still in the nominal pose, only the feet touch.
+    let rear = Problem::new(&Task::load("rear").unwrap()).unwrap();
+    let (still, _) = rollout_in(&rear, &rear.system, &rear.initial_params(), None);
+    assert_eq!(still.peak_body_force, 0.0);
+}
+
+#[test]
+fn recover_seed_5s_drop_onto_its_trunk_is_not_a_recovery() {
+    // The bug: recover checked the forces on the feet but not on the rest of the robot, so a
+    // motion that dropped from 0.32 m onto its trunk and knees (4.8 kN there) passed every check
+    // and counted in 94.5% of the held-out worlds.
+    let mut task = Task::load("recover").unwrap();
+    let drop = seed_5_trunk_drop();
+    let p = Problem::new(&task).unwrap();
+    let (s, end) = rollout_in(&p, &p.system, &drop, None);
+    let r = judge_with_balance(&p, &p.system, &s, &end);
+    assert!(!r.success, "{r}");
+    assert!(!passes(&r, "peak body force"), "{r}");
+    assert!(s.peak_body_force > 4000.0, "{r}");
+    // Everything else about it holds: this check is what fails it.
+    task.success.max_body_force = None;
+    task.cost.body_force_peak = 0.0;
+    let p = Problem::new(&task).unwrap();
+    let r = judge_with_balance(&p, &p.system, &s, &end);
+    assert!(r.success, "{r}");
+}
+
+#[test]
+fn a_bad_body_force_limit_or_weight_exits_2_naming_it() {
+    let d = tmpdir("body-force-bad");
+    type Edit = fn(&mut Task);
+    let edits: [(&str, Edit); 4] = [
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = Some(-1.0)
+        }),
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = Some(0.0)
+        }),
+        ("cost.body_force_peak", |t| t.cost.body_force_peak = -1.0),
+        // A weight with no limit to count from.
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = None
+        }),
     ];
     for (field, edit) in edits {
         let mut task = Task::load("recover").unwrap();

@@ -230,7 +230,8 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 near_limit,
                 friction_excess,
                 airborne,
-                stance
+                stance,
+                peak_body_force
             )
         );
         assert_eq!(
@@ -976,6 +977,30 @@ fn the_stance_cost_on_the_gpu_agrees_with_the_cpu_backend() {
                 let within = agreeing(&g, &c, |s| s.terms.stance);
                 assert!(within * 100 >= 90 * n, "{name}: {within}/{n} within 1e-3");
             }
+        },
+    );
+}
+
+#[test]
+fn the_body_force_on_the_gpu_agrees_with_the_cpu_backend() {
+    with_gpu(
+        "the_body_force_on_the_gpu_agrees_with_the_cpu_backend",
+        |gpu| {
+            let mut cpu = CpuBackend::new(0).unwrap();
+            // recover starts lying on its trunk and knees (on the ground and its box).
+            let mut task = Task::load("recover").unwrap();
+            task.robust = None;
+            let p = Problem::new(&task).unwrap();
+            let n = 32;
+            let cands = candidates(&p, n, 0.1, 13);
+            let g = gpu.evaluate(&p, &cands).unwrap();
+            let c = cpu.evaluate(&p, &cands).unwrap();
+            assert!(
+                c.iter().all(|c| c.peak_body_force > 300.0),
+                "the body touches"
+            );
+            let within = agreeing(&g, &c, |s| s.peak_body_force);
+            assert!(within * 100 >= 90 * n, "{within}/{n} within 1e-3");
         },
     );
 }

@@ -171,6 +171,7 @@ pub struct GpuAccum {
     pub friction_excess: f32,
     pub airborne: f32,
     pub stance: f32,
+    pub peak_body_force: f32,
 }
 
 /// WGSL `World`: what differs in one world of a candidate, besides its inertias and start.
@@ -203,7 +204,7 @@ const _: () = assert!(size_of::<GpuTerrainBox>() == 32);
 const _: () = assert!(size_of::<GpuSimParams>() == 160);
 const _: () = assert!(size_of::<GpuBaseState>() == 64);
 const _: () = assert!(size_of::<GpuAnchor>() == 16);
-const _: () = assert!(size_of::<GpuAccum>() == 76);
+const _: () = assert!(size_of::<GpuAccum>() == 80);
 const _: () = assert!(size_of::<GpuWorld>() == 32);
 const _: () = assert!(size_of::<GpuWorldBody>() == 64);
 
@@ -483,6 +484,7 @@ impl GpuAccum {
             friction_excess: self.friction_excess,
             airborne: self.airborne,
             stance: self.stance,
+            peak_body_force: self.peak_body_force,
             non_finite: self.non_finite != 0,
         }
     }

@@ -190,4 +190,6 @@ struct Accum {
     airborne: f32,
     // Sum of the trunk's pose error in tolerances^2 over the stance window.
     stance: f32,
+    // Largest |sum of the contact forces on every sphere not a foot's| over steps, N.
+    peak_body_force: f32,
 }

@@ -53,6 +53,9 @@ pub struct CostTerms {
     pub foot_force_peak: f64,
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
+    pub body_force_peak: f64,
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
     pub still_peak: f64,
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
@@ -87,6 +90,7 @@ impl CostTerms {
             + self.support_flight
             + self.friction_excess
             + self.foot_force_peak
+            + self.body_force_peak
             + self.still_peak
             + self.pose_excess
             + self.stance

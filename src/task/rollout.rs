@@ -38,6 +38,11 @@ pub struct RolloutSummary {
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
     pub peak_foot_force: f64,
+    /// Largest contact force on the robot's other parts (every sphere not a foot's, summed)
+    /// during the policy, N.
+    #[serde(default)]
+    #[serde_as(as = "crate::lossless::Lossless")]
+    pub peak_body_force: f64,
     /// Seconds the support feet spent off the ground during the policy, summed over them.
     #[serde(default)]
     #[serde_as(as = "crate::lossless::Lossless")]
@@ -98,6 +103,8 @@ pub struct RunningCost<L: Lane = f32> {
     pub foot_excess: L,
     /// Largest |F_foot| over steps and feet, N.
     pub peak_foot_force: L,
+    /// Largest |sum of the contact forces on every sphere not a foot's| over steps, N.
+    pub peak_body_force: L,
     /// Foot-steps a support foot spent off the ground.
     pub support_off: L,
     /// Sum over steps and support feet of their height above the terrain, m.
@@ -178,6 +185,16 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             self.peak_foot_force = self.peak_foot_force.vmax(force);
             self.foot_excess += (force / foot_limit - one).vmax(zero);
         }
+        // What the trunk, hips, knees and shins take together: a knock the feet do not cushion.
+        let mut body = Vec3::<L>::zeros();
+        for (s, sphere) in system.model.spheres.iter().enumerate() {
+            if !sphere.is_foot {
+                for g in 0..ngeom {
+                    body += data.contact_force[s * ngeom + g];
+                }
+            }
+        }
+        self.peak_body_force = self.peak_body_force.vmax(norm(&body));
         if system.friction_ratio > 0.0 {
             let ratio = L::splat(system.friction_ratio);
             for &s in &system.feet {
@@ -237,6 +254,7 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             settle: self.settle.lane(i),
             foot_excess: self.foot_excess.lane(i),
             peak_foot_force: self.peak_foot_force.lane(i),
+            peak_body_force: self.peak_body_force.lane(i),
             support_off: self.support_off.lane(i),
             support_lift: self.support_lift.lane(i),
             still_speed: self.still_speed.lane(i),
@@ -406,6 +424,12 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         } else {
             0.0
         },
+        body_force_peak: match t.success.max_body_force {
+            Some(limit) if c.body_force_peak > 0.0 => {
+                c.body_force_peak * (running.peak_body_force as f64 / limit - 1.0).max(0.0)
+            }
+            _ => 0.0,
+        },
         still_peak: 0.0,
         pose_excess: 0.0,
         // Nothing accumulates with the cost off (its window is then 0 steps).
@@ -471,6 +495,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         late_limit_seconds: running.beyond_late as f64 * dt,
         trunk_contact_seconds: running.trunk_steps as f64 * dt,
         peak_foot_force: running.peak_foot_force as f64,
+        peak_body_force: running.peak_body_force as f64,
         support_flight_seconds: running.support_off as f64 * dt,
         airborne_seconds: running.airborne as f64 * dt,
         still_linear_velocity: running.still_speed as f64,

@@ -142,6 +142,16 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     if !touching {
         (*a).airborne += 1.0;
     }
+    // What the trunk, hips, knees and shins take together: a knock the feet do not cushion.
+    var body = vec3<f32>(0.0);
+    for (var s = 0u; s < NSPHERE; s++) {
+        if (model.spheres[s].role & SPHERE_FOOT) == 0u {
+            for (var g = 0u; g < NGEOM; g++) {
+                body += contact_force[s * NGEOM + g];
+            }
+        }
+    }
+    (*a).peak_body_force = max((*a).peak_body_force, length(body));
     // Foot forces against their limit, and support feet off the ground.
     for (var s = 0u; s < NSPHERE; s++) {
         let role = model.spheres[s].role;

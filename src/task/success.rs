@@ -261,6 +261,14 @@ pub fn judge(
             s.peak_foot_force <= max,
         );
     }
+    if let Some(max) = spec.max_body_force {
+        add(
+            "peak body force",
+            format!("{:.0} N", s.peak_body_force),
+            format!("<= {max} N"),
+            s.peak_body_force <= max,
+        );
+    }
     if !spec.support_feet.is_empty() {
         add(
             "support feet down",

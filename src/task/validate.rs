@@ -147,8 +147,13 @@ impl Task {
         if let Some(h) = sc.height_min {
             finite("success.height_min", h)?;
         }
-        if let Some(f) = sc.max_foot_force {
-            positive("success.max_foot_force", f)?;
+        for (what, f) in [
+            ("success.max_foot_force", sc.max_foot_force),
+            ("success.max_body_force", sc.max_body_force),
+        ] {
+            if let Some(f) = f {
+                positive(what, f)?;
+            }
         }
         non_negative("success.max_support_flight", sc.max_support_flight)?;
         non_negative("success.limit_grace", sc.limit_grace)?;
@@ -256,6 +261,7 @@ impl Task {
             ("cost.support_flight", c.support_flight),
             ("cost.airborne", c.airborne),
             ("cost.foot_force_peak", c.foot_force_peak),
+            ("cost.body_force_peak", c.body_force_peak),
             ("cost.still_peak", c.still_peak),
             ("cost.still_margin", c.still_margin),
             ("cost.pose_excess", c.pose_excess),
@@ -287,6 +293,12 @@ impl Task {
                      height_tolerance, or a height_min below goal.height",
                 ));
             }
+        }
+        if c.body_force_peak > 0.0 && self.success.max_body_force.is_none() {
+            return Err(self.invalid(
+                "cost.body_force_peak counts the body's peak contact force beyond \
+                 success.max_body_force: set it (N; 3000 say)",
+            ));
         }
         if c.friction_excess > 0.0 && c.friction_ratio <= 0.0 {
             return Err(self.invalid(

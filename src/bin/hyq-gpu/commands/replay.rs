@@ -107,10 +107,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         norm(&s.final_angular_velocity),
     );
     println!(
-        "during the policy: peak PD demand {:.0}% of the torque limit (the torque delivered is clamped to it), {:.3} s beyond joint limits, peak foot force {:.0} N, support feet off the ground {:.3} s, the whole robot off the ground {:.3} s",
+        "during the policy: peak PD demand {:.0}% of the torque limit (the torque delivered is clamped to it), {:.3} s beyond joint limits, peak foot force {:.0} N, peak force on the rest of the robot {:.0} N, support feet off the ground {:.3} s, the whole robot off the ground {:.3} s",
         s.peak_torque_ratio * 100.0,
         s.limit_violation_seconds,
         s.peak_foot_force,
+        s.peak_body_force,
         s.support_flight_seconds,
         s.airborne_seconds
     );
