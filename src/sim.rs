@@ -89,6 +89,8 @@ pub struct Sample {
     pub q_target: Vec<f64>,
     /// Contact force on each foot sphere, world frame, N. `[nfeet]`
     pub foot_forces: Vec<[f64; 3]>,
+    /// |sum of the contact forces on every sphere not among those feet| (trunk, hips, knees), N.
+    pub body_force: f64,
 }
 
 impl Sample {
@@ -117,6 +119,12 @@ impl Sample {
                 .iter()
                 .map(|&s| sphere_force(s, ngeom, slot_force))
                 .collect(),
+            body_force: body_force(
+                data.contact_force.len() / ngeom.max(1),
+                feet,
+                ngeom,
+                slot_force,
+            ),
             time: state.time,
             base_pos: state.base_pos.to_f64(),
             base_rpy: state.base_rpy().to_f64(),
@@ -148,6 +156,23 @@ pub fn sphere_force(
         }
     }
     acc
+}
+
+/// |sum of the contact forces on the `nspheres` spheres but `feet`|, each as [`sphere_force`].
+pub fn body_force(
+    nspheres: usize,
+    feet: &[usize],
+    ngeom: usize,
+    slot_force: impl Fn(usize) -> Option<[f64; 3]>,
+) -> f64 {
+    let mut acc = [0.0f64; 3];
+    for s in (0..nspheres).filter(|s| !feet.contains(s)) {
+        let f = sphere_force(s, ngeom, &slot_force);
+        for k in 0..3 {
+            acc[k] += f[k];
+        }
+    }
+    acc.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// A recorded simulation.
@@ -230,6 +255,7 @@ impl Trajectory {
             }
             header.push("contact_normal_force".into());
             header.push("max_penetration".into());
+            header.push("body_contact_force".into());
             let first = self.samples.first();
             let has_targets = first.is_some_and(|s| !s.q_target.is_empty());
             if has_targets {
@@ -258,6 +284,7 @@ impl Trajectory {
                 }
                 row.push(format!("{:.3}", s.normal_force));
                 row.push(format!("{:.6}", s.max_penetration));
+                row.push(format!("{:.3}", s.body_force));
                 if has_targets {
                     row.extend(s.q_target.iter().map(|v| format!("{v:.6}")));
                 }

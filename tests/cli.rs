@@ -51,6 +51,7 @@ fn simulate_writes_a_csv_trajectory() {
         "qd_rh_kfe_joint",
         "tau_lh_hfe_joint",
         "contact_normal_force",
+        "body_contact_force",
     ] {
         assert!(header.split(',').any(|c| c == col), "missing column {col}");
     }

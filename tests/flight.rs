@@ -132,6 +132,14 @@ fn the_peak_body_force_is_the_recorded_force_on_every_sphere_not_a_foot() {
         "{} N against {peak} N recorded",
         s.peak_body_force
     );
+    // The trajectory's own column (best_trajectory.csv's body_contact_force) reads the same.
+    let mut own = Trajectory::default();
+    rollout_in(&p, &p.system, &drop, Some(&mut own));
+    let column = own.samples.iter().map(|x| x.body_force).fold(0.0, f64::max);
+    assert!(
+        (column - peak).abs() <= 1e-9 * peak,
+        "{column} N against {peak} N"
+    );
     let limit = task.success.max_body_force.unwrap();
     let expected = task.cost.body_force_peak * (s.peak_body_force / limit - 1.0);
     assert!((s.terms.body_force_peak - expected).abs() <= 1e-9 * expected);

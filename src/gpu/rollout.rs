@@ -7,7 +7,7 @@ use crate::gpu::layout::{
     GpuAccum, GpuAnchor, GpuBaseState, ShaderSizes, sim_params, unpack_state,
 };
 use crate::gpu::{GpuBackend, GpuError, shaders};
-use crate::sim::{Sample, sphere_force};
+use crate::sim::{Sample, body_force, sphere_force};
 use crate::spatial::{Mat3Ext, Quat, QuatExt, Vec3Ext};
 use crate::task::rollout::RunningCost;
 use crate::task::system::System;
@@ -130,6 +130,7 @@ impl GpuBackend {
                         .iter()
                         .map(|&s| sphere_force(s, ngeom, slot_force))
                         .collect(),
+                    body_force: body_force(npair / ngeom.max(1), &feet, ngeom, slot_force),
                 }
             })
             .collect();

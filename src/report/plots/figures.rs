@@ -24,11 +24,14 @@ fn span(vs: &[&[f64]]) -> Range<f64> {
     (lo - pad)..(hi + pad)
 }
 
-const COLORS: [RGBColor; 4] = [
+// Okabe and Ito's colours, told apart with any colour vision.
+const COLORS: [RGBColor; 6] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(204, 121, 167),
+    RGBColor(0, 0, 0),
+    RGBColor(86, 180, 233),
 ];
 
 fn e<T: std::fmt::Display>(x: T) -> String {
@@ -73,7 +76,7 @@ fn chart<DB: DrawingBackend>(
         .map_err(e)?;
     }
     for (k, (name, level)) in hlines.iter().enumerate() {
-        let col = COLORS[k % 4].mix(0.6);
+        let col = COLORS[k % COLORS.len()].mix(0.6);
         c.draw_series(LineSeries::new(
             vec![(xr.start, *level), (xr.end, *level)],
             col.stroke_width(1),
@@ -83,7 +86,7 @@ fn chart<DB: DrawingBackend>(
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col));
     }
     for (k, (name, v)) in series.iter().enumerate() {
-        let col = COLORS[k % 4];
+        let col = COLORS[k % COLORS.len()];
         c.draw_series(LineSeries::new(
             x.iter().cloned().zip(v.iter().cloned()),
             col.stroke_width(2),
@@ -295,7 +298,7 @@ impl Figure for Contacts<'_> {
                 )
             })
             .collect();
-        let series: Vec<(&str, Vec<f64>)> = if feet.is_empty() {
+        let mut series: Vec<(&str, Vec<f64>)> = if feet.is_empty() {
             vec![(
                 "all contacts",
                 d.trajectory.col("contact_normal_force").unwrap_or_default(),
@@ -303,10 +306,14 @@ impl Figure for Contacts<'_> {
         } else {
             feet.iter().map(|(n, v)| (n.as_str(), v.clone())).collect()
         };
+        // A knock on the trunk or a knee (trajectories written before it have no such column).
+        if let Some(body) = d.trajectory.col("body_contact_force") {
+            series.push(("rest of the robot |F|", body));
+        }
         let start = (d.policy_start > 0.0).then_some(d.policy_start);
         chart(
             &root,
-            "normal force per foot (N)",
+            "normal force per foot, |F| on the rest (N)",
             &t,
             &series,
             &[],
@@ -372,7 +379,7 @@ impl Figure for Convergence<'_> {
                 .draw()
                 .map_err(e)?;
             for (k, (name, v)) in series.iter().enumerate() {
-                let col = COLORS[k % 4];
+                let col = COLORS[k % COLORS.len()];
                 let pts: Vec<(f64, f64)> = x
                     .iter()
                     .cloned()
