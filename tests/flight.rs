@@ -5,8 +5,8 @@
 use hyq_gpu::sim::Trajectory;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
-use hyq_gpu::task::rollout::rollout_in;
-use hyq_gpu::task::success::judge_with_balance;
+use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
+use hyq_gpu::task::success::{SuccessReport, judge_with_balance};
 
 use crate::common::{assert_refused_naming, fixture_params, passes, tmpdir};
 
@@ -20,6 +20,14 @@ pub fn seed_5_hop() -> Vec<f64> {
 /// parameters): it passes every other check but drops onto its trunk and knees at 4.9 s.
 fn seed_5_trunk_drop() -> Vec<f64> {
     fixture_params("recover-seed-5-trunk-drop")
+}
+
+/// `params` rolled out in `task`'s nominal world and judged with its balancing hold.
+fn judged(task: &Task, params: &[f64]) -> (RolloutSummary, SuccessReport) {
+    let p = Problem::new(task).unwrap();
+    let (s, end) = rollout_in(&p, &p.system, params, None);
+    let r = judge_with_balance(&p, &p.system, &s, &end);
+    (s, r)
 }
 
 #[test]
@@ -58,9 +66,7 @@ fn recover_seed_5s_hop_through_the_air_is_not_a_recovery() {
     // every check and counted in 83% of the held-out worlds.
     let mut task = Task::load("recover").unwrap();
     let hop = seed_5_hop();
-    let p = Problem::new(&task).unwrap();
-    let (s, end) = rollout_in(&p, &p.system, &hop, None);
-    let r = judge_with_balance(&p, &p.system, &s, &end);
+    let (s, r) = judged(&task, &hop);
     assert!(!r.success, "{r}");
     assert!(!passes(&r, "off the ground in the policy"), "{r}");
     assert!(!passes(&r, "peak foot force"), "{r}");
@@ -71,20 +77,30 @@ fn recover_seed_5s_hop_through_the_air_is_not_a_recovery() {
     task.success.max_foot_force = None;
     task.success.max_body_force = None;
     task.cost.body_force_peak = 0.0;
-    let p = Problem::new(&task).unwrap();
-    let r = judge_with_balance(&p, &p.system, &s, &end);
+    let (_, r) = judged(&task, &hop);
     assert!(r.success, "{r}");
 }
 
 #[test]
-fn a_negative_airborne_limit_or_weight_exits_2_naming_it() {
-    let d = tmpdir("airborne-bad");
+fn a_bad_airborne_or_body_force_limit_or_weight_exits_2_naming_it() {
+    let d = tmpdir("landing-limits-bad");
     type Edit = fn(&mut Task);
-    let edits: [(&str, Edit); 2] = [
+    let edits: [(&str, Edit); 6] = [
         ("success.max_airborne", |t| {
             t.success.max_airborne = Some(-0.01)
         }),
         ("cost.airborne", |t| t.cost.airborne = -1.0),
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = Some(-1.0)
+        }),
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = Some(0.0)
+        }),
+        ("cost.body_force_peak", |t| t.cost.body_force_peak = -1.0),
+        // A weight with no limit to count from.
+        ("success.max_body_force", |t| {
+            t.success.max_body_force = None
+        }),
     ];
     for (field, edit) in edits {
         let mut task = Task::load("recover").unwrap();
@@ -156,40 +172,13 @@ fn recover_seed_5s_drop_onto_its_trunk_is_not_a_recovery() {
     // and counted in 94.5% of the held-out worlds.
     let mut task = Task::load("recover").unwrap();
     let drop = seed_5_trunk_drop();
-    let p = Problem::new(&task).unwrap();
-    let (s, end) = rollout_in(&p, &p.system, &drop, None);
-    let r = judge_with_balance(&p, &p.system, &s, &end);
+    let (s, r) = judged(&task, &drop);
     assert!(!r.success, "{r}");
     assert!(!passes(&r, "peak body force"), "{r}");
     assert!(s.peak_body_force > 4000.0, "{r}");
     // Everything else about it holds: this check is what fails it.
     task.success.max_body_force = None;
     task.cost.body_force_peak = 0.0;
-    let p = Problem::new(&task).unwrap();
-    let r = judge_with_balance(&p, &p.system, &s, &end);
+    let (_, r) = judged(&task, &drop);
     assert!(r.success, "{r}");
-}
-
-#[test]
-fn a_bad_body_force_limit_or_weight_exits_2_naming_it() {
-    let d = tmpdir("body-force-bad");
-    type Edit = fn(&mut Task);
-    let edits: [(&str, Edit); 4] = [
-        ("success.max_body_force", |t| {
-            t.success.max_body_force = Some(-1.0)
-        }),
-        ("success.max_body_force", |t| {
-            t.success.max_body_force = Some(0.0)
-        }),
-        ("cost.body_force_peak", |t| t.cost.body_force_peak = -1.0),
-        // A weight with no limit to count from.
-        ("success.max_body_force", |t| {
-            t.success.max_body_force = None
-        }),
-    ];
-    for (field, edit) in edits {
-        let mut task = Task::load("recover").unwrap();
-        edit(&mut task);
-        assert_refused_naming(&task, field, &d);
-    }
 }
