@@ -20,6 +20,10 @@ fn recover_seed_4s_nominal_pass_at_the_edge_of_its_checks_is_no_goal_with_a_marg
     // moving at 0.098 m/s (< 0.1) over the last 0.5 s; in the worlds of the next stages it failed
     // everywhere, and no candidate of 65000 rollouts from it passed a single world.
     let mut task = Task::load("recover").unwrap();
+    // The task as it was then: the motion also knocks its body with 4.2 kN, which recover checks
+    // now (tests/flight.rs); what this test reads is the margin on the other checks.
+    task.success.max_body_force = None;
+    task.cost.body_force_peak = 0.0;
     let params = seed_4_nominal_edge();
     let own = Problem::new(&task.stage_task(0, 0)).unwrap();
     let (s, end) = rollout_in(&own, &own.system, &params, None);

@@ -17,6 +17,7 @@ pub mod rollout;
 pub mod stages;
 pub mod step_check;
 pub mod success;
+mod summary;
 pub mod system;
 mod validate;
 
