@@ -30,6 +30,12 @@ fn judged(task: &Task, params: &[f64]) -> (RolloutSummary, SuccessReport) {
     (s, r)
 }
 
+/// The rear's start held: the robot standing still in its nominal pose.
+fn standing_rear() -> RolloutSummary {
+    let rear = Problem::new(&Task::load("rear").unwrap()).unwrap();
+    rollout_in(&rear, &rear.system, &rear.initial_params(), None).0
+}
+
 #[test]
 fn airborne_seconds_are_the_recorded_policy_steps_with_nothing_touching() {
     // Counted here from the recorded trajectory's deepest contact at each control step, an
@@ -53,8 +59,7 @@ fn airborne_seconds_are_the_recorded_policy_steps_with_nothing_touching() {
     );
     assert_eq!(s.terms.airborne, task.cost.airborne * s.airborne_seconds);
     // Standing still in the nominal pose, something always touches.
-    let rear = Problem::new(&Task::load("rear").unwrap()).unwrap();
-    let (still, _) = rollout_in(&rear, &rear.system, &rear.initial_params(), None);
+    let still = standing_rear();
     assert_eq!(still.airborne_seconds, 0.0);
     assert_eq!(still.terms.airborne, 0.0);
 }
@@ -160,9 +165,7 @@ fn the_peak_body_force_is_the_recorded_force_on_every_sphere_not_a_foot() {
     let expected = task.cost.body_force_peak * (s.peak_body_force / limit - 1.0);
     assert!((s.terms.body_force_peak - expected).abs() <= 1e-9 * expected);
     // Standing still in the nominal pose, only the feet touch.
-    let rear = Problem::new(&Task::load("rear").unwrap()).unwrap();
-    let (still, _) = rollout_in(&rear, &rear.system, &rear.initial_params(), None);
-    assert_eq!(still.peak_body_force, 0.0);
+    assert_eq!(standing_rear().peak_body_force, 0.0);
 }
 
 #[test]

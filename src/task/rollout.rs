@@ -121,16 +121,6 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             self.peak_foot_force = self.peak_foot_force.vmax(force);
             self.foot_excess += (force / foot_limit - one).vmax(zero);
         }
-        // What the trunk, hips, knees and shins take together: a knock the feet do not cushion.
-        let mut body = Vec3::<L>::zeros();
-        for (s, sphere) in system.model.spheres.iter().enumerate() {
-            if !sphere.is_foot {
-                for g in 0..ngeom {
-                    body += data.contact_force[s * ngeom + g];
-                }
-            }
-        }
-        self.peak_body_force = self.peak_body_force.vmax(norm(&body));
         if system.friction_ratio > 0.0 {
             let ratio = L::splat(system.friction_ratio);
             for &s in &system.feet {
@@ -170,11 +160,21 @@ impl<L: Lane<Elem = f32>> RunningCost<L> {
             }
         }
         self.trunk_steps += count(trunk);
+        // The whole robot's contacts in one pass: whether anything touches, and what the trunk,
+        // hips, knees and shins take together (a knock the feet do not cushion).
         let mut touching = L::mask(false);
-        for depth in &data.contact_depth {
-            touching = touching | depth.vgt(zero);
+        let mut body = Vec3::<L>::zeros();
+        for (s, sphere) in system.model.spheres.iter().enumerate() {
+            for g in 0..ngeom {
+                let slot = s * ngeom + g;
+                touching = touching | data.contact_depth[slot].vgt(zero);
+                if !sphere.is_foot {
+                    body += data.contact_force[slot];
+                }
+            }
         }
         self.airborne += L::select(touching, zero, one);
+        self.peak_body_force = self.peak_body_force.vmax(norm(&body));
     }
 
     /// Lane `i`'s running cost.
@@ -360,12 +360,12 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         } else {
             0.0
         },
-        body_force_peak: match t.success.max_body_force {
-            Some(limit) if c.body_force_peak > 0.0 => {
-                c.body_force_peak * (running.peak_body_force as f64 / limit - 1.0).max(0.0)
-            }
-            _ => 0.0,
-        },
+        body_force_peak: c.body_force_peak
+            * excess(
+                running.peak_body_force as f64,
+                t.success.max_body_force,
+                1.0,
+            ),
         still_peak: 0.0,
         pose_excess: 0.0,
         // Nothing accumulates with the cost off (its window is then 0 steps).

@@ -135,21 +135,22 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     if trunk {
         (*a).trunk_steps += 1.0;
     }
+    // The whole robot's contacts in one pass: whether anything touches, and what the trunk,
+    // hips, knees and shins take together (a knock the feet do not cushion).
     var touching = false;
-    for (var p = 0u; p < NPAIR; p++) {
-        touching = touching || contact_depth[p] > 0.0;
+    var body = vec3<f32>(0.0);
+    for (var s = 0u; s < NSPHERE; s++) {
+        let foot = (model.spheres[s].role & SPHERE_FOOT) != 0u;
+        for (var g = 0u; g < NGEOM; g++) {
+            let slot = s * NGEOM + g;
+            touching = touching || contact_depth[slot] > 0.0;
+            if !foot {
+                body += contact_force[slot];
+            }
+        }
     }
     if !touching {
         (*a).airborne += 1.0;
-    }
-    // What the trunk, hips, knees and shins take together: a knock the feet do not cushion.
-    var body = vec3<f32>(0.0);
-    for (var s = 0u; s < NSPHERE; s++) {
-        if (model.spheres[s].role & SPHERE_FOOT) == 0u {
-            for (var g = 0u; g < NGEOM; g++) {
-                body += contact_force[s * NGEOM + g];
-            }
-        }
     }
     (*a).peak_body_force = max((*a).peak_body_force, length(body));
     // Foot forces against their limit, and support feet off the ground.

@@ -253,21 +253,18 @@ pub fn judge(
             s.late_limit_seconds == 0.0,
         );
     }
-    if let Some(max) = spec.max_foot_force {
-        add(
-            "peak foot force",
-            format!("{:.0} N", s.peak_foot_force),
-            format!("<= {max} N"),
-            s.peak_foot_force <= max,
-        );
-    }
-    if let Some(max) = spec.max_body_force {
-        add(
-            "peak body force",
-            format!("{:.0} N", s.peak_body_force),
-            format!("<= {max} N"),
-            s.peak_body_force <= max,
-        );
+    for (what, limit, peak) in [
+        ("peak foot force", spec.max_foot_force, s.peak_foot_force),
+        ("peak body force", spec.max_body_force, s.peak_body_force),
+    ] {
+        if let Some(max) = limit {
+            add(
+                what,
+                format!("{peak:.0} N"),
+                format!("<= {max} N"),
+                peak <= max,
+            );
+        }
     }
     if !spec.support_feet.is_empty() {
         add(
