@@ -90,7 +90,7 @@ fn recover_seed_5s_hop_through_the_air_is_not_a_recovery() {
 fn a_bad_airborne_or_body_force_limit_or_weight_exits_2_naming_it() {
     let d = tmpdir("landing-limits-bad");
     type Edit = fn(&mut Task);
-    let edits: [(&str, Edit); 6] = [
+    let edits: [(&str, Edit); 8] = [
         ("success.max_airborne", |t| {
             t.success.max_airborne = Some(-0.01)
         }),
@@ -106,6 +106,8 @@ fn a_bad_airborne_or_body_force_limit_or_weight_exits_2_naming_it() {
         ("success.max_body_force", |t| {
             t.success.max_body_force = None
         }),
+        ("cost.force_margin", |t| t.cost.force_margin = 1.0),
+        ("cost.force_margin", |t| t.cost.force_margin = -0.1),
     ];
     for (field, edit) in edits {
         let mut task = Task::load("recover").unwrap();
@@ -184,4 +186,40 @@ fn recover_seed_5s_drop_onto_its_trunk_is_not_a_recovery() {
     task.cost.body_force_peak = 0.0;
     let (_, r) = judged(&task, &drop);
     assert!(r.success, "{r}");
+}
+
+#[test]
+fn the_force_costs_count_from_their_margin_below_the_limits_and_the_checks_do_not() {
+    // With a margin m the peak costs count per limit over from (1 - m) of it; the checks, and
+    // everything else of the cost, stay as they were.
+    let drop = seed_5_trunk_drop();
+    let task = Task::load("recover").unwrap();
+    let (plain, plain_report) = judged(&task, &drop);
+    let mut margined = task.clone();
+    margined.cost.force_margin = 0.2;
+    let (s, r) = judged(&margined, &drop);
+    let body_limit = task.success.max_body_force.unwrap();
+    let foot_limit = Problem::new(&task).unwrap().system.foot_force_limit as f64;
+    let body = task.cost.body_force_peak * (s.peak_body_force / body_limit - 0.8);
+    let foot = task.cost.foot_force_peak * (s.peak_foot_force / foot_limit - 0.8).max(0.0);
+    assert!(
+        (s.terms.body_force_peak - body).abs() <= 1e-9 * body,
+        "{s:?}"
+    );
+    assert!(
+        (s.terms.foot_force_peak - foot).abs() <= 1e-9 * foot.max(1.0),
+        "{s:?}"
+    );
+    assert!(s.terms.body_force_peak > plain.terms.body_force_peak);
+    assert_eq!(s.peak_body_force, plain.peak_body_force);
+    assert_eq!(r.to_string(), plain_report.to_string());
+    // A foot peak between 80% of the limit and the limit costs only with the margin.
+    let under = 0.9 * foot_limit;
+    let mut soft = task.clone();
+    soft.success.max_foot_force = Some(s.peak_foot_force / 0.9);
+    soft.cost.force_margin = 0.2;
+    let (f, _) = judged(&soft, &drop);
+    assert!(f.terms.foot_force_peak > 0.0, "{under} N: {f:?}");
+    soft.cost.force_margin = 0.0;
+    assert_eq!(judged(&soft, &drop).0.terms.foot_force_peak, 0.0);
 }

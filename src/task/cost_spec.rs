@@ -53,6 +53,12 @@ pub struct CostSpec {
     /// `success.max_body_force` - 1): a knock on the trunk or a knee, what the check looks at.
     #[serde(default)]
     pub body_force_peak: f64,
+    /// Share of the force limits below them from which `foot_force_peak` and `body_force_peak`
+    /// count (0: the limits themselves; 0.2: from 80% of them, per limit over): a motion that
+    /// takes just under the limit in the nominal world takes more on a stiffer, more damped
+    /// ground. The success checks use the limits themselves.
+    #[serde(default)]
+    pub force_margin: f64,
     /// x the trunk's peak speeds where the success check reads them (over
     /// `success.still_window`, else at T) beyond its limits, the sum of
     /// max(0, |v| / max_linear_velocity - 1) and max(0, |omega| / max_angular_velocity - 1).

@@ -354,9 +354,15 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         airborne: c.airborne * running.airborne as f64 * dt,
         friction_excess: c.friction_excess * running.friction_excess as f64 * dt
             / (model.total_mass() as f64 * 9.81),
+        // Per limit over, counted from `force_margin` of the limit below it.
         foot_force_peak: if c.foot_force_peak > 0.0 {
             let limit = problem.system.foot_force_limit as f64;
-            c.foot_force_peak * (running.peak_foot_force as f64 / limit - 1.0).max(0.0)
+            c.foot_force_peak
+                * excess(
+                    running.peak_foot_force as f64,
+                    Some(limit),
+                    1.0 - c.force_margin,
+                )
         } else {
             0.0
         },
@@ -364,7 +370,7 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
             * excess(
                 running.peak_body_force as f64,
                 t.success.max_body_force,
-                1.0,
+                1.0 - c.force_margin,
             ),
         still_peak: 0.0,
         pose_excess: 0.0,

@@ -264,6 +264,7 @@ impl Task {
             ("cost.body_force_peak", c.body_force_peak),
             ("cost.still_peak", c.still_peak),
             ("cost.still_margin", c.still_margin),
+            ("cost.force_margin", c.force_margin),
             ("cost.pose_excess", c.pose_excess),
             ("cost.stance", c.stance),
             ("cost.stance_window", c.stance_window),
@@ -277,6 +278,12 @@ impl Task {
                 "cost.still_margin is {}: a share of the still checks' limits, below 1 (0.5 counts \
                  from half of them)",
                 c.still_margin
+            )));
+        }
+        if c.force_margin >= 1.0 {
+            return Err(self.invalid(format!(
+                "cost.force_margin is {}: a share of the force limits, below 1 (0.2 counts from                  80% of them)",
+                c.force_margin
             )));
         }
         if c.stance > 0.0 {
