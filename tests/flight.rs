@@ -214,12 +214,11 @@ fn the_force_costs_count_from_their_margin_below_the_limits_and_the_checks_do_no
     assert_eq!(s.peak_body_force, plain.peak_body_force);
     assert_eq!(r.to_string(), plain_report.to_string());
     // A foot peak between 80% of the limit and the limit costs only with the margin.
-    let under = 0.9 * foot_limit;
     let mut soft = task.clone();
     soft.success.max_foot_force = Some(s.peak_foot_force / 0.9);
     soft.cost.force_margin = 0.2;
     let (f, _) = judged(&soft, &drop);
-    assert!(f.terms.foot_force_peak > 0.0, "{under} N: {f:?}");
+    assert!(f.terms.foot_force_peak > 0.0, "{f:?}");
     soft.cost.force_margin = 0.0;
     assert_eq!(judged(&soft, &drop).0.terms.foot_force_peak, 0.0);
 }

@@ -332,6 +332,14 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
     let c = &t.cost;
     let g = &t.goal;
     let sq = |a: [f64; 3]| a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+    // A force peak's cost: per limit over, counted from `force_margin` of the limit below it.
+    let force_peak = |weight: f64, peak: f32, limit: Option<f64>| {
+        if weight > 0.0 {
+            weight * excess(peak as f64, limit, 1.0 - c.force_margin)
+        } else {
+            0.0
+        }
+    };
     let mut terms = CostTerms {
         effort: c.effort * running.effort as f64 / steps,
         torque_excess: c.torque_excess * running.excess as f64 / steps,
@@ -354,24 +362,16 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
         airborne: c.airborne * running.airborne as f64 * dt,
         friction_excess: c.friction_excess * running.friction_excess as f64 * dt
             / (model.total_mass() as f64 * 9.81),
-        // Per limit over, counted from `force_margin` of the limit below it.
-        foot_force_peak: if c.foot_force_peak > 0.0 {
-            let limit = problem.system.foot_force_limit as f64;
-            c.foot_force_peak
-                * excess(
-                    running.peak_foot_force as f64,
-                    Some(limit),
-                    1.0 - c.force_margin,
-                )
-        } else {
-            0.0
-        },
-        body_force_peak: c.body_force_peak
-            * excess(
-                running.peak_body_force as f64,
-                t.success.max_body_force,
-                1.0 - c.force_margin,
-            ),
+        foot_force_peak: force_peak(
+            c.foot_force_peak,
+            running.peak_foot_force,
+            Some(problem.system.foot_force_limit as f64),
+        ),
+        body_force_peak: force_peak(
+            c.body_force_peak,
+            running.peak_body_force,
+            t.success.max_body_force,
+        ),
         still_peak: 0.0,
         pose_excess: 0.0,
         // Nothing accumulates with the cost off (its window is then 0 steps).

@@ -273,18 +273,21 @@ impl Task {
         ] {
             non_negative(what, v)?;
         }
-        if c.still_margin >= 1.0 {
-            return Err(self.invalid(format!(
-                "cost.still_margin is {}: a share of the still checks' limits, below 1 (0.5 counts \
-                 from half of them)",
-                c.still_margin
-            )));
-        }
-        if c.force_margin >= 1.0 {
-            return Err(self.invalid(format!(
-                "cost.force_margin is {}: a share of the force limits, below 1 (0.2 counts from                  80% of them)",
-                c.force_margin
-            )));
+        for (what, margin, of) in [
+            (
+                "cost.still_margin",
+                c.still_margin,
+                "the still checks' limits, below 1 (0.5 counts from half of them)",
+            ),
+            (
+                "cost.force_margin",
+                c.force_margin,
+                "the force limits, below 1 (0.2 counts from 80% of them)",
+            ),
+        ] {
+            if margin >= 1.0 {
+                return Err(self.invalid(format!("{what} is {margin}: a share of {of}")));
+            }
         }
         if c.stance > 0.0 {
             if c.stance_window <= 0.0 {
