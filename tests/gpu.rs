@@ -691,6 +691,78 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
     assert!(stdout.contains("at T = 3.00 s"), "{stdout}");
 }
 
+/// Bytes of private memory one invocation holds in the module's private globals (the state and
+/// scratch of `src/dynamics/state.wgsl`), from naga's layout of the assembled WGSL, and the
+/// largest sum of one function's `var` locals.
+fn private_memory(module: &naga::Module) -> (usize, usize) {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let globals = module
+        .global_variables
+        .iter()
+        .filter(|(_, g)| g.space == naga::AddressSpace::Private)
+        .map(|(_, g)| layouter[g.ty].size as usize)
+        .sum();
+    let locals = |f: &naga::Function| -> usize {
+        f.local_variables
+            .iter()
+            .map(|(_, l)| layouter[l.ty].size as usize)
+            .sum()
+    };
+    let functions = module.functions.iter().map(|(_, f)| locals(f));
+    let entries = module.entry_points.iter().map(|e| locals(&e.function));
+    (globals, functions.chain(entries).max().unwrap_or(0))
+}
+
+/// The private state of one invocation measured with naga, against the arithmetic of
+/// docs/gpu-kernel.md: 472 bytes per body (two transforms of 64, six motions or forces of 32,
+/// the articulated inertia's 144, two scalars), 28 per joint (seven scalars), 37 per contact pair
+/// (anchor and force padded to 16, depth, a one-byte flag) and 356 besides (the trunk's state 60,
+/// the world 36, the base acceleration 32, the normal force 4, the 6x6 solve's scratch 216, the
+/// spatial probe's 8). The design's budget is 1 KB per thread; today's kernel holds several
+/// times that (printed).
+#[test]
+fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
+    const BUDGET: usize = 1024;
+    for task in ["rear", "recover"] {
+        let p = problem(task);
+        let sizes = ShaderSizes::of(&p.system);
+        let module = naga_module(&shaders::assemble(&sizes));
+        let (globals, locals) = private_memory(&module);
+        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 37 * sizes.npair() + 356;
+        eprintln!(
+            "{task}: {} bodies, {} joints, {} contact pairs: {globals} bytes of private state per \
+             invocation ({:.1}x the {BUDGET}-byte budget), at most {locals} bytes of one \
+             function's locals",
+            sizes.nbody,
+            sizes.nq,
+            sizes.npair(),
+            globals as f64 / BUDGET as f64
+        );
+        assert_eq!(
+            globals, arithmetic,
+            "{task}: the private state changed: update docs/gpu-kernel.md"
+        );
+    }
+}
+
+/// A batch that one dispatch cannot reach is refused before anything is dispatched.
+#[test]
+fn more_rollouts_than_one_dispatch_reaches_are_refused_with_the_limit() {
+    with_gpu("more_rollouts_than_one_dispatch_reaches", |gpu| {
+        let p = problem("rear");
+        let max = gpu.max_rollouts_per_dispatch();
+        let err = gpu
+            .check_population(&p.system, max + 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("workgroups") && err.contains("use a smaller --pop"),
+            "{err}"
+        );
+    });
+}
+
 #[test]
 fn a_population_too_big_for_the_device_is_a_clear_error_with_exit_code_2() {
     if !adapter_present("a_population_too_big_for_the_device") {

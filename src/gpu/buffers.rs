@@ -64,6 +64,7 @@ impl GpuBackend {
         {
             return Ok(());
         }
+        self.check_dispatch(n)?;
         let n = n.max(1);
         let k = k.max(1);
         let sizes = population_buffer_sizes(&p.sizes, n);
@@ -150,15 +151,16 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// The rollout bind group of the population buffers with `trace` at the trace binding.
-    pub(super) fn rollout_group(
+    /// The traced rollout pipeline's bind group of the population buffers with `trace` at the
+    /// trace binding.
+    pub(super) fn traced_rollout_group(
         &self,
         p: &Prepared,
         b: &PopulationBuffers,
         trace: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         self.bind_group(
-            &p.rollout,
+            p.rollout_traced.as_ref().expect("traced pipeline"),
             &[
                 (0, &b.params),
                 (1, &p.model_buf),
@@ -221,9 +223,9 @@ impl GpuBackend {
                 .queue
                 .write_buffer(&b.world_held, 0, bytemuck::cast_slice(&held));
         }
-        let weights: Vec<f32> = candidates
-            .iter()
-            .flat_map(|c| c.iter().map(|&v| v as f32))
+        // Parameter-major, [NPARAM][candidates] (the shader's `weights`).
+        let weights: Vec<f32> = (0..p.sizes.nparam)
+            .flat_map(|i| candidates.iter().map(move |c| c[i] as f32))
             .collect();
         let bases: Vec<GpuBaseState> = (0..n).map(|r| base_state(start(r))).collect();
         let joints: Vec<f32> = (0..n).flat_map(|r| joint_state(start(r))).collect();
@@ -246,17 +248,15 @@ impl GpuBackend {
             .write_buffer(&b.accums, 0, bytemuck::cast_slice(&accums));
     }
 
-    /// Copies `sources` (buffer, bytes) into the read-back buffer, maps it and returns the bytes.
+    /// Appends to `encoder` the copies of `sources` (buffer, bytes) into the read-back buffer,
+    /// submits it, maps the read-back buffer and returns the bytes of each source.
     pub(super) fn read_back(
         &self,
+        mut encoder: wgpu::CommandEncoder,
         sources: &[(&wgpu::Buffer, u64)],
     ) -> Result<Vec<Vec<u8>>, GpuError> {
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
-        let mut encoder = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
         let mut offset = 0;
         for (src, bytes) in sources {
             encoder.copy_buffer_to_buffer(src, 0, &b.readback, offset, *bytes);
@@ -273,6 +273,13 @@ impl GpuBackend {
         Ok(out)
     }
 
+    /// A fresh command encoder.
+    pub(super) fn encoder(&self) -> wgpu::CommandEncoder {
+        self.ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default())
+    }
+
     /// Reads a whole storage buffer (with COPY_SRC) through a fresh staging buffer.
     pub(super) fn read_buffer(
         &self,
@@ -285,10 +292,7 @@ impl GpuBackend {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut encoder = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        let mut encoder = self.encoder();
         encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
         self.ctx.queue.submit([encoder.finish()]);
         Ok(bytemuck::pod_collect_to_vec(

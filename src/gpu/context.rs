@@ -195,11 +195,13 @@ impl GpuContext {
         Ok(out)
     }
 
-    /// The compute pipeline of `entry` in `module`, its bind-group layout derived from the shader.
+    /// The compute pipeline of `entry` in `module` with its pipeline-overridable `constants`, its
+    /// bind-group layout derived from the shader.
     pub fn compute_pipeline(
         &self,
         module: &wgpu::ShaderModule,
         entry: &str,
+        constants: &[(&str, f64)],
     ) -> wgpu::ComputePipeline {
         self.device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -207,7 +209,10 @@ impl GpuContext {
                 layout: None,
                 module,
                 entry_point: Some(entry),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
                 cache: None,
             })
     }

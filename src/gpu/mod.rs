@@ -59,7 +59,10 @@ pub(crate) struct Prepared {
     sizes: ShaderSizes,
     model_bytes: Vec<u8>,
     basis: Vec<f32>,
+    /// `rollout` without the trace code (every generation), and with it (one candidate's trace,
+    /// compiled on its first use).
     rollout: wgpu::ComputePipeline,
+    rollout_traced: Option<wgpu::ComputePipeline>,
     probe: wgpu::ComputePipeline,
     /// The module, for pipelines made on demand (`probe_spatial`, a test entry point).
     module: wgpu::ShaderModule,
@@ -129,8 +132,12 @@ impl GpuBackend {
                 label: Some("hyq-gpu rollout"),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
-        let rollout = self.ctx.compute_pipeline(&module, shaders::ROLLOUT_ENTRY);
-        let probe = self.ctx.compute_pipeline(&module, shaders::PROBE_ENTRY);
+        let rollout = self
+            .ctx
+            .compute_pipeline(&module, shaders::ROLLOUT_ENTRY, &[]);
+        let probe = self
+            .ctx
+            .compute_pipeline(&module, shaders::PROBE_ENTRY, &[]);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader {
                 adapter: self.ctx.info.name.clone(),
@@ -164,6 +171,7 @@ impl GpuBackend {
             model_bytes,
             basis: system.basis.clone(),
             rollout,
+            rollout_traced: None,
             probe,
             module,
             model_buf,
@@ -177,8 +185,32 @@ impl GpuBackend {
     /// model has something to collide with).
     pub fn check_population(&self, system: &System, n: usize) -> Result<(), GpuError> {
         check_model(system)?;
+        self.check_dispatch(n)?;
         for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(system), n.max(1)) {
             self.ctx.check_size(n, what, bytes)?;
+        }
+        Ok(())
+    }
+
+    /// The most rollouts one dispatch reaches (one invocation each).
+    pub fn max_rollouts_per_dispatch(&self) -> usize {
+        self.ctx.limits.max_compute_workgroups_per_dimension as usize
+            * shaders::WORKGROUP_SIZE as usize
+    }
+
+    /// Whether one dispatch reaches `n` rollouts (one invocation each, in workgroups of
+    /// [`shaders::WORKGROUP_SIZE`] along one dimension).
+    pub(crate) fn check_dispatch(&self, n: usize) -> Result<(), GpuError> {
+        let workgroups = n.div_ceil(shaders::WORKGROUP_SIZE as usize);
+        let max = self.ctx.limits.max_compute_workgroups_per_dimension as usize;
+        if workgroups > max {
+            return Err(GpuError::Unsupported(format!(
+                "{n} rollouts at once (the population times its worlds per candidate) need \
+                 {workgroups} workgroups of {}, more than '{}' dispatches at once ({max}): use a \
+                 smaller --pop or --worlds",
+                shaders::WORKGROUP_SIZE,
+                self.ctx.info.name
+            )));
         }
         Ok(())
     }

@@ -69,7 +69,7 @@ impl GpuBackend {
             .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
         self.dispatch(&p.probe, &group, n);
         let anchor_bytes = (n * s.npair() * size_of::<GpuAnchor>()) as u64;
-        let anchor_out = self.read_back(&[(&b.anchors, anchor_bytes)])?;
+        let anchor_out = self.read_back(self.encoder(), &[(&b.anchors, anchor_bytes)])?;
         let floats = self.read_buffer(&probe, probe_bytes)?;
         let anchor_data: Vec<GpuAnchor> = bytemuck::pod_collect_to_vec(&anchor_out[0]);
         Ok((0..n)
@@ -148,7 +148,7 @@ impl GpuBackend {
         // Made here, not in `prepare`: a test entry point never holds up a real run.
         let pipeline = self
             .ctx
-            .compute_pipeline(&p.module, shaders::SPATIAL_PROBE_ENTRY);
+            .compute_pipeline(&p.module, shaders::SPATIAL_PROBE_ENTRY, &[]);
         let group = self.bind_group(&pipeline, &[(10, &input), (11, &output)]);
         self.dispatch(&pipeline, &group, n);
         self.read_buffer(&output, out_bytes)

@@ -1,10 +1,12 @@
 //! Rollouts on the GPU: the horizon in chunks of control steps per dispatch, the running costs and
 //! final states read back once, and the step-by-step trace of one candidate.
 
+use wgpu::util::DeviceExt;
+
 use crate::dynamics::State;
 use crate::gpu::buffers::start_of;
 use crate::gpu::layout::{
-    GpuAccum, GpuAnchor, GpuBaseState, ShaderSizes, sim_params, unpack_state,
+    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, sim_params, unpack_state,
 };
 use crate::gpu::{GpuBackend, GpuError, shaders};
 use crate::sim::{Sample, body_force, sphere_force};
@@ -17,11 +19,22 @@ use crate::task::system::System;
 /// driver allows a dispatch.
 const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 
-/// The most physics steps one invocation runs per dispatch (control steps x substeps). lavapipe
-/// silently stops (or corrupts) an invocation after about 200 steps of this shader in one
-/// dispatch; 100 is safe there, and the extra dispatches cost microseconds on a real GPU. `run`
+/// The most physics steps one invocation runs per dispatch on a software adapter (control steps x
+/// substeps). lavapipe silently stops (or corrupts) an invocation after about 200 steps of this
+/// shader in one dispatch; 100 is safe there. Hardware adapters take the whole budget above. `run`
 /// checks every rollout finished.
-const MAX_STEPS_PER_DISPATCH: usize = 100;
+const SOFTWARE_MAX_STEPS_PER_DISPATCH: usize = 100;
+
+/// The control steps per dispatch for `n` rollouts of `substeps` physics steps each.
+pub fn chunk_steps(n: usize, substeps: usize, software: bool) -> usize {
+    let substeps = substeps.max(1);
+    let budget = (STEPS_PER_DISPATCH_BUDGET / (n.max(1) * substeps)).max(1);
+    if software {
+        budget.min((SOFTWARE_MAX_STEPS_PER_DISPATCH / substeps).max(1))
+    } else {
+        budget
+    }
+}
 
 /// One rollout's state on the device after some control steps, with its running cost.
 #[derive(Clone, Debug)]
@@ -167,12 +180,14 @@ impl GpuBackend {
             "one start or one per rollout"
         );
         self.prepare(system)?;
+        if trace.is_some() {
+            self.prepare_traced();
+        }
         self.ensure_population(n, k)?;
         self.upload(starts, candidates, worlds);
         let steps = steps.min(system.steps);
         let substeps = system.cfg.substeps.max(1);
-        let chunk = (STEPS_PER_DISPATCH_BUDGET / (n * substeps))
-            .clamp(1, (MAX_STEPS_PER_DISPATCH / substeps).max(1));
+        let chunk = chunk_steps(n, substeps, self.ctx.is_software());
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
         let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
@@ -186,33 +201,61 @@ impl GpuBackend {
                     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
                     mapped_at_creation: false,
                 });
-                let group = self.rollout_group(p, b, &buffer);
+                let group = self.traced_rollout_group(p, b, &buffer);
                 Some((buffer, group))
             }
         };
-        let group = trace_buffers.as_ref().map_or(&b.rollout_group, |(_, g)| g);
-        let mut first = 0;
-        while first < steps {
-            let count = chunk.min(steps - first);
-            let mut params = sim_params(system, n, first, count);
-            params.worlds = k as u32;
-            if let Some(r) = trace {
-                params.trace_candidate = r as u32;
-            }
-            self.ctx
-                .queue
-                .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
-            self.dispatch(&p.rollout, group, n);
-            first += count;
+        let (pipeline, group) = match &trace_buffers {
+            Some((_, g)) => (p.rollout_traced.as_ref().expect("traced pipeline"), g),
+            None => (&p.rollout, &b.rollout_group),
+        };
+        // Every chunk's parameters, copied into the uniform before its dispatch: the whole
+        // horizon and the read-back in one encoder and one submit.
+        let chunks: Vec<_> = (0..steps.div_ceil(chunk).max(1))
+            .map(|i| {
+                let first = i * chunk;
+                let mut params = sim_params(system, n, first, chunk.min(steps - first));
+                params.worlds = k as u32;
+                if let Some(r) = trace {
+                    params.trace_candidate = r as u32;
+                }
+                params
+            })
+            .collect();
+        let chunk_params = self
+            .ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("chunk params"),
+                contents: bytemuck::cast_slice(&chunks),
+                usage: wgpu::BufferUsages::COPY_SRC,
+            });
+        let params_bytes = size_of::<GpuSimParams>() as u64;
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        for i in 0..chunks.len() as u64 {
+            encoder.copy_buffer_to_buffer(
+                &chunk_params,
+                i * params_bytes,
+                &b.params,
+                0,
+                params_bytes,
+            );
+            record_dispatch(&mut encoder, pipeline, group, n);
         }
         let s = p.sizes;
         let bytes = |per: usize| (n * per) as u64;
-        let out = self.read_back(&[
-            (&b.bases, bytes(size_of::<GpuBaseState>())),
-            (&b.joints, bytes(2 * s.nq * 4)),
-            (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
-            (&b.accums, bytes(size_of::<GpuAccum>())),
-        ])?;
+        let out = self.read_back(
+            encoder,
+            &[
+                (&b.bases, bytes(size_of::<GpuBaseState>())),
+                (&b.joints, bytes(2 * s.nq * 4)),
+                (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
+                (&b.accums, bytes(size_of::<GpuAccum>())),
+            ],
+        )?;
         let traced = match &trace_buffers {
             Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
             None => None,
@@ -250,6 +293,19 @@ impl GpuBackend {
         Ok((rollouts, traced))
     }
 
+    /// Compiles the traced rollout pipeline of the prepared system, once.
+    fn prepare_traced(&mut self) {
+        let p = self.prepared.as_ref().expect("prepared");
+        if p.rollout_traced.is_none() {
+            let pipeline = self.ctx.compute_pipeline(
+                &p.module,
+                shaders::ROLLOUT_ENTRY,
+                &[(shaders::TRACE_CONSTANT, 1.0)],
+            );
+            self.prepared.as_mut().expect("prepared").rollout_traced = Some(pipeline);
+        }
+    }
+
     /// Submits one dispatch of `pipeline` with one invocation per candidate.
     pub(super) fn dispatch(
         &self,
@@ -261,12 +317,20 @@ impl GpuBackend {
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
-        }
+        record_dispatch(&mut encoder, pipeline, group, n);
         self.ctx.queue.submit([encoder.finish()]);
     }
+}
+
+/// Records one compute pass of `pipeline` with one invocation per candidate.
+fn record_dispatch(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    group: &wgpu::BindGroup,
+    n: usize,
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, group, &[]);
+    pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);
 }

@@ -44,6 +44,10 @@ pub const ROLLOUT_ENTRY: &str = "rollout";
 pub const PROBE_ENTRY: &str = "probe_stages";
 pub const SPATIAL_PROBE_ENTRY: &str = "probe_spatial";
 
+/// The pipeline-overridable constant that compiles the trace writing into `rollout` (true only in
+/// the traced pipeline).
+pub const TRACE_CONSTANT: &str = "TRACE";
+
 /// Floats per case of `probe_spatial`'s input and output (see `src/gpu/probe.wgsl`).
 pub const SPATIAL_IN_FLOATS: usize = 72;
 pub const SPATIAL_OUT_FLOATS: usize = 231;

@@ -6,7 +6,8 @@
 @group(0) @binding(1) var<storage, read> model: ModelBuffer;
 // Normalised kernel basis at every control step, [steps][NKERNEL].
 @group(0) @binding(2) var<storage, read> basis: array<f32>;
-// Kernel weights (CMA-ES parameters), [population][NPARAM].
+// Kernel weights (CMA-ES parameters), parameter-major: [NPARAM][candidates], so that adjacent
+// invocations (one candidate's K worlds, then the next candidate) read the same or adjacent floats.
 @group(0) @binding(3) var<storage, read> weights: array<f32>;
 @group(0) @binding(4) var<storage, read_write> bases: array<BaseState>;
 // q then qd, [population][2 NQ].
@@ -24,6 +25,9 @@
 // Their targets held before the policy (what a delayed PD sees first), [K][NQ].
 @group(0) @binding(14) var<storage, read> world_held: array<f32>;
 
+// Whether this pipeline writes the trace: `rollout_traced` sets it at pipeline creation; in the
+// `rollout` pipeline of every generation it is false and the trace code is compiled out.
+override TRACE: bool = false;
 const NO_TRACE: u32 = 0xffffffffu;
 // Per step: base position, quaternion (x, y, z, w), q, qd, actuator torque, PD target, contact force
 // and depth of every pair, total normal force.
@@ -66,11 +70,13 @@ fn store_state(r: u32) {
 // Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average),
 // with the weights of rollout r's candidate, times the joint's mirror sign.
 fn eval_policy(r: u32, k: u32) {
+    let candidates = params.population / params.worlds;
+    let c = r / params.worlds;
     for (var j = 0u; j < NQ; j++) {
-        let w0 = (r / params.worlds) * NPARAM + model.joints[j].policy * NKERNEL;
+        let p0 = model.joints[j].policy * NKERNEL;
         var f = 0.0;
         for (var i = 0u; i < NKERNEL; i++) {
-            f += weights[w0 + i] * basis[k * NKERNEL + i];
+            f += weights[(p0 + i) * candidates + c] * basis[k * NKERNEL + i];
         }
         q_target[j] = model.joints[j].sign * f;
     }
@@ -251,7 +257,7 @@ fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         running_cost(&a, k);
         a.steps_done = k + 1u;
-        if r == params.trace_candidate {
+        if TRACE && r == params.trace_candidate {
             write_trace(k);
         }
     }
