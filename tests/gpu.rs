@@ -898,6 +898,16 @@ fn bench_prints_a_table_and_writes_json() {
     assert!(rows.len() >= 4, "{rows:?}");
     for r in rows {
         assert!(r["steps_per_second"].as_f64().unwrap() > 0.0);
+        // The device's own time: none on the CPU; on a GPU with timestamps, positive and within
+        // the wall time it was measured in (the wall time includes uploads and read-back).
+        match (r["backend"].as_str().unwrap(), r["device_seconds"].as_f64()) {
+            ("gpu", Some(device)) => assert!(
+                device > 0.0 && device <= r["median_seconds"].as_f64().unwrap() * 1.5,
+                "{r}"
+            ),
+            ("gpu", None) => eprintln!("bench: the adapter writes no timestamps"),
+            (_, device) => assert_eq!(device, None, "{r}"),
+        }
     }
 }
 

@@ -9,7 +9,8 @@ use crate::gpu::layout::{
 use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
 
-/// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights).
+/// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights,
+/// and of a generation's timestamps).
 pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6] {
     let sizes = [
         ("weights", (n * s.nparam * 4) as u64),
@@ -21,7 +22,8 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
         ),
         ("running cost", (n * size_of::<GpuAccum>()) as u64),
     ];
-    let readback = sizes[1..].iter().map(|(_, b)| b).sum();
+    // And two timestamps (16 bytes), where the adapter writes them.
+    let readback = sizes[1..].iter().map(|(_, b)| b).sum::<u64>() + 16;
     [
         sizes[0],
         sizes[1],

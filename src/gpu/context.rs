@@ -71,6 +71,9 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
     lost: Arc<AtomicBool>,
+    /// Nanoseconds per tick of the device's timestamps, where the adapter writes them
+    /// (`wgpu::Features::TIMESTAMP_QUERY`); None where it does not.
+    pub timestamp_period_ns: Option<f64>,
 }
 
 impl GpuContext {
@@ -100,9 +103,12 @@ impl GpuContext {
             return Err(GpuError::SoftwareOnly { name: info.name });
         }
         let limits = adapter.limits();
+        // Timestamps where the adapter has them: `bench` reports the device's own time.
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hyq-gpu"),
             required_limits: limits.clone(),
+            required_features: features,
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device {
@@ -112,12 +118,16 @@ impl GpuContext {
         let lost = Arc::new(AtomicBool::new(false));
         let flag = lost.clone();
         device.set_device_lost_callback(move |_, _| flag.store(true, Ordering::SeqCst));
+        let timestamp_period_ns = features
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+            .then(|| queue.get_timestamp_period() as f64);
         Ok(Self {
             device,
             queue,
             info,
             limits,
             lost,
+            timestamp_period_ns,
         })
     }
 

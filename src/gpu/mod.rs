@@ -75,6 +75,9 @@ pub(crate) struct Prepared {
 pub struct GpuBackend {
     ctx: GpuContext,
     prepared: Option<Prepared>,
+    /// The device's own time for the last generation's dispatches, seconds (its timestamps;
+    /// None where the adapter has none).
+    last_device_seconds: Option<f64>,
 }
 
 impl GpuBackend {
@@ -83,6 +86,7 @@ impl GpuBackend {
         Ok(Self {
             ctx: GpuContext::new(choice)?,
             prepared: None,
+            last_device_seconds: None,
         })
     }
 
@@ -94,6 +98,12 @@ impl GpuBackend {
     /// Whether the adapter is a software rasteriser (lavapipe, llvmpipe).
     pub fn is_software(&self) -> bool {
         self.ctx.is_software()
+    }
+
+    /// The device's own time from the first dispatch's start to the last one's end in the last
+    /// generation (or `run`), seconds, from its timestamps; None where the adapter has none.
+    pub fn last_device_seconds(&self) -> Option<f64> {
+        self.last_device_seconds
     }
 
     /// Opens an adapter (see [`GpuBackend::new`]) and checks that `population` candidates of
@@ -111,6 +121,7 @@ impl GpuBackend {
     /// Compiles the shaders for the system's sizes and uploads its model and basis (once).
     fn prepare(&mut self, system: &System) -> Result<(), GpuError> {
         check_model(system)?;
+        self.check_model_uniform(system)?;
         let sizes = ShaderSizes::of(system);
         let model_bytes = model_buffer(system);
         if let Some(p) = &self.prepared
@@ -150,7 +161,7 @@ impl GpuBackend {
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("model"),
                 contents: &model_bytes,
-                usage: wgpu::BufferUsages::STORAGE,
+                usage: wgpu::BufferUsages::UNIFORM,
             });
         // A one-step placeholder keeps the binding non-empty for a zero-step horizon.
         let basis_data: Vec<f32> = if system.basis.is_empty() {
@@ -185,9 +196,27 @@ impl GpuBackend {
     /// model has something to collide with).
     pub fn check_population(&self, system: &System, n: usize) -> Result<(), GpuError> {
         check_model(system)?;
+        self.check_model_uniform(system)?;
         self.check_dispatch(n)?;
         for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(system), n.max(1)) {
             self.ctx.check_size(n, what, bytes)?;
+        }
+        Ok(())
+    }
+
+    /// Whether the model fits the adapter's uniform buffers (the shaders read it from one).
+    fn check_model_uniform(&self, system: &System) -> Result<(), GpuError> {
+        let bytes = model_buffer(system).len() as u64;
+        let limit = self.ctx.limits.max_uniform_buffer_binding_size;
+        if bytes > limit {
+            return Err(GpuError::Unsupported(format!(
+                "the model's {} bodies and {} collision spheres make a {bytes}-byte model buffer, \
+                 more than '{}' binds as a uniform ({limit} bytes): use --backend cpu, or fewer \
+                 collision spheres",
+                system.model.nbody(),
+                system.model.spheres.len(),
+                self.ctx.info.name
+            )));
         }
         Ok(())
     }

@@ -235,7 +235,13 @@ impl GpuBackend {
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        for i in 0..chunks.len() as u64 {
+        // The first pass's start and the last one's end, where the adapter writes timestamps.
+        let timer = self
+            .ctx
+            .timestamp_period_ns
+            .map(|_| Timer::new(&self.ctx.device));
+        let last = chunks.len() as u64 - 1;
+        for i in 0..=last {
             encoder.copy_buffer_to_buffer(
                 &chunk_params,
                 i * params_bytes,
@@ -243,19 +249,36 @@ impl GpuBackend {
                 0,
                 params_bytes,
             );
-            record_dispatch(&mut encoder, pipeline, group, n);
+            let stamps = timer.as_ref().map(|t| wgpu::ComputePassTimestampWrites {
+                query_set: &t.queries,
+                beginning_of_pass_write_index: (i == 0).then_some(0),
+                end_of_pass_write_index: (i == last).then_some(1),
+            });
+            record_dispatch(&mut encoder, pipeline, group, n, stamps);
+        }
+        if let Some(t) = &timer {
+            encoder.resolve_query_set(&t.queries, 0..2, &t.resolved, 0);
         }
         let s = p.sizes;
         let bytes = |per: usize| (n * per) as u64;
-        let out = self.read_back(
-            encoder,
-            &[
-                (&b.bases, bytes(size_of::<GpuBaseState>())),
-                (&b.joints, bytes(2 * s.nq * 4)),
-                (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
-                (&b.accums, bytes(size_of::<GpuAccum>())),
-            ],
-        )?;
+        let mut sources = vec![
+            (&b.bases, bytes(size_of::<GpuBaseState>())),
+            (&b.joints, bytes(2 * s.nq * 4)),
+            (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
+            (&b.accums, bytes(size_of::<GpuAccum>())),
+        ];
+        if let Some(t) = &timer {
+            sources.push((&t.resolved, TIMER_BYTES));
+        }
+        let out = self.read_back(encoder, &sources)?;
+        self.last_device_seconds = self
+            .ctx
+            .timestamp_period_ns
+            .zip(out.get(4))
+            .map(|(ns, raw)| {
+                let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(raw);
+                ticks[1].saturating_sub(ticks[0]) as f64 * ns * 1e-9
+            });
         let traced = match &trace_buffers {
             Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
             None => None,
@@ -317,19 +340,52 @@ impl GpuBackend {
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        record_dispatch(&mut encoder, pipeline, group, n);
+        record_dispatch(&mut encoder, pipeline, group, n, None);
         self.ctx.queue.submit([encoder.finish()]);
     }
 }
 
-/// Records one compute pass of `pipeline` with one invocation per candidate.
+/// Bytes of two resolved timestamps.
+const TIMER_BYTES: u64 = 16;
+
+/// Two timestamps (a generation's first dispatch's start, its last one's end) and the buffer they
+/// resolve into.
+struct Timer {
+    queries: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+}
+
+impl Timer {
+    fn new(device: &wgpu::Device) -> Self {
+        Self {
+            queries: device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("generation timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            }),
+            resolved: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("resolved timestamps"),
+                size: TIMER_BYTES,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            }),
+        }
+    }
+}
+
+/// Records one compute pass of `pipeline` with one invocation per candidate (and its
+/// timestamps, if any).
 fn record_dispatch(
     encoder: &mut wgpu::CommandEncoder,
     pipeline: &wgpu::ComputePipeline,
     group: &wgpu::BindGroup,
     n: usize,
+    timestamp_writes: Option<wgpu::ComputePassTimestampWrites>,
 ) {
-    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: None,
+        timestamp_writes,
+    });
     pass.set_pipeline(pipeline);
     pass.set_bind_group(0, group, &[]);
     pass.dispatch_workgroups((n as u32).div_ceil(shaders::WORKGROUP_SIZE), 1, 1);

@@ -3,7 +3,9 @@
 // One invocation per candidate; buffers are population-major.
 
 @group(0) @binding(0) var<uniform> params: SimParams;
-@group(0) @binding(1) var<storage, read> model: ModelBuffer;
+// The model in a uniform buffer: every invocation reads the same bodies, joints and spheres, which
+// a GPU serves from its constant cache as one broadcast.
+@group(0) @binding(1) var<uniform> model: ModelBuffer;
 // Normalised kernel basis at every control step, [steps][NKERNEL].
 @group(0) @binding(2) var<storage, read> basis: array<f32>;
 // Kernel weights (CMA-ES parameters), parameter-major: [NPARAM][candidates], so that adjacent

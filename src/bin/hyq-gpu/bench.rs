@@ -13,8 +13,9 @@ use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
-/// Simulates a batch of candidates once.
-type Measure<'a> = Box<dyn FnMut(&[Vec<f64>]) -> Result<()> + 'a>;
+/// Simulates a batch of candidates once; returns the device's own time for it, seconds, where
+/// the backend measures one (a GPU's timestamps).
+type Measure<'a> = Box<dyn FnMut(&[Vec<f64>]) -> Result<Option<f64>> + 'a>;
 
 #[derive(Debug, Serialize)]
 struct Row {
@@ -28,6 +29,10 @@ struct Row {
     simulated_seconds_per_second: f64,
     /// Whole-horizon rollouts per second at this rate.
     rollouts_per_second: f64,
+    /// The device's own time (GPU timestamps, first dispatch's start to last one's end), median
+    /// seconds, and the physics steps per second at it; None without timestamps.
+    device_seconds: Option<f64>,
+    device_steps_per_second: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -85,8 +90,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut rows = vec![];
     let mut gpu: Option<GpuBackend> = None;
     println!(
-        "{:<9} {:<44} {:>7} {:>14} {:>12} {:>12}",
-        "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s"
+        "{:<9} {:<44} {:>7} {:>14} {:>12} {:>12} {:>16}",
+        "backend", "device", "batch", "steps/s", "sim s/s", "rollouts/s", "device steps/s"
     );
     let mut measured = vec![];
     for &backend in &args.backends {
@@ -115,7 +120,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     device,
                     Box::new(move |c: &[Vec<f64>]| {
                         std::hint::black_box(cpu.evaluate(p, c)?);
-                        Ok(())
+                        Ok(None)
                     }),
                 )
             }
@@ -135,7 +140,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     device,
                     Box::new(move |c: &[Vec<f64>]| {
                         g.run(&p.system, std::slice::from_ref(&p.system.start), c, steps)?;
-                        Ok(())
+                        Ok(g.last_device_seconds())
                     }),
                 )
             }
@@ -146,12 +151,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
             measure(&c[..c.len().min(64)]).with_context(|| format!("{name}, batch {batch}"))?;
             measure(&c).with_context(|| format!("{name}, batch {batch}"))?;
             let mut times = vec![];
+            let mut device_times = vec![];
             for _ in 0..repeat {
                 let t = Instant::now();
-                measure(&c)?;
+                device_times.extend(measure(&c)?);
                 times.push(t.elapsed().as_secs_f64());
             }
             let secs = median(times);
+            let device_seconds = (!device_times.is_empty()).then(|| median(device_times));
             let physics_steps = (batch * steps * substeps) as f64;
             let row = Row {
                 backend: name.to_string(),
@@ -163,15 +170,19 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 simulated_seconds_per_second: (batch * steps) as f64 * dt / secs,
                 rollouts_per_second: batch as f64 * steps as f64
                     / (secs * problem_steps(&task, dt) as f64),
+                device_seconds,
+                device_steps_per_second: device_seconds.map(|d| physics_steps / d),
             };
             println!(
-                "{:<9} {:<44} {:>7} {:>14.3e} {:>12.0} {:>12.1}",
+                "{:<9} {:<44} {:>7} {:>14.3e} {:>12.0} {:>12.1} {:>16}",
                 row.backend,
                 truncate(&row.device, 44),
                 row.batch,
                 row.steps_per_second,
                 row.simulated_seconds_per_second,
-                row.rollouts_per_second
+                row.rollouts_per_second,
+                row.device_steps_per_second
+                    .map_or("-".into(), |r| format!("{r:.3e}"))
             );
             rows.push(row);
         }
