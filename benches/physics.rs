@@ -13,6 +13,9 @@ mod flops;
 use hyq_gpu::Model;
 use hyq_gpu::backend::LaneWidth;
 use hyq_gpu::dynamics::aba::fwd_acceleration;
+use hyq_gpu::dynamics::actuation::fwd_actuation;
+use hyq_gpu::dynamics::contact::fwd_contact;
+use hyq_gpu::dynamics::integrate::integrate;
 use hyq_gpu::dynamics::kinematics::{fwd_position, fwd_velocity};
 use hyq_gpu::dynamics::{Control, Data, SimConfig, State, World, advance, step, step_batch};
 use hyq_gpu::sim::{Scenario, initial_state};
@@ -284,6 +287,32 @@ fn summary() {
     flops::take_counts();
     advance(&m, &cfg, &world, &mut state, &counted, &mut data);
     let (per_step, other, sin_cos) = flops::take_counts();
+    // The same step stage by stage (one substep: the standing bench's), for the GPU kernel's
+    // design (docs/gpu-kernel.md): which stages hold the arithmetic.
+    let mut state = State::<flops::Counted>::splat(&start);
+    let h = cfg.physics_dt();
+    let mut stages = vec![];
+    let mut count = |name: &'static str| stages.push((name, flops::take_counts()));
+    fwd_position(&m, &state, &mut data);
+    count("fwd_position");
+    fwd_velocity(&m, &state, &mut data);
+    count("fwd_velocity");
+    fwd_actuation(&m, &cfg, &world, &state, &counted, &mut data);
+    count("fwd_actuation");
+    fwd_contact(&m, &cfg, &world, &mut state, &mut data);
+    count("fwd_contact");
+    fwd_acceleration(&m, &cfg, &world, &state, &mut data);
+    count("fwd_acceleration");
+    integrate(&mut state, &data, h);
+    count("integrate");
+    println!(
+        "summary: flops by stage (compares etc., sin/cos): {}",
+        stages
+            .iter()
+            .map(|(name, (f, o, s))| format!("{name} {f} ({o}, {s})"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let (peak, how) = flops::fma_peak();
     let achieved = |rate: f64| rate * 1000.0 * per_step as f64;
     println!(
