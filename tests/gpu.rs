@@ -716,11 +716,11 @@ fn private_memory(module: &naga::Module) -> (usize, usize) {
 
 /// The private state of one invocation measured with naga, against the arithmetic of
 /// docs/gpu-kernel.md: 472 bytes per body (two transforms of 64, six motions or forces of 32,
-/// the articulated inertia's 144, two scalars), 28 per joint (seven scalars), 37 per contact pair
-/// (anchor and force padded to 16, depth, a one-byte flag) and 356 besides (the trunk's state 60,
-/// the world 36, the base acceleration 32, the normal force 4, the 6x6 solve's scratch 216, the
-/// spatial probe's 8). The design's budget is 1 KB per thread; today's kernel holds several
-/// times that (printed).
+/// the articulated inertia's 144, two scalars), 28 per joint (seven scalars), none per contact
+/// pair (anchors and forces live in pair-major buffers) and 360 besides (the trunk's state 60,
+/// the world 36, the rollout's index 4, the base acceleration 32, the normal force 4, the 6x6
+/// solve's scratch 216, the spatial probe's 8). The design's budget is 1 KB per thread; today's
+/// kernel holds several times that (printed).
 #[test]
 fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
     const BUDGET: usize = 1024;
@@ -729,7 +729,7 @@ fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
         let sizes = ShaderSizes::of(&p.system);
         let module = naga_module(&shaders::assemble(&sizes));
         let (globals, locals) = private_memory(&module);
-        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 37 * sizes.npair() + 356;
+        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 360;
         eprintln!(
             "{task}: {} bodies, {} joints, {} contact pairs: {globals} bytes of private state per \
              invocation ({:.1}x the {BUDGET}-byte budget), at most {locals} bytes of one \
@@ -744,6 +744,28 @@ fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
             "{task}: the private state changed: update docs/gpu-kernel.md"
         );
     }
+}
+
+/// Regression: with timestamps, a generation of three or more dispatches asked its middle passes
+/// for timestamp writes with no index, which wgpu refuses (the pass invalid, the encoder a panic).
+/// On a software adapter 300 control steps at two substeps are six dispatches.
+#[test]
+fn a_generation_of_many_dispatches_records_its_device_time_without_an_invalid_pass() {
+    with_gpu(
+        "a_generation_of_many_dispatches_records_its_device_time",
+        |gpu| {
+            let p = problem("rear");
+            let c = candidates(&p, 3, 0.05, 11);
+            let rollouts = gpu
+                .run(&p.system, std::slice::from_ref(&p.system.start), &c, 300)
+                .unwrap();
+            assert!(rollouts.iter().all(|r| r.steps_done == 300));
+            match gpu.last_device_seconds() {
+                Some(s) => assert!(s > 0.0, "{s}"),
+                None => eprintln!("the adapter writes no timestamps"),
+            }
+        },
+    );
 }
 
 /// A batch that one dispatch cannot reach is refused before anything is dispatched.

@@ -163,6 +163,7 @@ impl GpuBackend {
     ) -> Result<(Vec<GpuRollout>, Option<Vec<f32>>), GpuError> {
         let k = worlds.len();
         let n = candidates.len() * k;
+        self.last_device_seconds = None;
         if n == 0 {
             return Ok((vec![], None));
         }
@@ -249,10 +250,13 @@ impl GpuBackend {
                 0,
                 params_bytes,
             );
-            let stamps = timer.as_ref().map(|t| wgpu::ComputePassTimestampWrites {
-                query_set: &t.queries,
-                beginning_of_pass_write_index: (i == 0).then_some(0),
-                end_of_pass_write_index: (i == last).then_some(1),
+            // Only the first and last passes write (a pass asking for no index is invalid).
+            let stamps = timer.as_ref().filter(|_| i == 0 || i == last).map(|t| {
+                wgpu::ComputePassTimestampWrites {
+                    query_set: &t.queries,
+                    beginning_of_pass_write_index: (i == 0).then_some(0),
+                    end_of_pass_write_index: (i == last).then_some(1),
+                }
             });
             record_dispatch(&mut encoder, pipeline, group, n, stamps);
         }
@@ -305,7 +309,7 @@ impl GpuBackend {
                         start_of(starts, r),
                         &bases[r],
                         &joints[r * 2 * s.nq..(r + 1) * 2 * s.nq],
-                        &anchor_data[r * s.npair()..(r + 1) * s.npair()],
+                        (0..s.npair()).map(|pair| &anchor_data[pair * n + r]),
                         a.steps_done as f64 * dt,
                     ),
                     running: a.to_running_cost(),
