@@ -2,8 +2,8 @@
 # The prepared check for a machine with a GPU (issue 13): builds, runs the GPU parity tests,
 # measures throughput at batches 64 to 65536, runs one nominal rear at population 256 on the GPU
 # backend and one robust rear, prints one summary and writes it as JSON. Meant to finish in under
-# 8 minutes on a data-centre GPU; each step has its own time limit and a step that fails or runs
-# out of time is reported, not fatal.
+# 8 minutes on a data-centre GPU once built; each step has its own time limit (a cap on a stuck
+# step, not an estimate), and a step that fails or runs out of time is reported, not fatal.
 #
 #   scripts/gpu-check.sh [OUT_DIR]        # default: target/gpu-check
 #   GPU_CHECK_QUICK=1 scripts/gpu-check.sh  # a few-minute rehearsal on a software adapter
@@ -28,7 +28,7 @@ else
     bench_steps=100
     rear_evals=60000
     robust_evals=210000
-    tests=(gpu::)
+    tests=(gpu:: gpu_spatial::)
 fi
 
 steps=()
@@ -49,24 +49,33 @@ step() {
 
 # The test binary and, with it, the binary (the tests run it): one build, the same one the parity
 # step then runs without compiling.
-step build 900 cargo test --release --locked --test tests --no-run ||
+step build 600 cargo test --release --locked --test tests --no-run ||
     { echo "the build failed: nothing else runs"; exit 1; }
 step adapters 60 "$bin" info
-HYQ_GPU_REQUIRE_ADAPTER=1 step parity 300 cargo test --release --locked --test tests -- "${tests[@]}"
-step bench 300 "$bin" bench --backends cpu,gpu --lanes 0 --batches "$batches" --steps "$bench_steps" \
+HYQ_GPU_REQUIRE_ADAPTER=1 step parity 240 cargo test --release --locked --test tests -- "${tests[@]}"
+step bench 180 "$bin" bench --backends cpu,gpu --lanes 0 --batches "$batches" --steps "$bench_steps" \
     --json "$out/bench.json"
-step rear-pop256 240 "$bin" optimize --task rear --worlds 1 --pop 256 --backend gpu --seed 1 \
+step rear-pop256 120 "$bin" optimize --task rear --worlds 1 --pop 256 --backend gpu --seed 1 \
     --max-evals "$rear_evals" --no-progress-bar --force --out "$out/rear-pop256"
-step robust-rear 300 "$bin" optimize --task rear --backend gpu --seed 1 \
+step robust-rear 240 "$bin" optimize --task rear --backend gpu --seed 1 \
     --max-evals "$robust_evals" --no-progress-bar --force --out "$out/robust-rear"
 
 # The adapter: `info`'s first adapter, "[0] NAME", and its backend line.
-adapter="$(grep -m1 -A1 '^\[0\]' "$out/adapters.log" | tr -s ' \n' ' ' | sed 's/"/\\"/g; s/^ *//; s/ *$//')"
-json_of() { [ -f "$1" ] && cat "$1" || echo null; }
+adapter="$(grep -m1 -A1 '^\[0\]' "$out/adapters.log" | tr -s ' \n\t' ' ' | tr -d '"\\' | sed 's/^ *//; s/ *$//')"
+# A file's JSON if it parses (a step killed mid-write leaves none), else null.
+json_of() {
+    if [ -s "$1" ] && { ! command -v python3 >/dev/null || python3 -m json.tool "$1" >/dev/null 2>&1; }; then
+        cat "$1"
+    else
+        echo null
+    fi
+}
+quick=false
+[ "${GPU_CHECK_QUICK:-0}" = 1 ] && quick=true
 {
     echo "{"
     echo "  \"adapter\": \"$adapter\","
-    echo "  \"quick\": ${GPU_CHECK_QUICK:-0},"
+    echo "  \"quick\": $quick,"
     echo "  \"steps\": [$(IFS=,; echo "${steps[*]}")],"
     echo "  \"bench\": $(json_of "$out/bench.json"),"
     echo "  \"rear_pop256_best\": $(json_of "$out/rear-pop256/best.json"),"

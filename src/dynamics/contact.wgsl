@@ -44,13 +44,12 @@ fn fwd_contact() {
         let x = x_world_from_body[sphere.body];
         let centre = transform_point(x, sphere.center);
         for (var g = 0u; g < NGEOM; g++) {
-            let slot = s * NGEOM + g;
+            let slot = pair_slot(s * NGEOM + g);
             var hit: SurfaceHit;
             if g == 0u {
                 if params.ground == 0u {
-                    contact_depth[slot] = 0.0;
-                    contact_force[slot] = vec3<f32>(0.0);
-                    anchor_active[slot] = false;
+                    contacts[slot] = vec4<f32>(0.0);
+                    anchors[slot].is_active = 0u;
                     continue;
                 }
                 hit = SurfaceHit(vec3<f32>(0.0, 0.0, 1.0), centre.z);
@@ -58,10 +57,9 @@ fn fwd_contact() {
                 hit = box_hit(model.boxes[g - 1u], centre);
             }
             let depth = sphere.radius - hit.distance;
-            contact_depth[slot] = depth;
             if depth <= 0.0 {
-                contact_force[slot] = vec3<f32>(0.0);
-                anchor_active[slot] = false;
+                contacts[slot] = vec4<f32>(0.0, 0.0, 0.0, depth);
+                anchors[slot].is_active = 0u;
                 continue;
             }
             let n = hit.normal;
@@ -73,7 +71,8 @@ fn fwd_contact() {
             let vn = dot(vel, n);
             let fn_mag = max(world.contact_stiffness * depth - world.contact_damping * vn, 0.0);
             // A contact that begins anchors where it touches.
-            let anchor = select(point, anchor_point[slot], anchor_active[slot]);
+            let held = anchors[slot];
+            let anchor = select(point, held.point, held.is_active != 0u);
             let delta = point - anchor;
             let delta_t = delta - n * dot(delta, n);
             let vel_t = vel - n * vn;
@@ -84,10 +83,9 @@ fn fwd_contact() {
             // Sliding: Coulomb force against the motion, anchor dragged to the cone's edge.
             let coulomb = select(vec3<f32>(0.0), stuck * (limit / ft_norm), ft_norm > 0.0);
             let ft = select(stuck, coulomb, sliding);
-            anchor_point[slot] = select(anchor, point + ft * (1.0 / params.tangential_stiffness), sliding);
-            anchor_active[slot] = true;
+            anchors[slot] = Anchor(select(anchor, point + ft * (1.0 / params.tangential_stiffness), sliding), 1u);
             let f = n * fn_mag + ft;
-            contact_force[slot] = f;
+            contacts[slot] = vec4<f32>(f, depth);
             total_normal_force += fn_mag;
             let rt = transpose(x.rot);
             body_ext_force[sphere.body] = force_add(

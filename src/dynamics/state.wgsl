@@ -6,8 +6,12 @@ var<private> base_quat: vec4<f32>;
 var<private> base_vel: Motion;
 var<private> q: array<f32, NQ>;
 var<private> qd: array<f32, NQ>;
-var<private> anchor_point: array<vec3<f32>, NPAIR>;
-var<private> anchor_active: array<bool, NPAIR>;
+// The stiction anchors stay in the `anchors` buffer and each step's contact forces go to the
+// `contacts` buffer, both pair-major (`pair_slot`): a rollout's contact pairs take no private
+// memory, however many spheres the robot has.
+
+// This invocation's rollout.
+var<private> rollout_index: u32;
 
 // The world of this invocation (its physics and gains; its inertias are read from world_bodies).
 var<private> world: World;
@@ -27,8 +31,6 @@ var<private> tau_demand: array<f32, NQ>;
 var<private> tau: array<f32, NQ>;
 var<private> qdd: array<f32, NQ>;
 var<private> base_acc: Motion;
-var<private> contact_force: array<vec3<f32>, NPAIR>;
-var<private> contact_depth: array<f32, NPAIR>;
 var<private> total_normal_force: f32;
 var<private> ia: array<SpatialMat, NBODY>;
 var<private> pa: array<Force, NBODY>;
@@ -36,3 +38,9 @@ var<private> u_force: array<Force, NBODY>;
 var<private> d_inv: array<f32, NBODY>;
 var<private> u: array<f32, NBODY>;
 var<private> acc: array<Motion, NBODY>;
+
+// Contact pair p of this invocation's rollout in a pair-major buffer ([NPAIR][population]:
+// adjacent invocations read adjacent slots).
+fn pair_slot(p: u32) -> u32 {
+    return p * params.population + rollout_index;
+}

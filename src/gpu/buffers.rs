@@ -9,9 +9,9 @@ use crate::gpu::layout::{
 use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
 
-/// Bytes of each population buffer for `n` rollouts (the last: the read-back of all but weights,
-/// and of a generation's timestamps).
-pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 6] {
+/// Bytes of each population buffer for `n` rollouts (the last: the read-back of the states and
+/// running costs, and of a generation's timestamps).
+pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 7] {
     let sizes = [
         ("weights", (n * s.nparam * 4) as u64),
         ("base state", (n * size_of::<GpuBaseState>()) as u64),
@@ -21,15 +21,18 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
             (n * s.npair() * size_of::<GpuAnchor>()) as u64,
         ),
         ("running cost", (n * size_of::<GpuAccum>()) as u64),
+        // Force and depth of every pair (not read back).
+        ("contact force", (n * s.npair() * 16) as u64),
     ];
     // And two timestamps (16 bytes), where the adapter writes them.
-    let readback = sizes[1..].iter().map(|(_, b)| b).sum::<u64>() + 16;
+    let readback = sizes[1..5].iter().map(|(_, b)| b).sum::<u64>() + 16;
     [
         sizes[0],
         sizes[1],
         sizes[2],
         sizes[3],
         sizes[4],
+        sizes[5],
         ("read-back", readback),
     ]
 }
@@ -46,6 +49,7 @@ pub(super) struct PopulationBuffers {
     pub(super) bases: wgpu::Buffer,
     pub(super) joints: wgpu::Buffer,
     pub(super) anchors: wgpu::Buffer,
+    pub(super) contacts: wgpu::Buffer,
     pub(super) accums: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
     /// Worlds the world buffers hold.
@@ -73,7 +77,7 @@ impl GpuBackend {
         for (what, bytes) in sizes {
             self.ctx.check_size(n, what, bytes)?;
         }
-        let readback_bytes = sizes[5].1;
+        let readback_bytes = sizes[6].1;
         let storage = |label: &str, size: u64| {
             self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -94,6 +98,7 @@ impl GpuBackend {
         let bases = storage("bases", sizes[1].1);
         let joints = storage("joint states", sizes[2].1);
         let anchor_buf = storage("anchors", sizes[3].1);
+        let contacts = storage("contact forces", sizes[5].1);
         let accums = storage("accums", sizes[4].1);
         let readback = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("read-back"),
@@ -129,6 +134,7 @@ impl GpuBackend {
                 (6, &anchor_buf),
                 (7, &accums),
                 (9, &trace_placeholder),
+                (15, &contacts),
                 (12, &worlds),
                 (13, &world_bodies),
                 (14, &world_held),
@@ -142,6 +148,7 @@ impl GpuBackend {
             bases,
             joints,
             anchors: anchor_buf,
+            contacts,
             accums,
             readback,
             world_capacity: k,
@@ -173,6 +180,7 @@ impl GpuBackend {
                 (6, &b.anchors),
                 (7, &b.accums),
                 (9, trace),
+                (15, &b.contacts),
                 (12, &b.worlds),
                 (13, &b.world_bodies),
                 (14, &b.world_held),
@@ -231,7 +239,11 @@ impl GpuBackend {
             .collect();
         let bases: Vec<GpuBaseState> = (0..n).map(|r| base_state(start(r))).collect();
         let joints: Vec<f32> = (0..n).flat_map(|r| joint_state(start(r))).collect();
-        let anchor_data: Vec<GpuAnchor> = (0..n).flat_map(|r| anchors(start(r))).collect();
+        // Pair-major, [NPAIR][rollouts] (the shader's `pair_slot`).
+        let per_rollout: Vec<Vec<GpuAnchor>> = (0..n).map(|r| anchors(start(r))).collect();
+        let anchor_data: Vec<GpuAnchor> = (0..p.sizes.npair())
+            .flat_map(|pair| per_rollout.iter().map(move |a| a[pair]))
+            .collect();
         let accums = vec![GpuAccum::default(); n];
         self.ctx
             .queue

@@ -432,11 +432,11 @@ pub fn anchors(s: &State<f32>) -> Vec<GpuAnchor> {
 
 /// Rebuilds a CPU state from what the GPU holds of one rollout (time: `steps` control steps after
 /// `start`).
-pub fn unpack_state(
+pub fn unpack_state<'a>(
     start: &State<f32>,
     base: &GpuBaseState,
     joints: &[f32],
-    anchors: &[GpuAnchor],
+    anchors: impl IntoIterator<Item = &'a GpuAnchor>,
     elapsed: f64,
 ) -> State<f32> {
     let nq = start.q.len();

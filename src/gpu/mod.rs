@@ -26,13 +26,13 @@ pub use error::GpuError;
 pub use probe::StageProbe;
 pub use rollout::GpuRollout;
 
-/// The most contact pairs (spheres x terrain geometries) the shader keeps: each invocation holds
-/// every pair's contact state (anchor, force, depth: 40 bytes) in private arrays, which past this
-/// outgrow any GPU's registers and a software driver's stack (ANYmal C's 282 spheres made lavapipe
-/// run 17 rollouts for minutes).
+/// The most contact pairs (spheres x terrain geometries) the GPU backend takes. Their anchors and
+/// forces live in pair-major buffers, not in private memory, but on lavapipe ANYmal C's 282
+/// spheres (3 substeps) cut every rollout short in its last dispatch without an error (2986 of
+/// 3000 steps done), where HyQ2Max's 21 to 42 pairs run whole: past this, the CPU backend.
 pub const MAX_CONTACT_PAIRS: usize = 256;
 
-/// What the shaders cannot size: a model without collision spheres, or with more contact pairs
+/// What the shaders cannot run: a model without collision spheres, or with more contact pairs
 /// than [`MAX_CONTACT_PAIRS`].
 fn check_model(system: &System) -> Result<(), GpuError> {
     if system.model.spheres.is_empty() {
@@ -45,9 +45,9 @@ fn check_model(system: &System) -> Result<(), GpuError> {
     if pairs > MAX_CONTACT_PAIRS {
         return Err(GpuError::Unsupported(format!(
             "the robot's {} contact spheres x {ngeom} terrain geometries make {pairs} contact \
-             pairs, and the shader keeps at most {MAX_CONTACT_PAIRS} per rollout: use --backend \
-             cpu, or fewer collision spheres (a robot description's [[spheres]] in place of \
-             the URDF's cylinders)",
+             pairs, and the GPU backend takes at most {MAX_CONTACT_PAIRS}: use --backend cpu, \
+             or fewer collision spheres (a robot description's [[spheres]] in place of the \
+             URDF's meshes)",
             system.model.spheres.len()
         )));
     }

@@ -58,6 +58,7 @@ impl GpuBackend {
                 (4, &b.bases),
                 (5, &b.joints),
                 (6, &b.anchors),
+                (15, &b.contacts),
                 (8, &probe),
                 (12, &b.worlds),
                 (13, &b.world_bodies),
@@ -101,9 +102,8 @@ impl GpuBackend {
                     Motion::new(Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]));
                 let qdd = take(s.nq);
                 let tau = take(s.nq);
-                let anchors = anchor_data[r * s.npair()..(r + 1) * s.npair()]
-                    .iter()
-                    .map(GpuAnchor::to_anchor)
+                let anchors = (0..s.npair())
+                    .map(|pair| anchor_data[pair * n + r].to_anchor())
                     .collect();
                 StageProbe {
                     x_world_from_body,

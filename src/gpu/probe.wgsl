@@ -38,12 +38,11 @@ fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     for (var p = 0u; p < NPAIR; p++) {
-        for (var c = 0u; c < 3u; c++) {
-            probe[o] = contact_force[p][c];
+        let c = contacts[pair_slot(p)];
+        for (var i = 0u; i < 4u; i++) {
+            probe[o] = c[i];
             o++;
         }
-        probe[o] = contact_depth[p];
-        o++;
     }
     var acc6 = array<f32, 6>(base_acc.ang.x, base_acc.ang.y, base_acc.ang.z, base_acc.lin.x, base_acc.lin.y, base_acc.lin.z);
     for (var c = 0u; c < 6u; c++) {

@@ -14,8 +14,10 @@
 @group(0) @binding(4) var<storage, read_write> bases: array<BaseState>;
 // q then qd, [population][2 NQ].
 @group(0) @binding(5) var<storage, read_write> joint_states: array<f32>;
-// [population][NPAIR].
+// Stiction anchors, pair-major: [NPAIR][population] (`pair_slot`).
 @group(0) @binding(6) var<storage, read_write> anchors: array<Anchor>;
+// The last substep's contact force (xyz) and depth (w) of every pair, pair-major like `anchors`.
+@group(0) @binding(15) var<storage, read_write> contacts: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> accums: array<Accum>;
 // Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
 // placeholder when nothing is traced).
@@ -43,6 +45,7 @@ fn load_world(r: u32) {
 }
 
 fn load_state(r: u32) {
+    rollout_index = r;
     let b = bases[r];
     base_pos = b.pos;
     base_quat = b.quat;
@@ -51,11 +54,6 @@ fn load_state(r: u32) {
         q[j] = joint_states[r * 2u * NQ + j];
         qd[j] = joint_states[r * 2u * NQ + NQ + j];
     }
-    for (var p = 0u; p < NPAIR; p++) {
-        let a = anchors[r * NPAIR + p];
-        anchor_point[p] = a.point;
-        anchor_active[p] = a.is_active != 0u;
-    }
 }
 
 fn store_state(r: u32) {
@@ -63,9 +61,6 @@ fn store_state(r: u32) {
     for (var j = 0u; j < NQ; j++) {
         joint_states[r * 2u * NQ + j] = q[j];
         joint_states[r * 2u * NQ + NQ + j] = qd[j];
-    }
-    for (var p = 0u; p < NPAIR; p++) {
-        anchors[r * NPAIR + p] = Anchor(anchor_point[p], select(0u, 1u, anchor_active[p]));
     }
 }
 
@@ -136,7 +131,7 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var s = 0u; s < NSPHERE; s++) {
         if model.spheres[s].body == 0u {
             for (var g = 0u; g < NGEOM; g++) {
-                trunk = trunk || contact_depth[s * NGEOM + g] > 0.0;
+                trunk = trunk || contacts[pair_slot(s * NGEOM + g)].w > 0.0;
             }
         }
     }
@@ -150,10 +145,10 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var s = 0u; s < NSPHERE; s++) {
         let foot = (model.spheres[s].role & SPHERE_FOOT) != 0u;
         for (var g = 0u; g < NGEOM; g++) {
-            let slot = s * NGEOM + g;
-            touching = touching || contact_depth[slot] > 0.0;
+            let c = contacts[pair_slot(s * NGEOM + g)];
+            touching = touching || c.w > 0.0;
             if !foot {
-                body += contact_force[slot];
+                body += c.xyz;
             }
         }
     }
@@ -169,8 +164,9 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
             // Depth is the radius minus the distance: negative when apart.
             var depth = -3.0e38;
             for (var g = 0u; g < NGEOM; g++) {
-                f += contact_force[s * NGEOM + g];
-                depth = max(depth, contact_depth[s * NGEOM + g]);
+                let c = contacts[pair_slot(s * NGEOM + g)];
+                f += c.xyz;
+                depth = max(depth, c.w);
             }
             if (role & SPHERE_FOOT) != 0u {
                 let force = length(f);
@@ -181,16 +177,16 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
                 let sphere = model.spheres[s];
                 let centre = transform_point(x_world_from_body[sphere.body], sphere.center);
                 for (var g = 0u; g < NGEOM; g++) {
-                    let slot = s * NGEOM + g;
+                    let c = contacts[pair_slot(s * NGEOM + g)];
                     // The surface's normal there, as the contact stage found it.
                     var n = vec3<f32>(0.0, 0.0, 1.0);
                     if g != 0u {
                         n = box_hit(model.boxes[g - 1u], centre).normal;
                     }
-                    let fc = contact_force[slot];
+                    let fc = c.xyz;
                     let f_n = dot(fc, n);
                     let f_t = length(fc - n * f_n);
-                    if contact_depth[slot] > 0.0 {
+                    if c.w > 0.0 {
                         (*a).friction_excess += max(f_t - params.friction_ratio * f_n, 0.0);
                     }
                 }
@@ -220,10 +216,10 @@ fn write_trace(k: u32) {
     }
     o += 4u * NQ;
     for (var p = 0u; p < NPAIR; p++) {
-        for (var c = 0u; c < 3u; c++) {
-            trace[o + 4u * p + c] = contact_force[p][c];
+        let c = contacts[pair_slot(p)];
+        for (var i = 0u; i < 4u; i++) {
+            trace[o + 4u * p + i] = c[i];
         }
-        trace[o + 4u * p + 3u] = contact_depth[p];
     }
     trace[o + 4u * NPAIR] = total_normal_force;
 }
