@@ -1,10 +1,12 @@
 //! The population buffers of the GPU backend: their sizes, creation, upload, read-back and bind
 //! groups. States are population-major and stay on the device between dispatches.
 
+use bytemuck::Zeroable;
+
 use crate::dynamics::State;
 use crate::gpu::layout::{
     GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, GpuWorld, GpuWorldBody, ShaderSizes, anchors,
-    base_state, joint_state, world_buffers,
+    base_state, joint_state, pair_slot, world_buffers,
 };
 use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
@@ -24,8 +26,8 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
         // Force and depth of every pair (not read back).
         ("contact force", (n * s.npair() * 16) as u64),
     ];
-    // And two timestamps (16 bytes), where the adapter writes them.
-    let readback = sizes[1..5].iter().map(|(_, b)| b).sum::<u64>() + 16;
+    // And two timestamps, where the adapter writes them.
+    let readback = sizes[1..5].iter().map(|(_, b)| b).sum::<u64>() + TIMESTAMP_BYTES;
     [
         sizes[0],
         sizes[1],
@@ -58,6 +60,8 @@ pub(super) struct PopulationBuffers {
     pub(super) world_bodies: wgpu::Buffer,
     pub(super) world_held: wgpu::Buffer,
     pub(super) rollout_group: wgpu::BindGroup,
+    /// A generation's two timestamps, where the adapter writes them.
+    pub(super) timer: Option<Timer>,
 }
 
 impl GpuBackend {
@@ -140,6 +144,10 @@ impl GpuBackend {
                 (14, &world_held),
             ],
         );
+        let timer = self
+            .ctx
+            .timestamp_period_ns
+            .map(|_| Timer::new(&self.ctx.device));
         let p = self.prepared.as_mut().expect("prepared");
         p.population = Some(PopulationBuffers {
             capacity: n,
@@ -156,6 +164,7 @@ impl GpuBackend {
             world_bodies,
             world_held,
             rollout_group,
+            timer,
         });
         Ok(())
     }
@@ -241,9 +250,12 @@ impl GpuBackend {
         let joints: Vec<f32> = (0..n).flat_map(|r| joint_state(start(r))).collect();
         // Pair-major, [NPAIR][rollouts] (the shader's `pair_slot`).
         let per_rollout: Vec<Vec<GpuAnchor>> = (0..n).map(|r| anchors(start(r))).collect();
-        let anchor_data: Vec<GpuAnchor> = (0..p.sizes.npair())
-            .flat_map(|pair| per_rollout.iter().map(move |a| a[pair]))
-            .collect();
+        let mut anchor_data = vec![GpuAnchor::zeroed(); n * p.sizes.npair()];
+        for (r, a) in per_rollout.iter().enumerate() {
+            for (pair, &anchor) in a.iter().enumerate() {
+                anchor_data[pair_slot(pair, n, r)] = anchor;
+            }
+        }
         let accums = vec![GpuAccum::default(); n];
         self.ctx
             .queue
@@ -312,5 +324,33 @@ impl GpuBackend {
         Ok(bytemuck::pod_collect_to_vec(
             &self.ctx.map_read(&staging, bytes)?,
         ))
+    }
+}
+
+/// Bytes of two resolved timestamps.
+pub(super) const TIMESTAMP_BYTES: u64 = 16;
+
+/// Two timestamps (a generation's first dispatch's start, its last one's end) and the buffer they
+/// resolve into.
+pub(super) struct Timer {
+    pub(super) queries: wgpu::QuerySet,
+    pub(super) resolved: wgpu::Buffer,
+}
+
+impl Timer {
+    fn new(device: &wgpu::Device) -> Self {
+        Self {
+            queries: device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("generation timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            }),
+            resolved: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("resolved timestamps"),
+                size: TIMESTAMP_BYTES,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            }),
+        }
     }
 }

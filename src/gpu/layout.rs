@@ -430,6 +430,12 @@ pub fn anchors(s: &State<f32>) -> Vec<GpuAnchor> {
         .collect()
 }
 
+/// Where contact pair `pair` of rollout `r` of `rollouts` sits in a pair-major buffer
+/// (`[NPAIR][rollouts]`): the WGSL `pair_slot`.
+pub fn pair_slot(pair: usize, rollouts: usize, r: usize) -> usize {
+    pair * rollouts + r
+}
+
 /// Rebuilds a CPU state from what the GPU holds of one rollout (time: `steps` control steps after
 /// `start`).
 pub fn unpack_state<'a>(

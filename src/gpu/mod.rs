@@ -121,9 +121,9 @@ impl GpuBackend {
     /// Compiles the shaders for the system's sizes and uploads its model and basis (once).
     fn prepare(&mut self, system: &System) -> Result<(), GpuError> {
         check_model(system)?;
-        self.check_model_uniform(system)?;
         let sizes = ShaderSizes::of(system);
         let model_bytes = model_buffer(system);
+        self.check_model_uniform(system, model_bytes.len())?;
         if let Some(p) = &self.prepared
             && p.sizes == sizes
             && p.model_bytes == model_bytes
@@ -196,7 +196,7 @@ impl GpuBackend {
     /// model has something to collide with).
     pub fn check_population(&self, system: &System, n: usize) -> Result<(), GpuError> {
         check_model(system)?;
-        self.check_model_uniform(system)?;
+        self.check_model_uniform(system, model_buffer(system).len())?;
         self.check_dispatch(n)?;
         for (what, bytes) in population_buffer_sizes(&ShaderSizes::of(system), n.max(1)) {
             self.ctx.check_size(n, what, bytes)?;
@@ -204,9 +204,10 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Whether the model fits the adapter's uniform buffers (the shaders read it from one).
-    fn check_model_uniform(&self, system: &System) -> Result<(), GpuError> {
-        let bytes = model_buffer(system).len() as u64;
+    /// Whether the model's `bytes` fit the adapter's uniform buffers (the shaders read it from
+    /// one).
+    fn check_model_uniform(&self, system: &System, bytes: usize) -> Result<(), GpuError> {
+        let bytes = bytes as u64;
         let limit = self.ctx.limits.max_uniform_buffer_binding_size;
         if bytes > limit {
             return Err(GpuError::Unsupported(format!(

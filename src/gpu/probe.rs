@@ -2,7 +2,7 @@
 //! every function of `src/spatial.wgsl` on random inputs, their outputs read back.
 
 use crate::dynamics::{Anchor, State};
-use crate::gpu::layout::{GpuAnchor, sim_params};
+use crate::gpu::layout::{GpuAnchor, pair_slot, sim_params};
 use crate::gpu::shaders::{self, SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use crate::gpu::{GpuBackend, GpuError};
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
@@ -103,7 +103,7 @@ impl GpuBackend {
                 let qdd = take(s.nq);
                 let tau = take(s.nq);
                 let anchors = (0..s.npair())
-                    .map(|pair| anchor_data[pair * n + r].to_anchor())
+                    .map(|pair| anchor_data[pair_slot(pair, n, r)].to_anchor())
                     .collect();
                 StageProbe {
                     x_world_from_body,

@@ -4,9 +4,10 @@
 use wgpu::util::DeviceExt;
 
 use crate::dynamics::State;
-use crate::gpu::buffers::start_of;
+use crate::gpu::buffers::{TIMESTAMP_BYTES, start_of};
 use crate::gpu::layout::{
-    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, sim_params, unpack_state,
+    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, pair_slot, sim_params,
+    unpack_state,
 };
 use crate::gpu::{GpuBackend, GpuError, shaders};
 use crate::sim::{Sample, body_force, sphere_force};
@@ -232,15 +233,9 @@ impl GpuBackend {
                 usage: wgpu::BufferUsages::COPY_SRC,
             });
         let params_bytes = size_of::<GpuSimParams>() as u64;
-        let mut encoder = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        let mut encoder = self.encoder();
         // The first pass's start and the last one's end, where the adapter writes timestamps.
-        let timer = self
-            .ctx
-            .timestamp_period_ns
-            .map(|_| Timer::new(&self.ctx.device));
+        let timer = b.timer.as_ref();
         let last = chunks.len() as u64 - 1;
         for i in 0..=last {
             encoder.copy_buffer_to_buffer(
@@ -251,16 +246,17 @@ impl GpuBackend {
                 params_bytes,
             );
             // Only the first and last passes write (a pass asking for no index is invalid).
-            let stamps = timer.as_ref().filter(|_| i == 0 || i == last).map(|t| {
-                wgpu::ComputePassTimestampWrites {
-                    query_set: &t.queries,
-                    beginning_of_pass_write_index: (i == 0).then_some(0),
-                    end_of_pass_write_index: (i == last).then_some(1),
-                }
-            });
+            let stamps =
+                timer
+                    .filter(|_| i == 0 || i == last)
+                    .map(|t| wgpu::ComputePassTimestampWrites {
+                        query_set: &t.queries,
+                        beginning_of_pass_write_index: (i == 0).then_some(0),
+                        end_of_pass_write_index: (i == last).then_some(1),
+                    });
             record_dispatch(&mut encoder, pipeline, group, n, stamps);
         }
-        if let Some(t) = &timer {
+        if let Some(t) = timer {
             encoder.resolve_query_set(&t.queries, 0..2, &t.resolved, 0);
         }
         let s = p.sizes;
@@ -271,18 +267,20 @@ impl GpuBackend {
             (&b.anchors, bytes(s.npair() * size_of::<GpuAnchor>())),
             (&b.accums, bytes(size_of::<GpuAccum>())),
         ];
-        if let Some(t) = &timer {
-            sources.push((&t.resolved, TIMER_BYTES));
+        // The timestamps come back after the states.
+        let stamps_at = sources.len();
+        if let Some(t) = timer {
+            sources.push((&t.resolved, TIMESTAMP_BYTES));
         }
         let out = self.read_back(encoder, &sources)?;
-        self.last_device_seconds = self
-            .ctx
-            .timestamp_period_ns
-            .zip(out.get(4))
-            .map(|(ns, raw)| {
-                let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(raw);
-                ticks[1].saturating_sub(ticks[0]) as f64 * ns * 1e-9
-            });
+        self.last_device_seconds =
+            self.ctx
+                .timestamp_period_ns
+                .zip(out.get(stamps_at))
+                .map(|(ns, raw)| {
+                    let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(raw);
+                    ticks[1].saturating_sub(ticks[0]) as f64 * ns * 1e-9
+                });
         let traced = match &trace_buffers {
             Some((buffer, _)) => Some(self.read_buffer(buffer, trace_bytes)?),
             None => None,
@@ -309,7 +307,7 @@ impl GpuBackend {
                         start_of(starts, r),
                         &bases[r],
                         &joints[r * 2 * s.nq..(r + 1) * 2 * s.nq],
-                        (0..s.npair()).map(|pair| &anchor_data[pair * n + r]),
+                        (0..s.npair()).map(|pair| &anchor_data[pair_slot(pair, n, r)]),
                         a.steps_done as f64 * dt,
                     ),
                     running: a.to_running_cost(),
@@ -340,40 +338,9 @@ impl GpuBackend {
         group: &wgpu::BindGroup,
         n: usize,
     ) {
-        let mut encoder = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        let mut encoder = self.encoder();
         record_dispatch(&mut encoder, pipeline, group, n, None);
         self.ctx.queue.submit([encoder.finish()]);
-    }
-}
-
-/// Bytes of two resolved timestamps.
-const TIMER_BYTES: u64 = 16;
-
-/// Two timestamps (a generation's first dispatch's start, its last one's end) and the buffer they
-/// resolve into.
-struct Timer {
-    queries: wgpu::QuerySet,
-    resolved: wgpu::Buffer,
-}
-
-impl Timer {
-    fn new(device: &wgpu::Device) -> Self {
-        Self {
-            queries: device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("generation timestamps"),
-                ty: wgpu::QueryType::Timestamp,
-                count: 2,
-            }),
-            resolved: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("resolved timestamps"),
-                size: TIMER_BYTES,
-                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            }),
-        }
     }
 }
 
