@@ -179,7 +179,7 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
                 kp,
                 kd,
                 trace_candidate,
-                worlds,
+                candidates,
                 foot_force_limit,
                 limit_grace_steps,
                 still_steps,
@@ -717,8 +717,8 @@ fn private_memory(module: &naga::Module) -> (usize, usize) {
 /// The private state of one invocation measured with naga, against the arithmetic of
 /// docs/gpu-kernel.md: 472 bytes per body (two transforms of 64, six motions or forces of 32,
 /// the articulated inertia's 144, two scalars), 28 per joint (seven scalars), none per contact
-/// pair (anchors and forces live in pair-major buffers) and 360 besides (the trunk's state 60,
-/// the world 36, the rollout's index 4, the base acceleration 32, the normal force 4, the 6x6
+/// pair (anchors and forces live in pair-major buffers) and 364 besides (the trunk's state 60,
+/// the world 36, the rollout's and its candidate's indices 8, the base acceleration 32, the normal force 4, the 6x6
 /// solve's scratch 216, the spatial probe's 8). The design's budget is 1 KB per thread; today's
 /// kernel holds several times that (printed).
 #[test]
@@ -729,7 +729,7 @@ fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
         let sizes = ShaderSizes::of(&p.system);
         let module = naga_module(&shaders::assemble(&sizes));
         let (globals, locals) = private_memory(&module);
-        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 360;
+        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 364;
         eprintln!(
             "{task}: {} bodies, {} joints, {} contact pairs: {globals} bytes of private state per \
              invocation ({:.1}x the {BUDGET}-byte budget), at most {locals} bytes of one \
@@ -1149,6 +1149,59 @@ fn airborne_seconds_on_the_gpu_agree_with_the_cpu_backend() {
                 cands.len()
             );
             assert!((g[0].airborne_seconds - c[0].airborne_seconds).abs() <= 0.002);
+        },
+    );
+}
+
+/// Several runs' generations in one dispatch (`evaluate_batches`: each rollout's candidate and
+/// world from the jobs buffer) against each batch alone on the GPU, bit for bit; a batch of
+/// another horizon goes to a dispatch of its own.
+#[test]
+fn gpu_batches_evaluated_together_equal_each_batch_alone() {
+    with_gpu(
+        "gpu_batches_evaluated_together_equal_each_batch_alone",
+        |gpu| {
+            use hyq_gpu::backend::{Backend, WorldBatch};
+            let mut ranges = Task::load("rear").unwrap().robust.unwrap();
+            ranges.scenarios = 3;
+            let rear = Problem::new(&crate::common::short_rear(Some(ranges.clone()))).unwrap();
+            let mut other = crate::common::short_rear(None);
+            other.policy.horizon = 0.2;
+            let other = Problem::new(&other).unwrap();
+            let lanes = LaneWidth::detect();
+            let w1 = hyq_gpu::run::generation_worlds(&rear, &ranges, 1, 0, lanes).unwrap();
+            let w2 = hyq_gpu::run::generation_worlds(&rear, &ranges, 2, 4, lanes).unwrap();
+            let own = vec![other.system.clone()];
+            let (c1, c2) = (candidates(&rear, 3, 0.1, 1), candidates(&rear, 2, 0.2, 2));
+            let c3 = candidates(&other, 4, 0.1, 3);
+            let batches = [
+                WorldBatch {
+                    problem: &rear,
+                    worlds: &w1,
+                    candidates: &c1,
+                },
+                WorldBatch {
+                    problem: &other,
+                    worlds: &own,
+                    candidates: &c3,
+                },
+                WorldBatch {
+                    problem: &rear,
+                    worlds: &w2,
+                    candidates: &c2,
+                },
+            ];
+            let together = gpu.evaluate_batches(&batches).unwrap();
+            assert_eq!(together.iter().map(Vec::len).collect::<Vec<_>>(), [9, 4, 6]);
+            for (i, (b, t)) in batches.iter().zip(&together).enumerate() {
+                let single = gpu
+                    .evaluate_worlds(b.problem, b.worlds, b.candidates)
+                    .unwrap();
+                for (r, ((s, sf), (x, xf))) in single.iter().zip(t).enumerate() {
+                    assert_eq!(s.cost.to_bits(), x.cost.to_bits(), "batch {i} rollout {r}");
+                    assert_eq!(sf, xf, "batch {i} rollout {r}");
+                }
+            }
         },
     );
 }

@@ -28,4 +28,5 @@ mod safe_files;
 mod stages;
 mod stance;
 mod task_sim;
+mod together;
 mod urdf_errors;

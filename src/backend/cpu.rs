@@ -6,11 +6,9 @@
 use rayon::prelude::*;
 
 use crate::backend::lanes::LaneWidth;
-use crate::backend::{Backend, BackendError};
-use crate::dynamics::State;
+use crate::backend::{Backend, BackendError, Evaluated, WorldBatch};
 use crate::task::lanes::LaneJob;
 use crate::task::problem::Problem;
-use crate::task::rollout::RolloutSummary;
 use crate::task::system::System;
 
 pub struct CpuBackend {
@@ -63,22 +61,51 @@ impl Backend for CpuBackend {
         problem: &Problem,
         worlds: &[System],
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError> {
-        let k = worlds.len();
-        // Rollout r is candidate r / K in world r % K (candidate-major, as returned); groups of
-        // lanes take consecutive rollouts, worlds and candidates mixed.
-        let groups = self.lanes.groups(candidates.len() * k);
-        let results: Vec<Vec<_>> = self.pool.install(|| {
+    ) -> Result<Evaluated, BackendError> {
+        let batch = WorldBatch {
+            problem,
+            worlds,
+            candidates,
+        };
+        Ok(self.evaluate_batches(&[batch])?.remove(0))
+    }
+
+    fn evaluate_batches(&mut self, batches: &[WorldBatch]) -> Result<Vec<Evaluated>, BackendError> {
+        // Every batch's groups of lanes in one parallel pass (a group holds one problem's
+        // rollouts), so that no batch waits for another's stragglers.
+        let groups: Vec<_> = batches
+            .iter()
+            .enumerate()
+            .flat_map(|(i, b)| {
+                self.lanes
+                    .groups(b.candidates.len() * b.worlds.len())
+                    .into_iter()
+                    .map(move |(range, width)| (i, range, width))
+            })
+            .collect();
+        let results: Vec<(usize, Evaluated)> = self.pool.install(|| {
             groups
                 .into_par_iter()
-                .map(|(range, width)| {
-                    let jobs: Vec<LaneJob> = range
-                        .map(|r| (&worlds[r % k], candidates[r / k].as_slice()))
-                        .collect();
-                    width.rollouts(problem, &jobs)
+                .map(|(i, range, width)| {
+                    let b = &batches[i];
+                    (i, rollouts_of(b, range, width))
                 })
                 .collect()
         });
-        Ok(results.into_iter().flatten().collect())
+        let mut out: Vec<Evaluated> = vec![Vec::new(); batches.len()];
+        for (i, r) in results {
+            out[i].extend(r);
+        }
+        Ok(out)
     }
+}
+
+/// Rollouts `range` of a batch (candidate-major: rollout r is candidate r / K in world r % K),
+/// stepped together in lanes of `width`.
+fn rollouts_of(b: &WorldBatch, range: std::ops::Range<usize>, width: LaneWidth) -> Evaluated {
+    let k = b.worlds.len();
+    let jobs: Vec<LaneJob> = range
+        .map(|r| (&b.worlds[r % k], b.candidates[r / k].as_slice()))
+        .collect();
+    width.rollouts(b.problem, &jobs)
 }

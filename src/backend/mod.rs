@@ -25,6 +25,19 @@ pub struct TracedRollout {
     pub samples: Vec<Sample>,
 }
 
+/// Summaries and final states of one batch of rollouts, as [`Backend::evaluate_worlds`] returns
+/// them.
+pub type Evaluated = Vec<(RolloutSummary, State<f32>)>;
+
+/// One run's evaluation among several evaluated together ([`Backend::evaluate_batches`]): what
+/// [`Backend::evaluate_worlds`] takes.
+#[derive(Clone, Copy)]
+pub struct WorldBatch<'a> {
+    pub problem: &'a Problem,
+    pub worlds: &'a [System],
+    pub candidates: &'a [Vec<f64>],
+}
+
 /// Errors of a backend.
 #[derive(Debug, thiserror::Error)]
 pub enum BackendError {
@@ -32,6 +45,9 @@ pub enum BackendError {
     Threads { threads: usize, message: String },
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
+    /// An evaluation shared with other runs failed (the message is the failure's).
+    #[error("{0}")]
+    Together(String),
 }
 
 /// Evaluates batches of parameter vectors for one problem.
@@ -57,7 +73,18 @@ pub trait Backend {
         problem: &Problem,
         worlds: &[System],
         candidates: &[Vec<f64>],
-    ) -> Result<Vec<(RolloutSummary, State<f32>)>, BackendError>;
+    ) -> Result<Evaluated, BackendError>;
+
+    /// Several runs' evaluations at once (independent CMA-ES runs whose generations are
+    /// evaluated together): one result per batch, each what `evaluate_worlds` returns for it, bit
+    /// for bit (a rollout's bits do not depend on the rollouts beside it). The default evaluates
+    /// them one after another; the backends fill their lanes or their dispatch with all of them.
+    fn evaluate_batches(&mut self, batches: &[WorldBatch]) -> Result<Vec<Evaluated>, BackendError> {
+        batches
+            .iter()
+            .map(|b| self.evaluate_worlds(b.problem, b.worlds, b.candidates))
+            .collect()
+    }
 
     /// One summary and final state per candidate in the problem's own world, in order.
     fn evaluate_with_states(

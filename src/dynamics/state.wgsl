@@ -16,6 +16,8 @@ var<private> rollout_index: u32;
 // The world of this invocation (its physics and gains; its inertias are read from world_bodies).
 var<private> world: World;
 var<private> world_index: u32;
+// The candidate whose weights this invocation's policy reads.
+var<private> candidate_index: u32;
 
 // Control: PD targets of this step.
 var<private> q_target: array<f32, NQ>;

@@ -5,9 +5,10 @@ use bytemuck::Zeroable;
 
 use crate::dynamics::State;
 use crate::gpu::layout::{
-    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, GpuWorld, GpuWorldBody, ShaderSizes, anchors,
-    base_state, joint_state, pair_slot, world_buffers,
+    GpuAccum, GpuAnchor, GpuBaseState, GpuJob, GpuSimParams, GpuWorld, GpuWorldBody, ShaderSizes,
+    world_buffers,
 };
+use crate::gpu::pack::{anchors, base_state, joint_state, pair_slot};
 use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
 
@@ -53,6 +54,8 @@ pub(super) struct PopulationBuffers {
     pub(super) anchors: wgpu::Buffer,
     pub(super) contacts: wgpu::Buffer,
     pub(super) accums: wgpu::Buffer,
+    /// Each rollout's candidate and world ([`GpuJob`]).
+    pub(super) jobs: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
     /// Worlds the world buffers hold.
     pub(super) world_capacity: usize,
@@ -104,6 +107,9 @@ impl GpuBackend {
         let anchor_buf = storage("anchors", sizes[3].1);
         let contacts = storage("contact forces", sizes[5].1);
         let accums = storage("accums", sizes[4].1);
+        let job_bytes = (n * size_of::<GpuJob>()) as u64;
+        self.ctx.check_size(n, "rollout job", job_bytes)?;
+        let jobs = storage("jobs", job_bytes);
         let readback = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("read-back"),
             size: readback_bytes,
@@ -142,6 +148,7 @@ impl GpuBackend {
                 (12, &worlds),
                 (13, &world_bodies),
                 (14, &world_held),
+                (16, &jobs),
             ],
         );
         let timer = self
@@ -158,6 +165,7 @@ impl GpuBackend {
             anchors: anchor_buf,
             contacts,
             accums,
+            jobs,
             readback,
             world_capacity: k,
             worlds,
@@ -193,6 +201,7 @@ impl GpuBackend {
                 (12, &b.worlds),
                 (13, &b.world_bodies),
                 (14, &b.world_held),
+                (16, &b.jobs),
             ],
         )
     }
@@ -218,9 +227,16 @@ impl GpuBackend {
             })
     }
 
-    /// Uploads the candidates' weights, the worlds, and the rollouts' start states (one state for
-    /// all, or one per rollout; rollout `r` is candidate `r / K` in world `r % K`).
-    pub(super) fn upload(&self, starts: &[State<f32>], candidates: &[Vec<f64>], worlds: &[System]) {
+    /// Uploads the candidates' weights, the worlds, the rollouts' jobs (rollout `r` is candidate
+    /// `jobs[r].candidate` in world `jobs[r].world`) and their start states (one state for all, or
+    /// one per rollout).
+    pub(super) fn upload(
+        &self,
+        starts: &[State<f32>],
+        candidates: &[Vec<f64>],
+        worlds: &[System],
+        jobs: &[GpuJob],
+    ) {
         let p = self.prepared.as_ref().expect("prepared");
         assert!(
             candidates.iter().all(|c| c.len() == p.sizes.nparam),
@@ -228,7 +244,13 @@ impl GpuBackend {
             p.sizes.nparam
         );
         let b = p.population.as_ref().expect("population buffers");
-        let n = candidates.len() * worlds.len();
+        let n = jobs.len();
+        assert!(
+            jobs.iter()
+                .all(|j| (j.candidate as usize) < candidates.len()
+                    && (j.world as usize) < worlds.len()),
+            "every job names a candidate and a world"
+        );
         let start = |r: usize| start_of(starts, r);
         let (records, bodies, held) = world_buffers(worlds);
         self.ctx
@@ -272,6 +294,9 @@ impl GpuBackend {
         self.ctx
             .queue
             .write_buffer(&b.accums, 0, bytemuck::cast_slice(&accums));
+        self.ctx
+            .queue
+            .write_buffer(&b.jobs, 0, bytemuck::cast_slice(jobs));
     }
 
     /// Appends to `encoder` the copies of `sources` (buffer, bytes) into the read-back buffer,

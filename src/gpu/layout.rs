@@ -1,11 +1,10 @@
 //! `#[repr(C)]` twins of the WGSL structs in `src/gpu/layout.wgsl` (beside this file), and the
-//! packing of a system and of states into them. Sizes are asserted here and compared with naga's layout in a test.
+//! packing of a system and its worlds into them (states: `crate::gpu::pack`). Sizes are asserted here and compared with naga's layout in a test.
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::dynamics::{Anchor, SimConfig, State};
-use crate::spatial::{Mat3, Quat, QuatExt, Vec3};
-use crate::task::rollout::RunningCost;
+use crate::dynamics::SimConfig;
+use crate::spatial::{Mat3, Vec3};
 use crate::task::system::System;
 
 /// WGSL `mat3x3<f32>`: three columns, each padded to 16 bytes.
@@ -101,8 +100,9 @@ pub struct GpuSimParams {
     pub kd: f32,
     /// The candidate whose steps go to the trace buffer ([`NO_TRACE`]: none).
     pub trace_candidate: u32,
-    /// Worlds per candidate (K): rollout `r` is candidate `r / K` in world `r % K`.
-    pub worlds: u32,
+    /// Candidates whose weights the `weights` buffer holds (its row length); the jobs buffer
+    /// names each rollout's candidate and world ([`GpuJob`]).
+    pub candidates: u32,
     /// Contact force a foot may take, N.
     pub foot_force_limit: f32,
     /// Control steps whose joint-limit violations the success check forgives.
@@ -188,6 +188,42 @@ pub struct GpuWorld {
     pub _pad: u32,
 }
 
+/// Whether rollouts of systems `a` and `b` (with their worlds) may share a dispatch: the same
+/// shader sizes, simulation parameters, model and kernel basis.
+pub fn same_kernel_inputs(a: &System, b: &System) -> bool {
+    std::ptr::eq(a, b)
+        || (ShaderSizes::of(a) == ShaderSizes::of(b)
+            && bytemuck::bytes_of(&sim_params(a, 0, 0, 0))
+                == bytemuck::bytes_of(&sim_params(b, 0, 0, 0))
+            && a.basis == b.basis
+            && model_buffer(a) == model_buffer(b))
+}
+
+/// WGSL `jobs[r]` (`vec2<u32>`): rollout `r`'s candidate (its column of the weights) and world.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuJob {
+    pub candidate: u32,
+    pub world: u32,
+}
+
+impl GpuJob {
+    /// One run's generation: every candidate in every one of `k` worlds, candidate-major
+    /// (rollout `c K + w` is candidate `c` in world `w`), from candidate `first_candidate` and
+    /// world `first_world` on (where several runs' generations share a dispatch).
+    pub fn candidate_major(
+        candidates: usize,
+        k: usize,
+        first_candidate: usize,
+        first_world: usize,
+    ) -> impl Iterator<Item = GpuJob> {
+        (0..candidates * k).map(move |r| GpuJob {
+            candidate: (first_candidate + r / k) as u32,
+            world: (first_world + r % k) as u32,
+        })
+    }
+}
+
 /// WGSL `WorldBody`: one body's inertia in one world.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -207,6 +243,7 @@ const _: () = assert!(size_of::<GpuAnchor>() == 16);
 const _: () = assert!(size_of::<GpuAccum>() == 80);
 const _: () = assert!(size_of::<GpuWorld>() == 32);
 const _: () = assert!(size_of::<GpuWorldBody>() == 64);
+const _: () = assert!(size_of::<GpuJob>() == 8);
 
 /// Large finite stand-in for an infinite limit (WGSL has no portable infinity).
 const BIG: f64 = 1e30;
@@ -355,7 +392,7 @@ pub fn sim_params(
         kp: system.kp,
         kd: system.kd,
         trace_candidate: NO_TRACE,
-        worlds: 1,
+        candidates: 1,
         foot_force_limit: (system.foot_force_limit as f64).clamp(-BIG, BIG) as f32,
         limit_grace_steps: system.limit_grace_steps.min(u32::MAX as usize) as u32,
         still_steps: system.still_steps as u32,
@@ -400,98 +437,4 @@ pub fn world_buffers(worlds: &[System]) -> (Vec<GpuWorld>, Vec<GpuWorldBody>, Ve
         .collect();
     let held = worlds.iter().flat_map(|w| w.held.iter().copied()).collect();
     (records, bodies, held)
-}
-
-/// A state's floating base.
-pub fn base_state(s: &State<f32>) -> GpuBaseState {
-    GpuBaseState {
-        pos: v3(s.base_pos),
-        _pad0: 0.0,
-        quat: s.base_quat.xyzw(),
-        ang: v3(s.base_vel.ang),
-        _pad1: 0.0,
-        lin: v3(s.base_vel.lin),
-        _pad2: 0.0,
-    }
-}
-
-/// A state's joints: q then qd.
-pub fn joint_state(s: &State<f32>) -> Vec<f32> {
-    s.q.iter().chain(&s.qd).copied().collect()
-}
-
-pub fn anchors(s: &State<f32>) -> Vec<GpuAnchor> {
-    s.anchors
-        .iter()
-        .map(|a| GpuAnchor {
-            point: v3(a.point),
-            active: a.active as u32,
-        })
-        .collect()
-}
-
-/// Where contact pair `pair` of rollout `r` of `rollouts` sits in a pair-major buffer
-/// (`[NPAIR][rollouts]`): the WGSL `pair_slot`.
-pub fn pair_slot(pair: usize, rollouts: usize, r: usize) -> usize {
-    pair * rollouts + r
-}
-
-/// Rebuilds a CPU state from what the GPU holds of one rollout (time: `steps` control steps after
-/// `start`).
-pub fn unpack_state<'a>(
-    start: &State<f32>,
-    base: &GpuBaseState,
-    joints: &[f32],
-    anchors: impl IntoIterator<Item = &'a GpuAnchor>,
-    elapsed: f64,
-) -> State<f32> {
-    let nq = start.q.len();
-    let mut s = start.clone();
-    s.time = start.time + elapsed;
-    s.base_pos = Vec3::new(base.pos[0], base.pos[1], base.pos[2]);
-    s.base_quat = Quat::from_xyzw(base.quat[0], base.quat[1], base.quat[2], base.quat[3]);
-    s.base_vel.ang = Vec3::new(base.ang[0], base.ang[1], base.ang[2]);
-    s.base_vel.lin = Vec3::new(base.lin[0], base.lin[1], base.lin[2]);
-    s.q.copy_from_slice(&joints[..nq]);
-    s.qd.copy_from_slice(&joints[nq..2 * nq]);
-    for (a, g) in s.anchors.iter_mut().zip(anchors) {
-        *a = g.to_anchor();
-    }
-    s
-}
-
-impl GpuAnchor {
-    pub fn to_anchor(&self) -> Anchor<f32> {
-        Anchor {
-            point: Vec3::new(self.point[0], self.point[1], self.point[2]),
-            active: self.active != 0,
-        }
-    }
-}
-
-impl GpuAccum {
-    /// The CPU's running cost of the same rollout.
-    pub fn to_running_cost(&self) -> RunningCost {
-        RunningCost {
-            effort: self.effort,
-            excess: self.excess,
-            beyond: self.beyond,
-            beyond_late: self.beyond_late,
-            near_limit: self.near_limit,
-            trunk_steps: self.trunk_steps,
-            peak_ratio: self.peak_ratio,
-            settle: self.settle,
-            foot_excess: self.foot_excess,
-            peak_foot_force: self.peak_foot_force,
-            support_off: self.support_off,
-            support_lift: self.support_lift,
-            still_speed: self.still_speed,
-            still_angular_speed: self.still_angular_speed,
-            friction_excess: self.friction_excess,
-            airborne: self.airborne,
-            stance: self.stance,
-            peak_body_force: self.peak_body_force,
-            non_finite: self.non_finite != 0,
-        }
-    }
 }

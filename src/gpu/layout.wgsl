@@ -89,8 +89,9 @@ struct SimParams {
     kd: f32,
     // The candidate whose every step is written to the trace buffer (NO_TRACE: none).
     trace_candidate: u32,
-    // Worlds per candidate (K): rollout r is candidate r / K in world r % K.
-    worlds: u32,
+    // Candidates whose weights the `weights` buffer holds (its row length); `jobs` names each
+    // rollout's candidate and world.
+    candidates: u32,
     // Contact force a foot may take, N.
     foot_force_limit: f32,
     // Control steps whose joint-limit violations the success check forgives.

@@ -11,6 +11,7 @@ pub mod buffers;
 pub mod context;
 pub mod error;
 pub mod layout;
+pub mod pack;
 pub mod probe;
 pub mod rollout;
 pub mod shaders;

@@ -2,7 +2,8 @@
 //! every function of `src/spatial.wgsl` on random inputs, their outputs read back.
 
 use crate::dynamics::{Anchor, State};
-use crate::gpu::layout::{GpuAnchor, pair_slot, sim_params};
+use crate::gpu::layout::{GpuAnchor, GpuJob, sim_params};
+use crate::gpu::pack::pair_slot;
 use crate::gpu::shaders::{self, SPATIAL_IN_FLOATS, SPATIAL_OUT_FLOATS};
 use crate::gpu::{GpuBackend, GpuError};
 use crate::spatial::{Mat3, Motion, Transform, Vec3};
@@ -36,7 +37,8 @@ impl GpuBackend {
         assert_eq!(states.len(), n);
         self.prepare(system)?;
         self.ensure_population(n, 1)?;
-        self.upload(states, candidates, std::slice::from_ref(system));
+        let jobs: Vec<GpuJob> = GpuJob::candidate_major(n, 1, 0, 0).collect();
+        self.upload(states, candidates, std::slice::from_ref(system), &jobs);
         let p = self.prepared.as_ref().expect("prepared");
         let b = p.population.as_ref().expect("population buffers");
         let s = p.sizes;
@@ -62,9 +64,11 @@ impl GpuBackend {
                 (8, &probe),
                 (12, &b.worlds),
                 (13, &b.world_bodies),
+                (16, &b.jobs),
             ],
         );
-        let params = sim_params(system, n, step_index, 1);
+        let mut params = sim_params(system, n, step_index, 1);
+        params.candidates = n as u32;
         self.ctx
             .queue
             .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));

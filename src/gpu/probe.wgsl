@@ -16,7 +16,7 @@ fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     load_world(r);
     load_state(r);
-    eval_policy(r, params.first_step);
+    eval_policy(params.first_step);
     fwd_position();
     fwd_velocity();
     fwd_actuation();

@@ -6,9 +6,9 @@ use wgpu::util::DeviceExt;
 use crate::dynamics::State;
 use crate::gpu::buffers::{TIMESTAMP_BYTES, start_of};
 use crate::gpu::layout::{
-    GpuAccum, GpuAnchor, GpuBaseState, GpuSimParams, ShaderSizes, pair_slot, sim_params,
-    unpack_state,
+    GpuAccum, GpuAnchor, GpuBaseState, GpuJob, GpuSimParams, ShaderSizes, sim_params,
 };
+use crate::gpu::pack::{pair_slot, unpack_state};
 use crate::gpu::{GpuBackend, GpuError, shaders};
 use crate::sim::{Sample, body_force, sphere_force};
 use crate::spatial::{Mat3Ext, Quat, QuatExt, Vec3Ext};
@@ -56,12 +56,14 @@ impl GpuBackend {
         candidates: &[Vec<f64>],
         steps: usize,
     ) -> Result<Vec<GpuRollout>, GpuError> {
+        let jobs: Vec<GpuJob> = GpuJob::candidate_major(candidates.len(), 1, 0, 0).collect();
         Ok(self
             .run_traced(
                 system,
                 std::slice::from_ref(system),
                 Some(starts),
                 candidates,
+                &jobs,
                 steps,
                 None,
             )?
@@ -78,8 +80,24 @@ impl GpuBackend {
         candidates: &[Vec<f64>],
         steps: usize,
     ) -> Result<Vec<GpuRollout>, GpuError> {
+        let jobs: Vec<GpuJob> =
+            GpuJob::candidate_major(candidates.len(), worlds.len(), 0, 0).collect();
+        self.run_jobs(system, worlds, candidates, &jobs, steps)
+    }
+
+    /// Simulates rollout `r` as candidate `jobs[r].candidate` in world `jobs[r].world`, each from
+    /// its world's start: several runs' generations (each its candidates in its own worlds) in
+    /// one dispatch, one result per job in order.
+    pub fn run_jobs(
+        &mut self,
+        system: &System,
+        worlds: &[System],
+        candidates: &[Vec<f64>],
+        jobs: &[GpuJob],
+        steps: usize,
+    ) -> Result<Vec<GpuRollout>, GpuError> {
         Ok(self
-            .run_traced(system, worlds, None, candidates, steps, None)?
+            .run_traced(system, worlds, None, candidates, jobs, steps, None)?
             .0)
     }
 
@@ -105,6 +123,7 @@ impl GpuBackend {
             std::slice::from_ref(world),
             None,
             &[params.to_vec()],
+            &[GpuJob::default()],
             system.steps,
             Some(0),
         )?;
@@ -151,19 +170,21 @@ impl GpuBackend {
         Ok((rollout, samples))
     }
 
-    /// `run_worlds` from `starts` (one for all or one per rollout; None: each world's own), and
-    /// with `trace = Some(r)` every control step of rollout `r` read back too.
+    /// `run_jobs` from `starts` (one for all or one per rollout; None: each job's world's own),
+    /// and with `trace = Some(r)` every control step of rollout `r` read back too.
+    #[allow(clippy::too_many_arguments)]
     fn run_traced(
         &mut self,
         system: &System,
         worlds: &[System],
         starts: Option<&[State<f32>]>,
         candidates: &[Vec<f64>],
+        jobs: &[GpuJob],
         steps: usize,
         trace: Option<usize>,
     ) -> Result<(Vec<GpuRollout>, Option<Vec<f32>>), GpuError> {
         let k = worlds.len();
-        let n = candidates.len() * k;
+        let n = jobs.len();
         self.last_device_seconds = None;
         if n == 0 {
             return Ok((vec![], None));
@@ -173,7 +194,10 @@ impl GpuBackend {
             Some(s) => s,
             None if k == 1 => std::slice::from_ref(&worlds[0].start),
             None => {
-                world_starts = (0..n).map(|r| worlds[r % k].start.clone()).collect();
+                world_starts = jobs
+                    .iter()
+                    .map(|j| worlds[j.world as usize].start.clone())
+                    .collect();
                 &world_starts
             }
         };
@@ -186,7 +210,7 @@ impl GpuBackend {
             self.prepare_traced();
         }
         self.ensure_population(n, k)?;
-        self.upload(starts, candidates, worlds);
+        self.upload(starts, candidates, worlds, jobs);
         let steps = steps.min(system.steps);
         let substeps = system.cfg.substeps.max(1);
         let chunk = chunk_steps(n, substeps, self.ctx.is_software());
@@ -217,7 +241,7 @@ impl GpuBackend {
             .map(|i| {
                 let first = i * chunk;
                 let mut params = sim_params(system, n, first, chunk.min(steps - first));
-                params.worlds = k as u32;
+                params.candidates = candidates.len() as u32;
                 if let Some(r) = trace {
                     params.trace_candidate = r as u32;
                 }

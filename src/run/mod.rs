@@ -14,6 +14,7 @@ pub mod checks;
 pub mod export;
 pub mod files;
 pub mod lock;
+pub mod many;
 pub mod plan;
 pub mod replace;
 pub mod replay;

@@ -173,6 +173,21 @@ impl Plan {
         }
     }
 
+    /// The plan of `runs` such runs evaluated together (`optimize --seeds`): every figure times
+    /// `runs`, their generations side by side in the backend.
+    pub fn times(&self, runs: usize) -> Self {
+        let runs = runs.max(1);
+        Self {
+            rollouts: self.rollouts.saturating_mul(runs),
+            holdout: self.holdout.saturating_mul(runs),
+            largest_generation: self.largest_generation.saturating_mul(runs),
+            steps_per_rollout: self.steps_per_rollout,
+            worlds_built: self.worlds_built.saturating_mul(runs),
+            phase_steps: self.phase_steps,
+            memory_bytes: self.memory_bytes.saturating_mul(runs as u64),
+        }
+    }
+
     /// Physics steps of the whole run: the rollouts, the held-out ones and the phases of the
     /// worlds it builds.
     pub fn physics_steps(&self) -> f64 {

@@ -8,7 +8,7 @@
 @group(0) @binding(1) var<uniform> model: ModelBuffer;
 // Normalised kernel basis at every control step, [steps][NKERNEL].
 @group(0) @binding(2) var<storage, read> basis: array<f32>;
-// Kernel weights (CMA-ES parameters), parameter-major: [NPARAM][candidates], so that adjacent
+// Kernel weights (CMA-ES parameters), parameter-major: [NPARAM][params.candidates], so that adjacent
 // invocations (one candidate's K worlds, then the next candidate) read the same or adjacent floats.
 @group(0) @binding(3) var<storage, read> weights: array<f32>;
 @group(0) @binding(4) var<storage, read_write> bases: array<BaseState>;
@@ -22,11 +22,15 @@
 // Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
 // placeholder when nothing is traced).
 @group(0) @binding(9) var<storage, read_write> trace: array<f32>;
-// The K worlds every candidate meets, [K].
+// Each rollout's candidate and world, [population] (`GpuJob`): candidate-major in one run's
+// generation (rollout r is candidate r / K in world r % K), several runs' generations one after
+// another when they are evaluated together.
+@group(0) @binding(16) var<storage, read> jobs: array<vec2<u32>>;
+// The worlds the rollouts meet.
 @group(0) @binding(12) var<storage, read> worlds: array<World>;
-// Their inertias, [K][NBODY].
+// Their inertias, [worlds][NBODY].
 @group(0) @binding(13) var<storage, read> world_bodies: array<WorldBody>;
-// Their targets held before the policy (what a delayed PD sees first), [K][NQ].
+// Their targets held before the policy (what a delayed PD sees first), [worlds][NQ].
 @group(0) @binding(14) var<storage, read> world_held: array<f32>;
 
 // Whether this pipeline writes the trace: `rollout_traced` sets it at pipeline creation; in the
@@ -38,9 +42,11 @@ const NO_TRACE: u32 = 0xffffffffu;
 const TRACE_FLOATS: u32 = 7u + 4u * NQ + 4u * NPAIR + 1u;
 
 
-// Rollout r is candidate r / K in world r % K.
+// Rollout r's candidate and world (its job).
 fn load_world(r: u32) {
-    world_index = r % params.worlds;
+    let job = jobs[r];
+    candidate_index = job.x;
+    world_index = job.y;
     world = worlds[world_index];
 }
 
@@ -65,10 +71,10 @@ fn store_state(r: u32) {
 }
 
 // Stage eval_policy: f_j(t_k) = sum_i w_ij basis_i(t_k) (method.md's normalised kernel average),
-// with the weights of rollout r's candidate, times the joint's mirror sign.
-fn eval_policy(r: u32, k: u32) {
-    let candidates = params.population / params.worlds;
-    let c = r / params.worlds;
+// with the weights of this rollout's candidate, times the joint's mirror sign.
+fn eval_policy(k: u32) {
+    let candidates = params.candidates;
+    let c = candidate_index;
     for (var j = 0u; j < NQ; j++) {
         let p0 = model.joints[j].policy * NKERNEL;
         var f = 0.0;
@@ -243,7 +249,7 @@ fn rollout(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         // A delayed PD tracks the target of delay_steps ago (before the policy: the held one).
         if k >= world.delay_steps {
-            eval_policy(r, k - world.delay_steps);
+            eval_policy(k - world.delay_steps);
         } else {
             for (var j = 0u; j < NQ; j++) {
                 q_target[j] = world_held[world_index * NQ + j];

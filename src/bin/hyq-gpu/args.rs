@@ -168,6 +168,11 @@ pub struct OptimizeArgs {
     /// Random seed; the same seed gives the same run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Several independent runs, one per seed (e.g. 1-5 or 1,3,8), whose generations are
+    /// evaluated together: one backend pass for all of them. Each run is the one `--seed S` makes,
+    /// in its own directory (runs/TASK-seedS, or DIR/seedS with --out DIR).
+    #[arg(long, value_name = "LIST", value_parser = seed_list, conflicts_with = "seed")]
+    pub seeds: Option<SeedList>,
     /// Backend that simulates the candidates (default: auto; with --resume, the run's own, so that
     /// it continues exactly).
     #[arg(long, value_enum)]
@@ -180,9 +185,10 @@ pub struct OptimizeArgs {
     /// Overwrite an existing run directory.
     #[arg(long)]
     pub force: bool,
-    /// Continue the run in DIR from its last checkpoint (other options come from the run).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "robot", "urdf", "pop", "sigma0", "max_evals", "seed", "out", "force", "worlds", "holdout", "init_from"])]
-    pub resume: Option<PathBuf>,
+    /// Continue the run in DIR from its last checkpoint (other options come from the run);
+    /// several directories (the runs of --seeds) continue together.
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["task", "robot", "urdf", "pop", "sigma0", "max_evals", "seed", "seeds", "out", "force", "worlds", "holdout", "init_from"])]
+    pub resume: Vec<PathBuf>,
     /// Keep optimising after the goal is reached (until the budget or another criterion stops it).
     #[arg(long)]
     pub keep_going: bool,
@@ -202,6 +208,51 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "DIR")]
     pub init_from: Option<PathBuf>,
 }
+
+/// `--seeds`: seeds and ranges of seeds, comma-separated ("1-5", "1,3,8", "1-3,10"), each
+/// once; at most 256 runs.
+fn seed_list(s: &str) -> Result<SeedList, String> {
+    let mut seeds = vec![];
+    for part in s.split(',').map(str::trim) {
+        let number = |t: &str| {
+            t.trim()
+                .parse::<u64>()
+                .map_err(|_| format!("'{t}' is not a seed (a whole number, e.g. 1-5 or 1,3,8)"))
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b)?);
+                if b < a {
+                    return Err(format!("the range {part} runs backwards"));
+                }
+                if b - a >= MAX_SEEDS as u64 {
+                    return Err(format!("the range {part} has more than {MAX_SEEDS} seeds"));
+                }
+                seeds.extend(a..=b);
+            }
+            None => seeds.push(number(part)?),
+        }
+    }
+    let mut sorted = seeds.clone();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(format!("seed {} is named twice", w[0]));
+    }
+    if seeds.len() > MAX_SEEDS {
+        return Err(format!(
+            "{} seeds: at most {MAX_SEEDS} runs go together",
+            seeds.len()
+        ));
+    }
+    Ok(SeedList(seeds))
+}
+
+/// The seeds of `--seeds`, in the order given.
+#[derive(Clone, Debug)]
+pub struct SeedList(pub Vec<u64>);
+
+/// The most runs `--seeds` starts at once (each is a thread and a run directory).
+const MAX_SEEDS: usize = 256;
 
 /// `--worlds`: 1 to the task's limit of worlds per candidate.
 fn worlds(s: &str) -> Result<usize, String> {

@@ -6,9 +6,11 @@ pub mod info;
 pub mod model;
 pub mod optimize;
 pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod simulate;
 pub mod tasks;
+pub mod together;
 pub mod view;
 
 use anyhow::{Context, Result};

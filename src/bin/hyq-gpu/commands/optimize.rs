@@ -1,270 +1,25 @@
-//! `hyq-gpu optimize`: a new run, or `--resume` of one, with a progress bar or plain lines.
+//! `hyq-gpu optimize`: a new run (or several seeds' runs together), or `--resume` of runs, with a
+//! progress bar or plain lines.
 
-use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::PathBuf;
 
 use anyhow::Result;
-use signal_hook::consts::{SIGINT, SIGTERM};
 
 use hyq_gpu::backend::LaneWidth;
-use hyq_gpu::run::{self, Checkpoint, GenerationRow, OptimizeOptions};
+use hyq_gpu::run::many::RunStart;
+use hyq_gpu::run::{self, OptimizeOptions};
 use hyq_gpu::task::RobotChoice;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
-use super::{classify_run_error, make_backend};
+use super::progress::{Interrupts, Progress, print_outcome};
+use super::{classify_run_error, make_backend, together};
 use crate::args::{BackendArg, OptimizeArgs};
-use crate::{Interrupted, bad_input};
-
-/// Ctrl-C (SIGINT) and SIGTERM: the generation in flight finishes, its checkpoint and the best so
-/// far are written, and the command exits 130 or 143. A second signal of the same kind exits at
-/// once; the run directory stays resumable (every file is written atomically).
-struct Interrupts {
-    int: Arc<AtomicBool>,
-    term: Arc<AtomicBool>,
-}
-
-impl Interrupts {
-    fn install() -> Result<Self> {
-        let int = Arc::new(AtomicBool::new(false));
-        let term = Arc::new(AtomicBool::new(false));
-        for (signal, flag, code) in [(SIGINT, &int, 130), (SIGTERM, &term, 143)] {
-            // The exit is checked before the flag is set, so it only fires on the second signal.
-            signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(flag))?;
-            signal_hook::flag::register(signal, Arc::clone(flag))?;
-        }
-        Ok(Self { int, term })
-    }
-
-    /// The signal caught so far, as (name, exit code).
-    fn caught(&self) -> Option<(&'static str, u8)> {
-        if self.int.load(Ordering::SeqCst) {
-            Some(("Ctrl-C", 130))
-        } else if self.term.load(Ordering::SeqCst) {
-            Some(("SIGTERM", 143))
-        } else {
-            None
-        }
-    }
-
-    /// After a run: an error that exits with the signal's code and says how to go on.
-    fn check(&self, dir: &Path) -> Result<()> {
-        match self.caught() {
-            None => Ok(()),
-            Some((name, code)) => Err(anyhow::Error::new(Interrupted {
-                code,
-                message: format!(
-                    "interrupted by {name}: the checkpoint and the best candidate so far are written; continue with `hyq-gpu optimize --resume {}`",
-                    dir.display()
-                ),
-            })),
-        }
-    }
-}
-
-/// Progress: a bar on a terminal, otherwise a plain line at most every second.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    last_line: std::time::Instant,
-    start_rollouts: usize,
-    start: std::time::Instant,
-    /// The stage of the last generation shown.
-    stage: Option<usize>,
-}
-
-impl Progress {
-    fn new(total: usize, plain: bool, done: usize) -> Self {
-        use std::io::IsTerminal;
-        let bar = (!plain && std::io::stderr().is_terminal()).then(|| {
-            let b = indicatif::ProgressBar::new(total as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:30.cyan/blue} {pos}/{len} rollouts  {msg}  ETA {eta}",
-                )
-                .expect("valid template"),
-            );
-            b.set_position(done as u64);
-            b
-        });
-        Self {
-            bar,
-            last_line: std::time::Instant::now() - std::time::Duration::from_secs(10),
-            start_rollouts: done,
-            start: std::time::Instant::now(),
-            stage: None,
-        }
-    }
-
-    /// Shows a generation; always asks the run to go on.
-    fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) -> bool {
-        let rate = (row.rollouts - self.start_rollouts) as f64
-            / self.start.elapsed().as_secs_f64().max(1e-9);
-        if self.stage.is_some_and(|s| s != row.stage) {
-            let line = format!(
-                "stage {}: from the kept motion of stage {}",
-                row.stage + 1,
-                row.stage
-            );
-            match &self.bar {
-                Some(b) => b.println(line),
-                None => eprintln!("{line}"),
-            }
-        }
-        self.stage = Some(row.stage);
-        let msg = format!(
-            "{}gen {} best {:.3} median {:.3} sigma {:.4} success {:.0}%{} {:.0} rollouts/s{}",
-            if row.stage > 0 {
-                format!("stage {} ", row.stage + 1)
-            } else {
-                String::new()
-            },
-            row.generation,
-            row.best_so_far,
-            row.median,
-            row.sigma,
-            row.success_rate * 100.0,
-            match ck.chosen.as_ref().and_then(|c| c.validation_rate) {
-                Some(v) => format!(" (kept: {:.0}% validated)", v * 100.0),
-                None => String::new(),
-            },
-            rate,
-            match ck.first_success_rollouts {
-                Some(n) => format!(" goal reached at {n}"),
-                None => String::new(),
-            }
-        );
-        match &self.bar {
-            Some(b) => {
-                b.set_position(row.rollouts as u64);
-                b.set_message(msg);
-            }
-            None => {
-                if self.last_line.elapsed().as_secs_f64() >= 1.0 || ck.stop_reason.is_some() {
-                    eprintln!("rollouts {}/{}: {msg}", row.rollouts, ck.max_evals);
-                    self.last_line = std::time::Instant::now();
-                }
-            }
-        }
-        true
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish();
-        }
-    }
-}
-
-fn print_outcome(outcome: &run::RunOutcome) {
-    let ck = &outcome.checkpoint;
-    println!(
-        "\nstopped: {}",
-        ck.stop_reason.as_deref().unwrap_or("interrupted")
-    );
-    let last = ck.rows.last();
-    println!(
-        "{} rollouts, {} generations, {:.1} s",
-        last.map_or(0, |r| r.rollouts),
-        last.map_or(0, |r| r.generation),
-        ck.wall_seconds
-    );
-    // A staged run: what each stage did (its goal, where it reached one).
-    if ck.rows.iter().any(|r| r.stage > 0) {
-        for stage in 0..=ck.stage {
-            let rows: Vec<_> = ck.rows.iter().filter(|r| r.stage == stage).collect();
-            let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
-                continue;
-            };
-            let goal = rows.iter().find(|r| r.success).map_or(String::new(), |r| {
-                format!(", goal reached at rollout {}", r.rollouts)
-            });
-            let validated = rows
-                .iter()
-                .filter_map(|r| r.validation_rate)
-                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
-                .map_or(String::new(), |v| {
-                    format!(", best validated {:.0}%", v * 100.0)
-                });
-            println!(
-                "stage {}: generations {} to {}, rollouts to {}{goal}{validated}",
-                stage + 1,
-                first.generation,
-                last.generation,
-                last.rollouts
-            );
-        }
-    }
-    match (ck.first_success_rollouts, &ck.chosen) {
-        (Some(n), _) => println!(
-            "goal first reached after {n} rollouts ({:.1} s)",
-            ck.first_success_seconds.unwrap_or(0.0)
-        ),
-        (None, Some(c)) if c.validation_rate.is_some() => println!(
-            "goal not reached: the kept motion passes {:.0}% of the validation worlds, short of \
-             search.target_success",
-            c.validation_rate.unwrap_or(0.0) * 100.0
-        ),
-        (None, _) => println!("goal not reached"),
-    }
-    if let Some(c) = &ck.chosen {
-        println!(
-            "kept candidate: cost {:.4} (rollout {}), success in {:.0}% of its {} worlds",
-            c.cost,
-            c.rollouts,
-            c.success_rate * 100.0,
-            c.world_costs.len().max(1)
-        );
-        if let Some(v) = c.validation_rate {
-            println!("  and in {:.0}% of the run's validation worlds", v * 100.0);
-        }
-    }
-    if let Some(r) = &outcome.report {
-        println!("in the nominal world:\n{r}");
-    }
-    if let Some(r) = &outcome.robustness {
-        println!("{r}");
-    }
-    println!("run directory: {}", outcome.dir.display());
-}
+use crate::bad_input;
 
 pub fn run(args: OptimizeArgs) -> Result<()> {
-    if let Some(dir) = &args.resume {
-        let task = run::load_run_task(dir).map_err(classify_run_error)?;
-        let meta = run::load_meta(dir).map_err(classify_run_error)?;
-        let problem = Problem::new(&task).map_err(bad_input)?;
-        // The run's own backend by default: the backends differ in the last bits, so another one
-        // would not continue the run exactly.
-        let arg = args.backend.unwrap_or(if meta.backend.starts_with("gpu") {
-            BackendArg::Gpu
-        } else {
-            BackendArg::Cpu
-        });
-        let mut backend = make_backend(
-            arg,
-            args.cpu.threads,
-            args.cpu.lanes,
-            &problem,
-            run::plan::largest_batch(&task),
-        )?;
-        drop(problem);
-        // A run killed before its first checkpoint starts from the beginning (`run::resume`).
-        let (done, budget) = if dir.join("checkpoint.json").exists() {
-            let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
-            (ck.rows.last().map_or(0, |r| r.rollouts), ck.max_evals)
-        } else {
-            (0, task.search.max_evals)
-        };
-        let mut progress = Progress::new(budget, args.no_progress_bar, done);
-        eprintln!("resuming {} at {} rollouts", dir.display(), done);
-        let interrupts = Interrupts::install()?;
-        let outcome = run::resume(dir, backend.as_mut(), &mut |row, ck| {
-            progress.update(row, ck) && interrupts.caught().is_none()
-        })
-        .map_err(classify_run_error)?;
-        progress.finish();
-        print_outcome(&outcome);
-        return interrupts.check(dir);
+    if !args.resume.is_empty() {
+        return resume(&args);
     }
     let choice = RobotChoice {
         robot: args.robot.clone(),
@@ -299,10 +54,16 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         task.search.max_evals = m;
     }
     task.validate().map_err(bad_input)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| format!("runs/{}-seed{}", task.name, args.seed).into());
+    let seeds = args.seeds.as_ref().map_or(vec![args.seed], |s| s.0.clone());
+    // One seed: --out, or runs/TASK-seedS; several: each its own directory, in --out or runs/.
+    let outs: Vec<PathBuf> = match (&args.out, seeds.len()) {
+        (Some(out), 1) => vec![out.clone()],
+        (Some(out), _) => seeds.iter().map(|s| out.join(format!("seed{s}"))).collect(),
+        (None, _) => seeds
+            .iter()
+            .map(|s| format!("runs/{}-seed{s}", task.name).into())
+            .collect(),
+    };
     let problem_check = Problem::new(&task).map_err(bad_input)?;
     for w in &problem_check.system.model.warnings {
         eprintln!("warning: {w}");
@@ -313,7 +74,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     };
     // Memory first (a backend sized for a generation that cannot fit must not be made), then
     // the time on the backend chosen.
-    let plan = run::plan::Plan::new(&problem_check, holdout);
+    let plan = run::plan::Plan::new(&problem_check, holdout).times(seeds.len());
     plan.check(&task, None, run::plan::available_memory())
         .map_err(bad_input)?;
     let mut backend = make_backend(
@@ -321,7 +82,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         args.cpu.threads,
         args.cpu.lanes,
         &problem_check,
-        run::plan::largest_batch(&task),
+        run::plan::largest_batch(&task) * seeds.len(),
     )?;
     let worlds = match &task.robust {
         Some(r) if r.randomises() => format!(
@@ -330,15 +91,31 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         ),
         _ => String::new(),
     };
+    let writing = match &outs[..] {
+        [one] => one.display().to_string(),
+        _ => format!(
+            "{} runs together (seeds {}) in {}",
+            outs.len(),
+            seeds
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            outs.iter()
+                .map(|o| o.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
     eprintln!(
-        "task {}: {} parameters, population {}{worlds}, sigma0 {}, budget {} rollouts, {} backend; writing {}",
+        "task {}: {} parameters, population {}{worlds}, sigma0 {}, budget {} rollouts{}, {} backend; writing {writing}",
         task.name,
         problem_check.nparams(),
         task.search.population,
         task.search.sigma0,
         task.search.max_evals,
+        if outs.len() > 1 { " each" } else { "" },
         backend.name(),
-        out.display()
     );
     for line in task.stage_lines() {
         eprintln!("  {line}");
@@ -378,23 +155,102 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         }
     };
     drop(problem_check);
-    let opts = OptimizeOptions {
+    let options = |seed: u64, out: &PathBuf| OptimizeOptions {
         task: task.clone(),
-        out,
-        seed: args.seed,
+        out: out.clone(),
+        seed,
         force: args.force,
         stop_on_success: !args.keep_going,
         active_cma: true,
         holdout: args.holdout,
-        initial_params,
+        initial_params: initial_params.clone(),
     };
-    let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
-    let interrupts = Interrupts::install()?;
-    let outcome = run::optimize(&opts, backend.as_mut(), &mut |row, ck| {
-        progress.update(row, ck) && interrupts.caught().is_none()
-    })
-    .map_err(classify_run_error)?;
-    progress.finish();
-    print_outcome(&outcome);
-    interrupts.check(&outcome.dir)
+    if let ([seed], [out]) = (&seeds[..], &outs[..]) {
+        let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
+        let interrupts = Interrupts::install()?;
+        let outcome = run::optimize(&options(*seed, out), backend.as_mut(), &mut |row, ck| {
+            progress.update(row, ck) && interrupts.caught().is_none()
+        })
+        .map_err(classify_run_error)?;
+        progress.finish();
+        print_outcome(&outcome);
+        return interrupts.check(std::slice::from_ref(&outcome.dir));
+    }
+    let runs: Vec<together::Run> = seeds
+        .iter()
+        .zip(&outs)
+        .map(|(&seed, out)| together::Run {
+            label: format!("seed {seed}"),
+            start: RunStart::New(Box::new(options(seed, out))),
+            dir: out.clone(),
+            budget: task.search.max_evals,
+            done: 0,
+        })
+        .collect();
+    together::run(runs, backend.as_mut(), args.no_progress_bar)
+}
+
+/// `--resume DIR...`: the runs continue from their checkpoints, several of them together.
+fn resume(args: &OptimizeArgs) -> Result<()> {
+    let mut runs = vec![];
+    let mut backends = vec![];
+    let mut largest = 0;
+    let mut first_problem = None;
+    for dir in &args.resume {
+        let task = run::load_run_task(dir).map_err(classify_run_error)?;
+        let meta = run::load_meta(dir).map_err(classify_run_error)?;
+        // The run's own backend by default: the backends differ in the last bits, so another one
+        // would not continue the run exactly.
+        backends.push(args.backend.unwrap_or(if meta.backend.starts_with("gpu") {
+            BackendArg::Gpu
+        } else {
+            BackendArg::Cpu
+        }));
+        largest += run::plan::largest_batch(&task);
+        if first_problem.is_none() {
+            first_problem = Some(Problem::new(&task).map_err(bad_input)?);
+        }
+        // A run killed before its first checkpoint starts from the beginning (`run::resume`).
+        let (done, budget) = if dir.join("checkpoint.json").exists() {
+            let ck = run::load_checkpoint(dir).map_err(classify_run_error)?;
+            (ck.rows.last().map_or(0, |r| r.rollouts), ck.max_evals)
+        } else {
+            (0, task.search.max_evals)
+        };
+        eprintln!("resuming {} at {} rollouts", dir.display(), done);
+        runs.push(together::Run {
+            label: format!("seed {}", meta.seed),
+            start: RunStart::Resume(dir.clone()),
+            dir: dir.clone(),
+            budget,
+            done,
+        });
+    }
+    if backends.iter().any(|b| *b != backends[0]) {
+        return Err(bad_input(anyhow::anyhow!(
+            "--resume: the runs were made on different backends (cpu and gpu), and each continues              exactly only on its own: resume them separately, or name one with --backend"
+        )));
+    }
+    let problem = first_problem.expect("at least one run");
+    let mut backend = make_backend(
+        backends[0],
+        args.cpu.threads,
+        args.cpu.lanes,
+        &problem,
+        largest,
+    )?;
+    drop(problem);
+    if let [run] = &mut runs[..] {
+        let dir = run.dir.clone();
+        let mut progress = Progress::new(run.budget, args.no_progress_bar, run.done);
+        let interrupts = Interrupts::install()?;
+        let outcome = run::resume(&dir, backend.as_mut(), &mut |row, ck| {
+            progress.update(row, ck) && interrupts.caught().is_none()
+        })
+        .map_err(classify_run_error)?;
+        progress.finish();
+        print_outcome(&outcome);
+        return interrupts.check(&[dir]);
+    }
+    together::run(runs, backend.as_mut(), args.no_progress_bar)
 }
