@@ -22,12 +22,16 @@ if [ "${GPU_CHECK_QUICK:-0}" = 1 ]; then
     bench_steps=20
     rear_evals=1024
     robust_evals=2000
+    seeds=1-2
+    seeds_evals=256
     tests=(gpu::stages_on_the_gpu_equal_the_cpu_f32_stages gpu::assembled_wgsl_validates)
 else
     batches=64,256,1024,4096,16384,65536
     bench_steps=100
     rear_evals=60000
     robust_evals=210000
+    seeds=1-8
+    seeds_evals=2048
     tests=(gpu:: gpu_spatial::)
 fi
 
@@ -57,6 +61,9 @@ step bench 180 "$bin" bench --backends cpu,gpu --lanes 0 --batches "$batches" --
     --json "$out/bench.json"
 step rear-pop256 120 "$bin" optimize --task rear --worlds 1 --pop 256 --backend gpu --seed 1 \
     --max-evals "$rear_evals" --no-progress-bar --force --out "$out/rear-pop256"
+# Eight seeds of the same rear (two in the rehearsal), their generations in the same dispatches.
+step seeds 150 "$bin" optimize --task rear --worlds 1 --pop 256 --backend gpu --seeds "$seeds" \
+    --max-evals "$seeds_evals" --no-progress-bar --force --out "$out/seeds"
 step robust-rear 240 "$bin" optimize --task rear --backend gpu --seed 1 \
     --max-evals "$robust_evals" --no-progress-bar --force --out "$out/robust-rear"
 
@@ -87,6 +94,7 @@ echo
 echo "== summary (adapter: $adapter)"
 for s in "${steps[@]}"; do echo "   $s"; done
 grep -E "^(backend|cpu|gpu)" "$out/bench.log" 2>/dev/null | sed 's/^/   /'
+grep -hE "^(run |seed [0-9]|[0-9]+ runs together)" "$out/seeds.log" 2>/dev/null | sed 's/^/   seeds: /'
 for run in rear-pop256 robust-rear; do
     grep -hE "^(stopped|goal|kept candidate|[0-9]+ rollouts, )" "$out/$run.log" 2>/dev/null |
         sed "s/^/   $run: /"

@@ -223,6 +223,24 @@ fn optimize_seeds_writes_one_run_per_seed_equal_to_the_single_seed_runs() {
         let b = load_best(&single).unwrap();
         assert_eq!(a.params, b.params, "seed {seed}");
     }
+    // An existing run directory is refused before any run starts: exit 2, nothing written.
+    let (code, err) = crate::common::failure_of(
+        hyq()
+            .args([
+                "optimize",
+                "--task",
+                "rear",
+                "--backend",
+                "cpu",
+                "--seeds",
+                "5,7",
+                "--out",
+            ])
+            .arg(&dir),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("seed5"), "{err}");
+    assert!(!dir.join("seed7").exists());
     // Finished runs are not resumed, together or alone: exit 2, naming the run.
     let seed2 = dir.join("seed2");
     let out = hyq()

@@ -64,6 +64,20 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
             .map(|s| format!("runs/{}-seed{s}", task.name).into())
             .collect(),
     };
+    // Several runs: an existing run directory is refused before any of them starts.
+    if outs.len() > 1
+        && !args.force
+        && let Some(taken) = outs.iter().find(|o| {
+            std::fs::read_dir(o)
+                .map(|d| {
+                    d.filter_map(|e| e.ok())
+                        .any(|e| e.file_name() != run::lock::LOCK_FILE)
+                })
+                .unwrap_or(false)
+        })
+    {
+        return Err(classify_run_error(run::RunError::Exists(taken.clone())));
+    }
     let problem_check = Problem::new(&task).map_err(bad_input)?;
     for w in &problem_check.system.model.warnings {
         eprintln!("warning: {w}");
