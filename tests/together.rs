@@ -241,6 +241,15 @@ fn optimize_seeds_writes_one_run_per_seed_equal_to_the_single_seed_runs() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("seed5"), "{err}");
     assert!(!dir.join("seed7").exists());
+    // A run named twice is refused.
+    let (code, err) = crate::common::failure_of(
+        hyq()
+            .args(["optimize", "--resume"])
+            .arg(dir.join("seed2"))
+            .arg(dir.join("seed2")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("named twice"), "{err}");
     // Finished runs are not resumed, together or alone: exit 2, naming the run.
     let seed2 = dir.join("seed2");
     let out = hyq()

@@ -143,15 +143,12 @@ fn serve(
                         let _ = replies[*i].send(Reply::Evaluated(Ok(result)));
                     }
                 }
-                Err(e) => {
-                    // Each run gets the error (the first as it came, the others by its message).
-                    let message = e.to_string();
-                    let mut first = Some(e);
-                    for (i, _) in &evaluations {
-                        let error = first
-                            .take()
-                            .unwrap_or_else(|| BackendError::Together(message.clone()));
-                        let _ = replies[*i].send(Reply::Evaluated(Err(error)));
+                Err(_) => {
+                    // One run's batch may fail where the others' would not (a batch too large
+                    // for the device, say): each is evaluated alone, and fails or not alone.
+                    for ((i, _), b) in evaluations.iter().zip(&batches) {
+                        let result = backend.evaluate_worlds(b.problem, b.worlds, b.candidates);
+                        let _ = replies[*i].send(Reply::Evaluated(result));
                     }
                 }
             }

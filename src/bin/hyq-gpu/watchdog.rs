@@ -71,6 +71,22 @@ impl Backend for Watched {
         self.inner.evaluate_worlds(problem, worlds, candidates)
     }
 
+    fn evaluate_batches(
+        &mut self,
+        batches: &[hyq_gpu::backend::WorldBatch],
+    ) -> Result<Vec<hyq_gpu::backend::Evaluated>, BackendError> {
+        let rollouts: usize = batches
+            .iter()
+            .map(|b| b.candidates.len() * b.worlds.len())
+            .sum();
+        let what = format!(
+            "{} runs' batches of {rollouts} rollouts together",
+            batches.len()
+        );
+        let _armed = arm(self.seconds, self.inner.name(), what);
+        self.inner.evaluate_batches(batches)
+    }
+
     fn trajectory_in(
         &mut self,
         problem: &Problem,

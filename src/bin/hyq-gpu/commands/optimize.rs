@@ -56,9 +56,9 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     task.validate().map_err(bad_input)?;
     let seeds = args.seeds.as_ref().map_or(vec![args.seed], |s| s.0.clone());
     // One seed: --out, or runs/TASK-seedS; several: each its own directory, in --out or runs/.
-    let outs: Vec<PathBuf> = match (&args.out, seeds.len()) {
-        (Some(out), 1) => vec![out.clone()],
-        (Some(out), _) => seeds.iter().map(|s| out.join(format!("seed{s}"))).collect(),
+    let outs: Vec<PathBuf> = match (&args.out, &args.seeds) {
+        (Some(out), None) => vec![out.clone()],
+        (Some(out), Some(_)) => seeds.iter().map(|s| out.join(format!("seed{s}"))).collect(),
         (None, _) => seeds
             .iter()
             .map(|s| format!("runs/{}-seed{s}", task.name).into())
@@ -68,12 +68,13 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     if outs.len() > 1
         && !args.force
         && let Some(taken) = outs.iter().find(|o| {
-            std::fs::read_dir(o)
-                .map(|d| {
-                    d.filter_map(|e| e.ok())
-                        .any(|e| e.file_name() != run::lock::LOCK_FILE)
-                })
-                .unwrap_or(false)
+            o.exists()
+                && std::fs::read_dir(o)
+                    .map(|d| {
+                        d.filter_map(|e| e.ok())
+                            .any(|e| e.file_name() != run::lock::LOCK_FILE)
+                    })
+                    .unwrap_or(true)
         })
     {
         return Err(classify_run_error(run::RunError::Exists(taken.clone())));
@@ -96,7 +97,9 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         args.cpu.threads,
         args.cpu.lanes,
         &problem_check,
-        run::plan::largest_batch(&task) * seeds.len(),
+        // One run's largest generation: the GPU backend splits several runs' batches into as
+        // many dispatches as they need.
+        run::plan::largest_batch(&task),
     )?;
     let worlds = match &task.robust {
         Some(r) if r.randomises() => format!(
@@ -206,6 +209,16 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
 
 /// `--resume DIR...`: the runs continue from their checkpoints, several of them together.
 fn resume(args: &OptimizeArgs) -> Result<()> {
+    let mut seen = std::collections::BTreeSet::new();
+    for dir in &args.resume {
+        let canonical = dir.canonicalize().unwrap_or_else(|_| dir.clone());
+        if !seen.insert(canonical) {
+            return Err(bad_input(anyhow::anyhow!(
+                "--resume: {} is named twice",
+                dir.display()
+            )));
+        }
+    }
     let mut runs = vec![];
     let mut backends = vec![];
     let mut largest = 0;
@@ -220,7 +233,7 @@ fn resume(args: &OptimizeArgs) -> Result<()> {
         } else {
             BackendArg::Cpu
         }));
-        largest += run::plan::largest_batch(&task);
+        largest = largest.max(run::plan::largest_batch(&task));
         if first_problem.is_none() {
             first_problem = Some(Problem::new(&task).map_err(bad_input)?);
         }
@@ -242,7 +255,8 @@ fn resume(args: &OptimizeArgs) -> Result<()> {
     }
     if backends.iter().any(|b| *b != backends[0]) {
         return Err(bad_input(anyhow::anyhow!(
-            "--resume: the runs were made on different backends (cpu and gpu), and each continues              exactly only on its own: resume them separately, or name one with --backend"
+            "--resume: the runs were made on different backends (cpu and gpu), and each continues \
+             exactly only on its own: resume them separately, or name one with --backend"
         )));
     }
     let problem = first_problem.expect("at least one run");
