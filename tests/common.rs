@@ -266,3 +266,25 @@ pub fn offset_candidate(p: &hyq_gpu::task::problem::Problem, amplitude: f64) -> 
         })
         .collect()
 }
+
+/// `backend`'s batches evaluated together (`evaluate_batches`) against each batch alone
+/// (`evaluate_worlds`): the rollouts each batch has (`sizes`), and every cost and final state
+/// bit for bit.
+pub fn assert_batches_equal_alone(
+    backend: &mut dyn hyq_gpu::backend::Backend,
+    batches: &[hyq_gpu::backend::WorldBatch],
+    sizes: &[usize],
+) {
+    let together = backend.evaluate_batches(batches).unwrap();
+    assert_eq!(together.iter().map(Vec::len).collect::<Vec<_>>(), sizes);
+    for (i, (b, t)) in batches.iter().zip(&together).enumerate() {
+        let single = backend
+            .evaluate_worlds(b.problem, b.worlds, b.candidates)
+            .unwrap();
+        assert_eq!(single.len(), t.len(), "batch {i}");
+        for (r, ((s, sf), (x, xf))) in single.iter().zip(t).enumerate() {
+            assert_eq!(s.cost.to_bits(), x.cost.to_bits(), "batch {i} rollout {r}");
+            assert_eq!(sf, xf, "batch {i} rollout {r}");
+        }
+    }
+}

@@ -1161,7 +1161,7 @@ fn gpu_batches_evaluated_together_equal_each_batch_alone() {
     with_gpu(
         "gpu_batches_evaluated_together_equal_each_batch_alone",
         |gpu| {
-            use hyq_gpu::backend::{Backend, WorldBatch};
+            use hyq_gpu::backend::WorldBatch;
             let mut ranges = Task::load("rear").unwrap().robust.unwrap();
             ranges.scenarios = 3;
             let rear = Problem::new(&crate::common::short_rear(Some(ranges.clone()))).unwrap();
@@ -1191,17 +1191,7 @@ fn gpu_batches_evaluated_together_equal_each_batch_alone() {
                     candidates: &c2,
                 },
             ];
-            let together = gpu.evaluate_batches(&batches).unwrap();
-            assert_eq!(together.iter().map(Vec::len).collect::<Vec<_>>(), [9, 4, 6]);
-            for (i, (b, t)) in batches.iter().zip(&together).enumerate() {
-                let single = gpu
-                    .evaluate_worlds(b.problem, b.worlds, b.candidates)
-                    .unwrap();
-                for (r, ((s, sf), (x, xf))) in single.iter().zip(t).enumerate() {
-                    assert_eq!(s.cost.to_bits(), x.cost.to_bits(), "batch {i} rollout {r}");
-                    assert_eq!(sf, xf, "batch {i} rollout {r}");
-                }
-            }
+            crate::common::assert_batches_equal_alone(gpu, &batches, &[9, 4, 6]);
         },
     );
 }

@@ -1,13 +1,16 @@
 //! Several runs evaluated together (`run::many`, `optimize --seeds`): each is the run it would
 //! be alone, checkpoint for checkpoint, however the others end; they stop, resume and fail apart.
 
-use hyq_gpu::backend::{Backend, CpuBackend, WorldBatch};
+use hyq_gpu::backend::{CpuBackend, WorldBatch};
 use hyq_gpu::run::many::{RunStart, run_together};
 use hyq_gpu::run::{self, OptimizeOptions, load_best};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
-use crate::common::{assert_same_checkpoint, hyq, run_options, short_rear, tmpdir};
+use crate::common::{
+    assert_batches_equal_alone, assert_same_checkpoint, brief_optimize, hyq, run_options,
+    short_rear, tmpdir,
+};
 
 /// The short rear in three randomised worlds per candidate with validation worlds, population 4.
 fn robust_rear(max_evals: usize) -> Task {
@@ -168,38 +171,15 @@ fn cpu_batches_evaluated_together_equal_each_batch_alone() {
         },
     ];
     let mut be = CpuBackend::new(2).unwrap();
-    let together = be.evaluate_batches(&batches).unwrap();
-    for (b, t) in batches.iter().zip(&together) {
-        let single = be
-            .evaluate_worlds(b.problem, b.worlds, b.candidates)
-            .unwrap();
-        assert_eq!(single.len(), t.len());
-        for ((s, sf), (x, xf)) in single.iter().zip(t) {
-            assert_eq!(s.cost.to_bits(), x.cost.to_bits());
-            assert_eq!(sf, xf);
-        }
-    }
-    assert_eq!(
-        together.iter().map(Vec::len).collect::<Vec<_>>(),
-        [9, 7, 15]
-    );
+    assert_batches_equal_alone(&mut be, &batches, &[9, 7, 15]);
 }
 
 #[test]
 fn optimize_seeds_writes_one_run_per_seed_equal_to_the_single_seed_runs() {
     let dir = tmpdir("cli-seeds");
     let run = |args: &[&str]| {
-        hyq()
-            .args([
-                "optimize",
-                "--task",
-                "rear",
-                "--pop",
-                "4",
-                "--max-evals",
-                "12",
-            ])
-            .args(["--backend", "cpu", "--threads", "2", "--no-progress-bar"])
+        brief_optimize()
+            .args(["--task", "rear", "--backend", "cpu", "--threads", "2"])
             .args(args)
             .assert()
             .success()
@@ -225,9 +205,8 @@ fn optimize_seeds_writes_one_run_per_seed_equal_to_the_single_seed_runs() {
     }
     // An existing run directory is refused before any run starts: exit 2, nothing written.
     let (code, err) = crate::common::failure_of(
-        hyq()
+        brief_optimize()
             .args([
-                "optimize",
                 "--task",
                 "rear",
                 "--backend",

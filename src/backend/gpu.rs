@@ -33,12 +33,12 @@ impl Backend for GpuBackend {
         worlds: &[System],
         candidates: &[Vec<f64>],
     ) -> Result<Evaluated, BackendError> {
-        let rollouts =
-            self.run_worlds(&problem.system, worlds, candidates, problem.system.steps)?;
-        Ok(rollouts
-            .into_iter()
-            .map(|r| (summarize(problem, &r.running, &r.state), r.state))
-            .collect())
+        let batch = WorldBatch {
+            problem,
+            worlds,
+            candidates,
+        };
+        Ok(self.evaluate_batches(&[batch])?.remove(0))
     }
 
     fn evaluate_batches(&mut self, batches: &[WorldBatch]) -> Result<Vec<Evaluated>, BackendError> {

@@ -12,9 +12,9 @@ use crate::gpu::pack::{anchors, base_state, joint_state, pair_slot};
 use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
 
-/// Bytes of each population buffer for `n` rollouts (the last: the read-back of the states and
-/// running costs, and of a generation's timestamps).
-pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 7] {
+/// Bytes of each population buffer for `n` rollouts (the seventh: the read-back of the states and
+/// running costs, and of a generation's timestamps; the last: the rollouts' jobs).
+pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 8] {
     let sizes = [
         ("weights", (n * s.nparam * 4) as u64),
         ("base state", (n * size_of::<GpuBaseState>()) as u64),
@@ -37,6 +37,7 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
         sizes[4],
         sizes[5],
         ("read-back", readback),
+        ("rollout job", (n * size_of::<GpuJob>()) as u64),
     ]
 }
 
@@ -107,9 +108,7 @@ impl GpuBackend {
         let anchor_buf = storage("anchors", sizes[3].1);
         let contacts = storage("contact forces", sizes[5].1);
         let accums = storage("accums", sizes[4].1);
-        let job_bytes = (n * size_of::<GpuJob>()) as u64;
-        self.ctx.check_size(n, "rollout job", job_bytes)?;
-        let jobs = storage("jobs", job_bytes);
+        let jobs = storage("jobs", sizes[7].1);
         let readback = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("read-back"),
             size: readback_bytes,

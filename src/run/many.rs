@@ -26,18 +26,32 @@ pub enum RunStart {
 /// false interrupts that run, as [`crate::run::OnGeneration`] does.
 pub type OnRunGeneration<'a> = dyn Fn(usize, &GenerationRow, &Checkpoint) -> bool + Sync + 'a;
 
-/// What a run's thread asks of the shared backend.
+/// What a run's thread asks of the shared backend: an evaluation (what `evaluate_worlds` takes)
+/// or one traced rollout (what `trajectory_in` takes).
 enum Request {
-    Evaluate {
-        problem: Box<Problem>,
-        worlds: Vec<System>,
-        candidates: Vec<Vec<f64>>,
-    },
+    Evaluate(Evaluation),
     Trajectory {
         problem: Box<Problem>,
         world: Box<System>,
         params: Vec<f64>,
     },
+}
+
+struct Evaluation {
+    run: usize,
+    problem: Box<Problem>,
+    worlds: Vec<System>,
+    candidates: Vec<Vec<f64>>,
+}
+
+impl Evaluation {
+    fn batch(&self) -> WorldBatch<'_> {
+        WorldBatch {
+            problem: &self.problem,
+            worlds: &self.worlds,
+            candidates: &self.candidates,
+        }
+    }
 }
 
 enum Message {
@@ -118,50 +132,37 @@ fn serve(
         if waiting.is_empty() || waiting.len() < going {
             continue;
         }
-        let (evaluations, trajectories): (Vec<_>, Vec<_>) = waiting
-            .drain(..)
-            .partition(|(_, r)| matches!(r, Request::Evaluate { .. }));
-        let batches: Vec<WorldBatch> = evaluations
-            .iter()
-            .map(|(_, r)| match r {
-                Request::Evaluate {
+        let mut evaluations = vec![];
+        for (i, request) in waiting.drain(..) {
+            match request {
+                Request::Evaluate(e) => evaluations.push(e),
+                Request::Trajectory {
                     problem,
-                    worlds,
-                    candidates,
-                } => WorldBatch {
-                    problem,
-                    worlds,
-                    candidates,
-                },
-                Request::Trajectory { .. } => unreachable!("partitioned"),
-            })
-            .collect();
-        if !batches.is_empty() {
-            match backend.evaluate_batches(&batches) {
-                Ok(results) => {
-                    for ((i, _), result) in evaluations.iter().zip(results) {
-                        let _ = replies[*i].send(Reply::Evaluated(Ok(result)));
-                    }
-                }
-                Err(_) => {
-                    // One run's batch may fail where the others' would not (a batch too large
-                    // for the device, say): each is evaluated alone, and fails or not alone.
-                    for ((i, _), b) in evaluations.iter().zip(&batches) {
-                        let result = backend.evaluate_worlds(b.problem, b.worlds, b.candidates);
-                        let _ = replies[*i].send(Reply::Evaluated(result));
-                    }
+                    world,
+                    params,
+                } => {
+                    let traced = backend.trajectory_in(&problem, &world, &params);
+                    let _ = replies[i].send(Reply::Trajectory(Box::new(traced)));
                 }
             }
         }
-        for (i, request) in trajectories {
-            if let Request::Trajectory {
-                problem,
-                world,
-                params,
-            } = request
-            {
-                let traced = backend.trajectory_in(&problem, &world, &params);
-                let _ = replies[i].send(Reply::Trajectory(Box::new(traced)));
+        if evaluations.is_empty() {
+            continue;
+        }
+        let batches: Vec<WorldBatch> = evaluations.iter().map(Evaluation::batch).collect();
+        match backend.evaluate_batches(&batches) {
+            Ok(results) => {
+                for (e, result) in evaluations.iter().zip(results) {
+                    let _ = replies[e.run].send(Reply::Evaluated(Ok(result)));
+                }
+            }
+            Err(_) => {
+                // One run's batch may fail where the others' would not (a batch too large for
+                // the device, say): each is evaluated alone, and fails or not alone.
+                for (e, b) in evaluations.iter().zip(&batches) {
+                    let result = backend.evaluate_worlds(b.problem, b.worlds, b.candidates);
+                    let _ = replies[e.run].send(Reply::Evaluated(result));
+                }
             }
         }
     }
@@ -216,11 +217,12 @@ impl Backend for Client {
         worlds: &[System],
         candidates: &[Vec<f64>],
     ) -> Result<Evaluated, BackendError> {
-        let request = Request::Evaluate {
+        let request = Request::Evaluate(Evaluation {
+            run: self.index,
             problem: Box::new(problem.clone()),
             worlds: worlds.to_vec(),
             candidates: candidates.to_vec(),
-        };
+        });
         match self.ask(request)? {
             Reply::Evaluated(r) => r,
             Reply::Trajectory(_) => unreachable!("an evaluation's reply"),

@@ -102,6 +102,18 @@ pub struct RunOutcome {
 /// state; returning false interrupts the run, which `resume` can continue.
 pub type OnGeneration<'a> = dyn FnMut(&GenerationRow, &Checkpoint) -> bool + 'a;
 
+/// Whether a new run in `dir` needs `--force`: it holds anything but a lock (or cannot be
+/// listed).
+pub fn is_taken(dir: &Path) -> bool {
+    dir.exists()
+        && std::fs::read_dir(dir)
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .any(|e| e.file_name() != lock::LOCK_FILE)
+            })
+            .unwrap_or(true)
+}
+
 /// Starts a new run in `opts.out`.
 pub fn optimize(
     opts: &OptimizeOptions,
@@ -109,13 +121,7 @@ pub fn optimize(
     on_generation: &mut OnGeneration,
 ) -> Result<RunOutcome, RunError> {
     let dir = &opts.out;
-    let non_empty = dir.exists()
-        && std::fs::read_dir(dir)
-            .map(|d| {
-                d.filter_map(|e| e.ok())
-                    .any(|e| e.file_name() != lock::LOCK_FILE)
-            })
-            .unwrap_or(true);
+    let non_empty = is_taken(dir);
     if non_empty && !opts.force {
         return Err(RunError::Exists(dir.clone()));
     }

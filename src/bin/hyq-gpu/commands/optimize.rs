@@ -12,7 +12,6 @@ use hyq_gpu::task::RobotChoice;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
 
-use super::progress::{Interrupts, Progress, print_outcome};
 use super::{classify_run_error, make_backend, together};
 use crate::args::{BackendArg, OptimizeArgs};
 use crate::bad_input;
@@ -67,15 +66,7 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
     // Several runs: an existing run directory is refused before any of them starts.
     if outs.len() > 1
         && !args.force
-        && let Some(taken) = outs.iter().find(|o| {
-            o.exists()
-                && std::fs::read_dir(o)
-                    .map(|d| {
-                        d.filter_map(|e| e.ok())
-                            .any(|e| e.file_name() != run::lock::LOCK_FILE)
-                    })
-                    .unwrap_or(true)
-        })
+        && let Some(taken) = outs.iter().find(|o| run::is_taken(o))
     {
         return Err(classify_run_error(run::RunError::Exists(taken.clone())));
     }
@@ -182,17 +173,6 @@ pub fn run(args: OptimizeArgs) -> Result<()> {
         holdout: args.holdout,
         initial_params: initial_params.clone(),
     };
-    if let ([seed], [out]) = (&seeds[..], &outs[..]) {
-        let mut progress = Progress::new(task.search.max_evals, args.no_progress_bar, 0);
-        let interrupts = Interrupts::install()?;
-        let outcome = run::optimize(&options(*seed, out), backend.as_mut(), &mut |row, ck| {
-            progress.update(row, ck) && interrupts.caught().is_none()
-        })
-        .map_err(classify_run_error)?;
-        progress.finish();
-        print_outcome(&outcome);
-        return interrupts.check(std::slice::from_ref(&outcome.dir));
-    }
     let runs: Vec<together::Run> = seeds
         .iter()
         .zip(&outs)
@@ -268,17 +248,5 @@ fn resume(args: &OptimizeArgs) -> Result<()> {
         largest,
     )?;
     drop(problem);
-    if let [run] = &mut runs[..] {
-        let dir = run.dir.clone();
-        let mut progress = Progress::new(run.budget, args.no_progress_bar, run.done);
-        let interrupts = Interrupts::install()?;
-        let outcome = run::resume(&dir, backend.as_mut(), &mut |row, ck| {
-            progress.update(row, ck) && interrupts.caught().is_none()
-        })
-        .map_err(classify_run_error)?;
-        progress.finish();
-        print_outcome(&outcome);
-        return interrupts.check(&[dir]);
-    }
     together::run(runs, backend.as_mut(), args.no_progress_bar)
 }

@@ -1,5 +1,6 @@
-//! Several runs going together (`optimize --seeds`, `optimize --resume DIR DIR...`): a progress
-//! bar (or labelled lines) per run, each run's outcome, and a table of them all.
+//! The runs of `optimize`: one (a bar or plain lines, its outcome), or several going together
+//! (`--seeds`, `--resume DIR DIR...`: a bar or labelled lines per run, each run's outcome, and a
+//! table of them all).
 
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -25,8 +26,12 @@ pub struct Run {
     pub done: usize,
 }
 
-/// Runs them all together on `backend`, then shows each one's outcome and a summary.
-pub fn run(runs: Vec<Run>, backend: &mut dyn Backend, plain: bool) -> Result<()> {
+/// Runs them all together on `backend`, then shows each one's outcome (and with several, a
+/// summary).
+pub fn run(mut runs: Vec<Run>, backend: &mut dyn Backend, plain: bool) -> Result<()> {
+    if runs.len() == 1 {
+        return run_one(runs.remove(0), backend, plain);
+    }
     let bars = indicatif::MultiProgress::new();
     let progress: Vec<Mutex<Progress>> = runs
         .iter()
@@ -69,6 +74,23 @@ pub fn run(runs: Vec<Run>, backend: &mut dyn Backend, plain: bool) -> Result<()>
     }
     let dirs: Vec<PathBuf> = runs.iter().map(|r| r.dir.clone()).collect();
     interrupts.check(&dirs)
+}
+
+/// One run alone, on the calling thread.
+fn run_one(run: Run, backend: &mut dyn Backend, plain: bool) -> Result<()> {
+    let mut progress = Progress::new(run.budget, plain, run.done);
+    let interrupts = Interrupts::install()?;
+    let mut on_row = |row: &hyq_gpu::run::GenerationRow, ck: &hyq_gpu::run::Checkpoint| {
+        progress.update(row, ck) && interrupts.caught().is_none()
+    };
+    let outcome = match &run.start {
+        RunStart::New(opts) => hyq_gpu::run::optimize(opts, backend, &mut on_row),
+        RunStart::Resume(dir) => hyq_gpu::run::resume(dir, backend, &mut on_row),
+    }
+    .map_err(classify_run_error)?;
+    progress.finish();
+    print_outcome(&outcome);
+    interrupts.check(std::slice::from_ref(&outcome.dir))
 }
 
 /// One line per run (rollouts, where the goal was first reached, its wall time, why it stopped)
