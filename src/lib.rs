@@ -8,6 +8,7 @@ pub mod durable;
 pub mod dynamics;
 pub mod error;
 pub mod gpu;
+pub mod library;
 pub mod lossless;
 pub mod model;
 pub mod policy;

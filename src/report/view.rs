@@ -38,20 +38,33 @@ pub fn json_for_html(json: &str) -> String {
 }
 
 /// The text between `open` and the next `close` in the template.
-fn element_text<'a>(html: &'a str, open: &str, close: &str) -> &'a str {
+pub(crate) fn element_text<'a>(html: &'a str, open: &str, close: &str) -> &'a str {
     let start = html.find(open).expect("the template has the element") + open.len();
     let len = html[start..].find(close).expect("the element is closed");
     &html[start..start + len]
 }
 
 /// `'sha256-...'` of a script or style element's text (a Content-Security-Policy source).
-fn csp_hash(text: &str) -> String {
+pub(crate) fn csp_hash(text: &str) -> String {
     use base64::Engine;
     use sha2::Digest;
     let digest = sha2::Sha256::digest(text.as_bytes());
     format!(
         "'sha256-{}'",
         base64::engine::general_purpose::STANDARD.encode(digest)
+    )
+}
+
+/// The replay page's script and style sources (CSP hashes): three.js and its own script, its
+/// style.
+pub(crate) fn page_sources() -> (Vec<String>, Vec<String>) {
+    let template = TEMPLATE.replace("\r\n", "\n");
+    let three = THREE_JS.replace("\r\n", "\n");
+    let script = element_text(&template, "<script>", "</script>");
+    let style = element_text(&template, "<style>", "</style>");
+    (
+        vec![csp_hash(&three), csp_hash(script)],
+        vec![csp_hash(style)],
     )
 }
 
@@ -185,6 +198,20 @@ fn flat(x: &Transform<f64>) -> [f64; 12] {
 
 /// Writes the replay of a run directory (its best motion) or of a `simulate` CSV; returns the path.
 pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
+    let html = page(&view_json(path)?);
+    let out = out.unwrap_or_else(|| {
+        if path.is_dir() {
+            path.join("view.html")
+        } else {
+            path.with_extension("html")
+        }
+    });
+    write_atomic(&out, html.as_bytes())?;
+    Ok(out)
+}
+
+/// The replay page's data for a run directory or a `simulate` CSV (JSON).
+pub fn view_json(path: &Path) -> Result<String, ReportError> {
     if !path.exists() {
         return Err(ReportError::Missing(path.to_path_buf()));
     }
@@ -448,14 +475,5 @@ pub fn view(path: &Path, out: Option<PathBuf>) -> Result<PathBuf, ReportError> {
         plot,
     })
     .expect("view data serialises");
-    let html = page(&json);
-    let out = out.unwrap_or_else(|| {
-        if path.is_dir() {
-            path.join("view.html")
-        } else {
-            path.with_extension("html")
-        }
-    });
-    write_atomic(&out, html.as_bytes())?;
-    Ok(out)
+    Ok(json)
 }

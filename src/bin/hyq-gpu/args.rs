@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+pub mod library;
 mod parse;
 use parse::*;
 
@@ -52,6 +53,9 @@ pub enum Command {
     Info,
     /// Physics throughput of each backend on HyQ2Max rollouts, for batches of candidates.
     Bench(BenchArgs),
+    /// A motion library: many motions from one spec (grids of goals, falls, robots, seeds), run
+    /// together and warm-started from each other, in shards on Slurm or Kubernetes.
+    Library(library::LibraryArgs),
 }
 
 #[derive(Debug, Args)]

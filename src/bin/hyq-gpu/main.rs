@@ -123,5 +123,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::View(args) => view::run(args),
         Command::Info => info::run(),
         Command::Bench(args) => bench::run(args),
+        Command::Library(args) => library::run(args),
     }
 }

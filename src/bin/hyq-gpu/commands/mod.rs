@@ -3,6 +3,7 @@
 pub mod evaluate;
 pub mod export;
 pub mod info;
+pub mod library;
 pub mod model;
 pub mod optimize;
 pub mod plot;
