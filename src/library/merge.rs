@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use crate::library::LibraryError;
 use crate::library::dir::{self, EntryState, LibraryMeta};
 use crate::library::plan::PlannedEntry;
-use crate::run::{RunError, write_atomic};
+use crate::run::{Checkpoint, RunError, write_atomic};
 
 /// What a merge did and what it found missing.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -38,8 +38,18 @@ fn merge_error(message: String) -> LibraryError {
 struct Copy {
     from: PathBuf,
     state: EntryState,
-    checkpoint: Option<Vec<u8>>,
+    /// Its checkpoint without the wall times (two copies of one run differ only in those).
+    checkpoint: Option<Checkpoint>,
     rank: (u8, usize),
+}
+
+fn without_wall_times(mut c: Checkpoint) -> Checkpoint {
+    c.wall_seconds = 0.0;
+    c.first_success_seconds = c.first_success_seconds.map(|_| 0.0);
+    for r in &mut c.rows {
+        r.wall_seconds = 0.0;
+    }
+    c
 }
 
 fn copy_of(dir: &Path, e: &PlannedEntry) -> Result<Option<Copy>, LibraryError> {
@@ -60,7 +70,12 @@ fn copy_of(dir: &Path, e: &PlannedEntry) -> Result<Option<Copy>, LibraryError> {
     if record.is_none() && state == EntryState::NotStarted {
         return Ok(None);
     }
-    let checkpoint = std::fs::read(dir::entry_dir(dir, &e.id).join("checkpoint.json")).ok();
+    let run_dir = dir::entry_dir(dir, &e.id);
+    let checkpoint = if run_dir.join("checkpoint.json").is_file() {
+        Some(without_wall_times(crate::run::load_checkpoint(&run_dir)?))
+    } else {
+        None
+    };
     let rank = match &state {
         EntryState::Finished(r) => (3, r.rollouts),
         EntryState::Going { rollouts } => (2, *rollouts),

@@ -168,7 +168,7 @@ fn describe(state: &EntryState) -> String {
 pub fn run_library(args: LibraryRunArgs) -> Result<()> {
     let spec = LibrarySpec::load(&args.spec).map_err(classify)?;
     let shard = shard_from(&args, spec.shards)?;
-    let (plan, _) = plan_for(&args.spec, shard).map_err(classify)?;
+    let (plan, text) = plan_for(&args.spec, shard).map_err(classify)?;
     let out = args
         .out
         .clone()
@@ -177,6 +177,8 @@ pub fn run_library(args: LibraryRunArgs) -> Result<()> {
     // The backend for the largest generation of any entry, on the robot of the first.
     let first = mine.first().map(|&i| &plan.tasks[i]);
     let Some(first) = first else {
+        // An empty shard still leaves its directory, for `library merge`.
+        dir::prepare(&out, &plan, shard.map(|s| s.index), &text).map_err(classify)?;
         println!(
             "{}: no entries of {} entries fall in {}",
             spec.name,
