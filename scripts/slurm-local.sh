@@ -3,6 +3,10 @@
 # Slurm test: Debian's slurm-wlm and munge, no cgroups, every daemon as root.
 set -euo pipefail
 host=$(hostname -s)
+# slurmctld and slurmd find each other by this name.
+if ! getent hosts "$host" >/dev/null; then
+    echo "127.0.0.1 $host" >> /etc/hosts
+fi
 cpus=$(nproc)
 mem=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 512 ))
 mkdir -p /etc/munge /var/log/munge /var/lib/munge /run/munge /var/spool/slurmctld /var/spool/slurmd /var/log/slurm /etc/slurm
@@ -45,6 +49,10 @@ for i in $(seq 1 60); do
     if sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then
         sinfo
         exit 0
+    fi
+    # A node that registered as down or drained (a restart of the daemons) is put back.
+    if [ "$i" = 15 ]; then
+        scontrol update nodename="$host" state=resume 2>/dev/null || true
     fi
     sleep 1
 done
