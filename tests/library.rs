@@ -585,3 +585,143 @@ fn the_gallery_shows_every_entry_in_a_real_browser_without_console_errors() {
     let console = crate::cli::page_messages(&log);
     assert!(console.is_empty(), "console messages: {console:?}");
 }
+
+#[test]
+fn a_failed_entry_fails_alone_and_the_next_library_run_tries_it_again() {
+    let d = tmpdir("library-failed");
+    let spec = write_spec(
+        &d,
+        &lean_spec(1, "").replace("[0.0, -1.0, -2.0, -3.5]", "[0.0, -1.0]"),
+    );
+    let out = d.join("lib");
+    // The library made, nothing run (stopped before the first entry) ...
+    let mut be = CpuBackend::new(1).unwrap();
+    let opts = LibraryOptions {
+        spec: spec.clone(),
+        out: out.clone(),
+        shard: None,
+        parallel: 1,
+    };
+    let none = run_library(&opts, &mut be, &|_| {}, &|| true).unwrap();
+    assert!(none.iter().all(|(_, s)| *s == EntryState::NotStarted));
+    // ... and something else put in the first entry's run directory: its run cannot start.
+    let first = "lean-height=0.55-pitch_deg=0";
+    std::fs::create_dir_all(dir::entry_dir(&out, first)).unwrap();
+    std::fs::write(dir::entry_dir(&out, first).join("notes.txt"), "mine").unwrap();
+    let states = run_all(&spec, &out, None);
+    let failed: Vec<&String> = states
+        .iter()
+        .filter(|(_, s)| matches!(s, EntryState::Failed(_)))
+        .map(|(id, _)| id)
+        .collect();
+    assert_eq!(failed, [first]);
+    assert!(
+        states
+            .iter()
+            .filter(|(id, _)| id != first)
+            .all(|(_, s)| matches!(s, EntryState::Finished(_)))
+    );
+    let record = dir::load_record(&out, first).unwrap().unwrap();
+    assert!(record.error.unwrap().contains("exists"));
+    std::fs::remove_file(dir::entry_dir(&out, first).join("notes.txt")).unwrap();
+    let again = run_all(&spec, &out, None);
+    assert!(
+        again
+            .iter()
+            .all(|(_, s)| matches!(s, EntryState::Finished(_))),
+        "{again:?}"
+    );
+    assert_eq!(dir::load_record(&out, first).unwrap().unwrap().error, None);
+    // A folder that holds something else is refused, and nothing is written into it.
+    let foreign = d.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("thesis.tex"), "x").unwrap();
+    let err = run_library(
+        &LibraryOptions {
+            spec,
+            out: foreign.clone(),
+            shard: None,
+            parallel: 1,
+        },
+        &mut be,
+        &|_| {},
+        &|| false,
+    )
+    .unwrap_err();
+    assert!(matches!(err, LibraryError::NotALibrary(_)), "{err}");
+    assert_eq!(std::fs::read_dir(&foreign).unwrap().count(), 1);
+}
+
+#[test]
+fn the_shipped_library_specs_plan_every_entry() {
+    let docs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/libraries");
+    let rear = Plan::new(LibrarySpec::load(&docs.join("rear.toml")).unwrap(), 4).unwrap();
+    assert_eq!(rear.entries.len(), 16);
+    assert!(
+        rear.tasks
+            .iter()
+            .all(|t| t.robust.as_ref().is_some_and(|r| r.randomises()))
+    );
+    let low = rear
+        .entries
+        .iter()
+        .position(|e| e.id == "rear-pitch_deg=-70-height=low")
+        .unwrap();
+    assert_eq!(rear.tasks[low].goal.pitch_deg, -70.0);
+    assert!((rear.tasks[low].goal.height - 0.85).abs() < 1e-3);
+    assert!((rear.tasks[low].success.height_min.unwrap() - 0.80).abs() < 1e-3);
+    // Recover on two robots: the original HyQ's URDF comes from the fetch script.
+    let hyq = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/example-robots/hyq.urdf");
+    if !hyq.exists() {
+        assert!(
+            std::env::var("HYQ_GPU_REQUIRE_ROBOTS").is_err(),
+            "no {}: run scripts/fetch-example-robots.sh",
+            hyq.display()
+        );
+        return;
+    }
+    let recover = Plan::new(LibrarySpec::load(&docs.join("recover.toml")).unwrap(), 1).unwrap();
+    assert_eq!(recover.entries.len(), 8);
+    let robots: std::collections::BTreeSet<&str> =
+        recover.entries.iter().map(|e| e.robot.as_str()).collect();
+    assert_eq!(robots.len(), 2, "{robots:?}");
+    // Four falls: four steps, each its own group (no warm start across falls).
+    let steps: std::collections::BTreeSet<String> = recover
+        .tasks
+        .iter()
+        .map(|t| format!("{:?}", t.scenario.boxes))
+        .collect();
+    assert_eq!(
+        steps.len(),
+        8,
+        "each robot's four steps, in its own standing heights"
+    );
+    assert!(recover.entries.iter().all(|e| e.source.is_none()));
+}
+
+#[test]
+fn a_warm_start_begins_in_the_full_ranges_at_the_warm_step_size() {
+    let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
+    let full = rear.search.max_evals;
+    rear.warm_start(0.02);
+    // The nominal stage (30000) and the narrowed one (30000) are the neighbour's motion's.
+    assert_eq!(rear.search.max_evals, full - 60000);
+    assert_eq!(rear.search.stages.len(), 3);
+    assert!(
+        rear.search
+            .stages
+            .iter()
+            .all(|s| !s.nominal() && s.range_scale.is_none())
+    );
+    let sigmas: Vec<f64> = rear
+        .search
+        .stages
+        .iter()
+        .map(|s| s.sigma0.unwrap())
+        .collect();
+    assert_eq!(sigmas, [0.02, 0.02, 0.015]);
+    // A task without stages: its one search starts at the warm step size.
+    let mut plain = crate::common::short_rear(None);
+    plain.warm_start(0.01);
+    assert_eq!(plain.search.sigma0, 0.01);
+}

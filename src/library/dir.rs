@@ -205,7 +205,7 @@ pub fn describe_shard(shard: Option<usize>, shards: usize) -> String {
     }
 }
 
-/// Where entry `e` stands in library directory `dir`.
+/// Where entry `e` stands in library directory `dir` (failed, if its record says so).
 pub fn entry_state(dir: &Path, e: &PlannedEntry) -> Result<EntryState, LibraryError> {
     let record = load_record(dir, &e.id)?;
     if let Some(r) = &record
@@ -213,6 +213,12 @@ pub fn entry_state(dir: &Path, e: &PlannedEntry) -> Result<EntryState, LibraryEr
     {
         return Ok(EntryState::Failed(err.clone()));
     }
+    run_state(dir, e)
+}
+
+/// Where entry `e`'s run stands, whatever its record says (a failed entry is tried again from
+/// here: started if its run has begun, else not).
+pub fn run_state(dir: &Path, e: &PlannedEntry) -> Result<EntryState, LibraryError> {
     let run_dir = entry_dir(dir, &e.id);
     if !run_dir.join("run.json").is_file() {
         return Ok(EntryState::NotStarted);

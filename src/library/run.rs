@@ -97,11 +97,24 @@ pub fn run_library(
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<(String, EntryState)>, LibraryError> {
     let (plan, text) = plan_for(&opts.spec, opts.shard)?;
+    // A folder of something else is refused before anything (a lock file) is put in it.
+    if !opts.out.join(dir::LIBRARY_FILE).exists() && crate::run::is_taken(&opts.out) {
+        return Err(LibraryError::NotALibrary(opts.out.clone()));
+    }
+    std::fs::create_dir_all(&opts.out).map_err(|source| {
+        LibraryError::Run(RunError::Write {
+            path: opts.out.clone(),
+            source,
+        })
+    })?;
+    // One library run per directory at a time (each entry's run has its own lock besides).
+    let _lock = crate::run::RunLock::acquire(&opts.out)?;
     dir::prepare(&opts.out, &plan, opts.shard.map(|s| s.index), &text)?;
     let mine = shard_entries(&plan, opts.shard);
     let mut states = vec![None; plan.entries.len()];
     for &i in &mine {
-        states[i] = Some(dir::entry_state(&opts.out, &plan.entries[i])?);
+        // An entry that failed in an earlier library run is tried again.
+        states[i] = Some(dir::run_state(&opts.out, &plan.entries[i])?);
     }
     let mut feed = LibraryFeed {
         plan: &plan,
@@ -230,9 +243,8 @@ impl LibraryFeed<'_> {
             let best = crate::run::load_best(&dir::entry_dir(self.out, &self.plan.entries[s].id))
                 .map_err(LibraryError::Run)?;
             initial_params = Some(best.params);
-            // The source's motion stands for the nominal stages, as `optimize --init-from`.
-            task.skip_nominal_stages();
-            task.set_first_sigma0(self.plan.spec.warm_sigma0);
+            // The source's motion stands for the stages that lead up to the full ranges.
+            task.warm_start(self.plan.spec.warm_sigma0);
         }
         let warm_from = source.map(|s| self.plan.entries[s].id.clone());
         // A failure recorded by an earlier library run is tried again.
