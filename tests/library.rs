@@ -700,26 +700,22 @@ fn the_shipped_library_specs_plan_every_entry() {
 }
 
 #[test]
-fn a_warm_start_begins_in_the_full_ranges_at_the_warm_step_size() {
+fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
     let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
     let full = rear.search.max_evals;
     rear.warm_start(0.02);
-    // The nominal stage (30000) and the narrowed one (30000) are the neighbour's motion's.
-    assert_eq!(rear.search.max_evals, full - 60000);
-    assert_eq!(rear.search.stages.len(), 3);
-    assert!(
-        rear.search
-            .stages
-            .iter()
-            .all(|s| !s.nominal() && s.range_scale.is_none())
-    );
+    // The nominal stage (30000 rollouts) is the neighbour's motion's.
+    assert_eq!(rear.search.max_evals, full - 30000);
+    assert_eq!(rear.search.stages.len(), 4);
+    assert!(rear.search.stages.iter().all(|s| !s.nominal()));
+    assert_eq!(rear.search.stages[0].range_scale, Some(0.5));
     let sigmas: Vec<f64> = rear
         .search
         .stages
         .iter()
         .map(|s| s.sigma0.unwrap())
         .collect();
-    assert_eq!(sigmas, [0.02, 0.02, 0.015]);
+    assert_eq!(sigmas, [0.02, 0.03, 0.02, 0.015]);
     // A task without stages: its one search starts at the warm step size.
     let mut plain = crate::common::short_rear(None);
     plain.warm_start(0.01);

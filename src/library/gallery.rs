@@ -14,8 +14,9 @@ use crate::run::write_atomic;
 
 const TEMPLATE: &str = include_str!("gallery.html");
 
-/// The figures shown for an entry, in order (those its run has).
-const FIGURES: [&str; 5] = ["trunk", "contacts", "torques", "robustness", "convergence"];
+/// The figures shown for an entry, in order (those its run has); the others (policy, torques:
+/// twelve joints each, the largest) are in its `plots/`.
+const FIGURES: [&str; 4] = ["trunk", "contacts", "robustness", "convergence"];
 
 #[derive(Serialize)]
 struct FigureJson {

@@ -193,26 +193,14 @@ impl Task {
         }
     }
 
-    /// A library entry's warm start from a neighbour's robust motion: the leading stages that
-    /// lead up to the full ranges (nominal ones, and narrowed ones: `range_scale` below 1) are
-    /// dropped with their budgets, the first stage left starts at `sigma0`, and no later stage
-    /// takes a larger step (from a robust neighbour, CMA-ES moves the motion a little).
+    /// A library entry's warm start from a neighbour's motion ("its mean and a smaller
+    /// sigma"): the nominal stages are dropped with their budgets (as `--init-from`) and the
+    /// first stage left starts at `sigma0`; the later stages keep their own step sizes. (Capping
+    /// those at `sigma0` too, or dropping the narrowed stages as well, took more rollouts over
+    /// two rear pitches: BENCHMARKS.md.)
     pub fn warm_start(&mut self, sigma0: f64) {
-        let leads_up = |s: &StageSpec| s.nominal() || s.range_scale.is_some_and(|r| r < 1.0);
-        while self.search.stages.len() > 1
-            && self.search.stages[0].max_evals.is_some()
-            && leads_up(&self.search.stages[0])
-        {
-            let s = self.search.stages.remove(0);
-            self.search.max_evals = self
-                .search
-                .max_evals
-                .saturating_sub(s.max_evals.unwrap_or(0));
-        }
+        self.skip_nominal_stages();
         self.set_first_sigma0(sigma0);
-        for s in self.search.stages.iter_mut().skip(1) {
-            s.sigma0 = Some(s.sigma0.unwrap_or(self.search.sigma0).min(sigma0));
-        }
     }
 
     /// `--worlds K` (K > 1): every stage that is not nominal meets K worlds.
