@@ -538,17 +538,12 @@ fn the_job_files_run_one_shard_per_array_task_or_completion_index() {
     }
     // The ConfigMap holds the spec byte for byte (so every pod plans the same library).
     let spec_text = std::fs::read_to_string(&spec).unwrap();
-    let embedded: String = manifest
-        .split("  spec.toml: |\n")
-        .nth(1)
-        .unwrap()
-        .split("---\n")
-        .next()
-        .unwrap()
+    let line = manifest
         .lines()
-        .map(|l| l.strip_prefix("    ").unwrap_or(l).to_string() + "\n")
-        .collect();
-    assert_eq!(embedded.trim(), spec_text.trim());
+        .find_map(|l| l.strip_prefix("  spec.toml: "))
+        .unwrap();
+    let embedded: String = serde_json::from_str(line).unwrap();
+    assert_eq!(embedded, spec_text);
 }
 
 #[test]
@@ -622,7 +617,7 @@ fn a_failed_entry_fails_alone_and_the_next_library_run_tries_it_again() {
             .all(|(_, s)| matches!(s, EntryState::Finished(_)))
     );
     let record = dir::load_record(&out, first).unwrap().unwrap();
-    assert!(record.error.unwrap().contains("exists"));
+    assert!(record.error.unwrap().contains("notes.txt"));
     std::fs::remove_file(dir::entry_dir(&out, first).join("notes.txt")).unwrap();
     let again = run_all(&spec, &out, None);
     assert!(

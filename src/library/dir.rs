@@ -181,7 +181,7 @@ pub fn prepare(
         }
         return Ok(());
     }
-    if run::is_taken(dir) {
+    if run::is_taken(dir) && !holds_only_library_files(dir) {
         return Err(LibraryError::NotALibrary(dir.to_path_buf()));
     }
     let entries = dir.join(ENTRIES_DIR);
@@ -195,6 +195,23 @@ pub fn prepare(
     write_json(&dir.join(PLAN_FILE), &plan.entries)?;
     // Last: a directory with library.json is a library whose plan is on disk.
     write_json(&dir.join(LIBRARY_FILE), &meta)
+}
+
+/// Whether `dir` holds nothing but what `prepare` writes before `library.json` (a library run
+/// killed while it made the directory), so that it may be made again.
+pub fn holds_only_library_files(dir: &Path) -> bool {
+    let Ok(items) = std::fs::read_dir(dir) else {
+        return false;
+    };
+    items.flatten().all(|item| {
+        let name = item.file_name().to_string_lossy().to_string();
+        let empty_dir = |p: &Path| std::fs::read_dir(p).is_ok_and(|mut d| d.next().is_none());
+        match name.as_str() {
+            ENTRIES_DIR => empty_dir(&item.path()),
+            SPEC_COPY | PLAN_FILE | crate::run::lock::LOCK_FILE => true,
+            other => crate::durable::is_temporary(other),
+        }
+    })
 }
 
 pub fn describe_shard(shard: Option<usize>, shards: usize) -> String {
@@ -245,10 +262,14 @@ pub fn run_state(dir: &Path, e: &PlannedEntry) -> Result<EntryState, LibraryErro
     }
     // Its results are written after the last checkpoint: until they are, it is not finished.
     let holdout_path = run_dir.join("robustness.json");
-    if !run_dir.join("best.json").is_file() {
+    if !run_dir.join("best.json").is_file() || !run_dir.join("best_trajectory.csv").is_file() {
         return Ok(EntryState::Going { rollouts });
     }
     let best = run::load_best(&run_dir).map_err(LibraryError::Run)?;
+    if best.stop_reason.as_ref() != Some(&reason) {
+        // The best of an earlier interruption: the finished run's is not written yet.
+        return Ok(EntryState::Going { rollouts });
+    }
     let meta = run::load_meta(&run_dir).map_err(LibraryError::Run)?;
     let holdout = if holdout_path.is_file() {
         Some(

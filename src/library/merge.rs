@@ -142,6 +142,14 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<MergeReport, LibraryError
                 name: m.name,
             });
         }
+        if m.shards != metas[0].shards || m.shard.is_some() {
+            return Err(merge_error(format!(
+                "{} holds {}, not a merge of {} shards",
+                out.display(),
+                dir::describe_shard(m.shard, m.shards),
+                metas[0].shards
+            )));
+        }
     } else {
         if crate::run::is_taken(out) {
             return Err(LibraryError::NotALibrary(out.to_path_buf()));
@@ -202,7 +210,19 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<MergeReport, LibraryError
                 report.kept.push(e.id.clone());
                 h.state.clone()
             }
-            (Some(b), _) => {
+            (Some(b), here) => {
+                if let Some(h) = here
+                    && h.rank.0 == 3
+                    && b.rank.0 == 3
+                    && h.checkpoint != b.checkpoint
+                {
+                    return Err(merge_error(format!(
+                        "entry '{}' finished differently in {} and {}",
+                        e.id,
+                        out.display(),
+                        b.from.display()
+                    )));
+                }
                 replace_entry(&b.from, out, &e.id)?;
                 report.copied.push(e.id.clone());
                 b.state

@@ -98,7 +98,10 @@ pub fn run_library(
 ) -> Result<Vec<(String, EntryState)>, LibraryError> {
     let (plan, text) = plan_for(&opts.spec, opts.shard)?;
     // A folder of something else is refused before anything (a lock file) is put in it.
-    if !opts.out.join(dir::LIBRARY_FILE).exists() && crate::run::is_taken(&opts.out) {
+    if !opts.out.join(dir::LIBRARY_FILE).exists()
+        && crate::run::is_taken(&opts.out)
+        && !dir::holds_only_library_files(&opts.out)
+    {
         return Err(LibraryError::NotALibrary(opts.out.clone()));
     }
     std::fs::create_dir_all(&opts.out).map_err(|source| {
@@ -221,7 +224,15 @@ impl LibraryFeed<'_> {
         let run_dir = dir::entry_dir(self.out, &e.id);
         match &self.states[i] {
             Some(EntryState::Going { .. }) => {
-                let warm = dir::load_record(self.out, &e.id)?.and_then(|r| r.warm_from);
+                let record = dir::load_record(self.out, &e.id)?;
+                let warm = record.as_ref().and_then(|r| r.warm_from.clone());
+                // A failure recorded by an earlier library run is tried again: cleared here.
+                if let Some(r) = record.filter(|r| r.error.is_some()) {
+                    dir::write_json(
+                        &dir::record_path(self.out, &e.id),
+                        &EntryRecord { error: None, ..r },
+                    )?;
+                }
                 (self.on_event)(LibraryEvent::Started {
                     id: &e.id,
                     warm_from: warm.as_deref(),
@@ -262,11 +273,14 @@ impl LibraryFeed<'_> {
             warm_from: warm_from.as_deref(),
             resumed: false,
         });
+        let force = run_dir.exists();
         Ok(Some(RunStart::New(Box::new(OptimizeOptions {
             task,
             out: run_dir,
             seed: e.seed,
-            force: false,
+            // A run killed before its run.json left some of its files: they are replaced
+            // (`optimize` still refuses a folder with anything else in it).
+            force,
             stop_on_success: true,
             active_cma: true,
             holdout: self.plan.spec.holdout,

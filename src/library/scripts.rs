@@ -66,7 +66,11 @@ pub fn slurm_script(spec: &LibrarySpec, o: &SlurmOptions) -> String {
     s.push_str(&format!("#SBATCH --array=0-{}\n", o.shards - 1));
     s.push_str("#SBATCH --ntasks=1\n");
     s.push_str(&format!("#SBATCH --cpus-per-task={}\n", o.cpus_per_task));
-    s.push_str(&format!("#SBATCH --output={}/logs/shard-%a.log\n", o.out));
+    // Quoted (a space in the path), and a % in it is not one of Slurm's patterns.
+    s.push_str(&format!(
+        "#SBATCH --output=\"{}/logs/shard-%a.log\"\n",
+        o.out.replace('%', "%%").replace('"', "\\\"")
+    ));
     s.push_str("#SBATCH --open-mode=append\n");
     s.push_str("#SBATCH --requeue\n");
     if let Some(t) = &o.time {
@@ -134,14 +138,11 @@ pub fn k8s_manifest(spec: &LibrarySpec, spec_text: &str, o: &K8sOptions) -> Stri
         out = o.out
     ));
     m.push_str("apiVersion: v1\nkind: ConfigMap\nmetadata:\n");
-    m.push_str(&format!("  name: {name}-spec\ndata:\n  spec.toml: |\n"));
-    for line in spec_text.lines() {
-        if line.is_empty() {
-            m.push('\n');
-        } else {
-            m.push_str(&format!("    {line}\n"));
-        }
-    }
+    // A double-quoted scalar keeps the text byte for byte (a block scalar would not).
+    m.push_str(&format!(
+        "  name: {name}-spec\ndata:\n  spec.toml: {}\n",
+        json_string(spec_text)
+    ));
     m.push_str("---\napiVersion: batch/v1\nkind: Job\nmetadata:\n");
     m.push_str(&format!("  name: {name}\nspec:\n"));
     m.push_str("  completionMode: Indexed\n");

@@ -195,6 +195,7 @@ impl LibrarySpec {
                 raw.solved_success
             )));
         }
+        file_name(&raw.name).map_err(|m| bad(format!("name: {m}")))?;
         if raw.shards == Some(0) {
             return Err(bad(
                 "shards is 0; a library runs in at least one shard".into()

@@ -273,9 +273,11 @@ pub fn resume(
         // checkpoint but before them is completed here instead of being refused.
         let last = search::last_stage_task(&task);
         let wants_holdout = holdout_ranges(&last, &meta).is_some();
+        // best.json of an earlier interruption (no stop reason) is not the finished run's.
         let complete = ["best.json", "best_trajectory.csv"]
             .iter()
             .all(|f| dir.join(f).is_file())
+            && load_best(dir).is_ok_and(|b| b.stop_reason.as_ref() == Some(reason))
             && (!wants_holdout || dir.join("robustness.json").is_file());
         if complete || checkpoint.chosen.is_none() {
             return Err(RunError::Finished(dir.to_path_buf(), reason.clone()));

@@ -84,9 +84,13 @@ pub fn k8s(args: LibraryK8sArgs) -> Result<()> {
     let (spec, shards) = spec_and_shards(&args.spec, args.shards)?;
     let text = std::fs::read_to_string(&args.spec)
         .with_context(|| format!("reading {}", args.spec.display()))?;
-    if args.out.is_empty() || args.out.starts_with('/') || args.out.contains("..") {
+    let plain = args
+        .out
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "._-/".contains(c));
+    if args.out.is_empty() || args.out.starts_with('/') || args.out.contains("..") || !plain {
         return Err(bad_input(anyhow::anyhow!(
-            "--out '{}': give a folder relative to the volume's /data (e.g. rear-library)",
+            "--out '{}': give a folder relative to the volume's /data, of letters, digits and ._-/ (e.g. rear-library)",
             args.out
         )));
     }

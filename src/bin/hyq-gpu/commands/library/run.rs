@@ -33,19 +33,28 @@ fn shard_from(args: &LibraryRunArgs, spec_shards: Option<usize>) -> Result<Optio
                 .map_err(|_| bad_input(anyhow::anyhow!("{name} is '{v}', not a whole number"))),
         }
     };
-    if let Some(id) = var("SLURM_ARRAY_TASK_ID")? {
-        let count = var("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
-            bad_input(anyhow::anyhow!(
-                "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: give --shard I/N"
-            ))
-        })?;
-        let min = var("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-        let index = id.checked_sub(min).ok_or_else(|| {
-            bad_input(anyhow::anyhow!(
-                "SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"
-            ))
-        })?;
-        eprintln!("shard {index}/{count} (from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT)");
+    let positive = |name: &str, n: usize| -> Result<usize> {
+        if n == 0 {
+            Err(bad_input(anyhow::anyhow!(
+                "{name} is 0: there is at least one shard"
+            )))
+        } else {
+            Ok(n)
+        }
+    };
+    if let Some(index) = var("SLURM_ARRAY_TASK_ID")? {
+        // The array index is the shard; N is the spec's (or --shards), else the array's size (an
+        // array resubmitted for one index, `--array=2`, has a size of 1: name N then).
+        let count = match args.shards.or(spec_shards) {
+            Some(n) => n,
+            None => var("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "SLURM_ARRAY_TASK_ID is set but not SLURM_ARRAY_TASK_COUNT: give --shard I/N"
+                ))
+            })?,
+        };
+        let count = positive("the shard count", count)?;
+        eprintln!("shard {index}/{count} (from SLURM_ARRAY_TASK_ID)");
         return Ok(Some(Shard { index, count }));
     }
     if let Some(index) = var("JOB_COMPLETION_INDEX")? {
@@ -55,6 +64,7 @@ fn shard_from(args: &LibraryRunArgs, spec_shards: Option<usize>) -> Result<Optio
                  or `shards = N` in the spec"
             ))
         })?;
+        let count = positive("the shard count", count)?;
         eprintln!("shard {index}/{count} (from JOB_COMPLETION_INDEX)");
         return Ok(Some(Shard { index, count }));
     }
