@@ -6,6 +6,9 @@ use crate::task::{Height, MAX_SUBSTEPS, Pose, Task, TaskError};
 /// The most control steps one stretch of simulation may take (the policy's horizon, a phase, the
 /// balancing hold): 1000 s at 1 ms. Past it, a typo costs hours and gigabytes.
 pub const MAX_CONTROL_STEPS: f64 = 1e6;
+
+/// The most seconds the phases before the policy may last together.
+pub const MAX_PHASE_SECONDS: f64 = 60.0;
 /// The most kernels per policy (the paper uses 16): CMA-ES's covariance grows with the square of
 /// the parameter count, its eigendecomposition with the cube.
 pub const MAX_KERNELS: usize = 256;
@@ -360,6 +363,14 @@ impl Task {
                     self.sim.dt
                 )));
             }
+        }
+        // The phases before the policy are simulated whenever a task's problem is built (every
+        // command, every world): a minute of them is already a long fall.
+        let phases: f64 = self.scenario.phases.iter().map(|p| p.duration).sum();
+        if phases > MAX_PHASE_SECONDS {
+            return Err(self.invalid(format!(
+                "scenario.phases last {phases} s in all; at most {MAX_PHASE_SECONDS} s before the policy"
+            )));
         }
         Ok(())
     }
