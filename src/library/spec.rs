@@ -452,7 +452,7 @@ fn expand_grid(
                         name.push_str(&format!("-{leaf}={label}"));
                         labels.push((leaf.clone(), label.clone()));
                     }
-                    let entry = Entry {
+                    let mut entry = Entry {
                         id: String::new(),
                         template: template(task, base),
                         robot: choice,
@@ -461,7 +461,6 @@ fn expand_grid(
                         set,
                         labels,
                     };
-                    let mut entry = entry;
                     if robots.len() > 1 {
                         let r = entry.robot_label();
                         name.push_str(&format!("-robot={}", label_of(&Value::String(r.clone()))));

@@ -374,14 +374,32 @@ pub enum FormatArg {
 pub struct ExportArgs {
     /// Run directory written by `hyq-gpu optimize`.
     pub dir: PathBuf,
+    #[command(flatten)]
+    pub references: ReferencesArgs,
+}
+
+/// How `export` (and `library pick`) writes a run's references.
+#[derive(Debug, Args)]
+pub struct ReferencesArgs {
     /// Sample rate in Hz.
     #[arg(long, default_value_t = 1000.0, value_parser = rate)]
     pub rate: f64,
     #[arg(long, value_enum, default_value_t = FormatArg::Csv)]
     pub format: FormatArg,
-    /// Output file (default: DIR/references.csv or .json).
+    /// Output file (default: the run directory's references.csv or .json).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+impl ReferencesArgs {
+    /// Writes the references of the run in `dir`; returns the file's path.
+    pub fn export(self, dir: &std::path::Path) -> Result<PathBuf, hyq_gpu::run::RunError> {
+        let format = match self.format {
+            FormatArg::Csv => hyq_gpu::run::export::Format::Csv,
+            FormatArg::Json => hyq_gpu::run::export::Format::Json,
+        };
+        hyq_gpu::run::export::export(dir, self.rate, format, self.out)
+    }
 }
 
 #[derive(Debug, Args)]

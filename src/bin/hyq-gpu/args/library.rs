@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
-use super::parse::{at_least_one, rate};
-use super::{BackendArg, CpuArgs, FormatArg};
+use super::parse::at_least_one;
+use super::{BackendArg, CpuArgs};
 
 #[derive(Debug, Args)]
 pub struct LibraryArgs {
@@ -82,14 +82,8 @@ pub struct LibraryPickArgs {
     /// Only entries of this task (its name).
     #[arg(long)]
     pub task: Option<String>,
-    /// Sample rate in Hz of the exported references.
-    #[arg(long, default_value_t = 1000.0, value_parser = rate)]
-    pub rate: f64,
-    #[arg(long, value_enum, default_value_t = FormatArg::Csv)]
-    pub format: FormatArg,
-    /// Output file (default: the entry's references.csv or .json).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub references: super::ReferencesArgs,
 }
 
 #[derive(Debug, Args)]

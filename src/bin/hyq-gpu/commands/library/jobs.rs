@@ -20,32 +20,18 @@ fn absolute(p: &Path) -> String {
         .to_string()
 }
 
-fn spec_and_shards(path: &Path, flag: Option<usize>) -> Result<(LibrarySpec, usize)> {
-    let spec = LibrarySpec::load(path).map_err(classify)?;
-    let shards = match (spec.shards, flag) {
-        (Some(n), Some(f)) if n != f => {
-            return Err(bad_input(anyhow::anyhow!(
-                "--shards {f}: the spec is planned for {n} shards (its `shards`)"
-            )));
-        }
-        (Some(n), _) => n,
-        (None, Some(f)) => f,
-        (None, None) => 4,
-    };
-    // Every entry's task is built now: a bad entry fails here, not on the cluster.
-    plan_for(
-        path,
-        Some(Shard {
-            index: 0,
-            count: shards,
-        }),
-    )
-    .map_err(classify)?;
-    Ok((spec, shards))
+/// The spec planned for its shards (`--shards`, else its own `shards`, else 4; a count the spec
+/// does not plan for is refused by `plan_for`), and its text. Every entry's task is built now: a
+/// bad entry fails here, not on the cluster.
+fn spec_and_shards(path: &Path, flag: Option<usize>) -> Result<(LibrarySpec, usize, String)> {
+    let own = LibrarySpec::load(path).map_err(classify)?.shards;
+    let count = flag.or(own).unwrap_or(4);
+    let (plan, text) = plan_for(path, Some(Shard { index: 0, count })).map_err(classify)?;
+    Ok((plan.spec, count, text))
 }
 
 pub fn slurm(args: LibrarySlurmArgs) -> Result<()> {
-    let (spec, shards) = spec_and_shards(&args.spec, args.shards)?;
+    let (spec, shards, _) = spec_and_shards(&args.spec, args.shards)?;
     let binary = std::env::current_exe().context("finding the hyq-gpu binary")?;
     let out = absolute(&args.out);
     let options = scripts::SlurmOptions {
@@ -81,9 +67,7 @@ pub fn slurm(args: LibrarySlurmArgs) -> Result<()> {
 }
 
 pub fn k8s(args: LibraryK8sArgs) -> Result<()> {
-    let (spec, shards) = spec_and_shards(&args.spec, args.shards)?;
-    let text = std::fs::read_to_string(&args.spec)
-        .with_context(|| format!("reading {}", args.spec.display()))?;
+    let (spec, shards, text) = spec_and_shards(&args.spec, args.shards)?;
     let plain = args
         .out
         .chars()

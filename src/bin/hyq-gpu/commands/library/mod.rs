@@ -12,7 +12,6 @@ use hyq_gpu::library::dir::{self, EntryState};
 use hyq_gpu::library::{LibraryError, merge, pick};
 
 use super::classify_run_error;
-use crate::args::FormatArg;
 use crate::args::library::*;
 use crate::bad_input;
 
@@ -172,11 +171,9 @@ fn pick_one(args: LibraryPickArgs) -> Result<()> {
         args.task.as_deref(),
     )
     .map_err(classify)?;
-    let format = match args.format {
-        FormatArg::Csv => hyq_gpu::run::export::Format::Csv,
-        FormatArg::Json => hyq_gpu::run::export::Format::Json,
-    };
-    let path = hyq_gpu::run::export::export(&picked.run_dir, args.rate, format, args.out)
+    let path = args
+        .references
+        .export(&picked.run_dir)
         .map_err(classify_run_error)?;
     let g = &picked.entry.goal;
     println!(

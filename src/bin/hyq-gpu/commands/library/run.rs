@@ -273,11 +273,9 @@ pub fn run_library(args: LibraryRunArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let states = result.map_err(classify)?;
-    let (plan, _) = plan_for(&args.spec, shard).map_err(classify)?;
-    println!(
-        "{}",
-        status_table(&out, &plan.entries, plan.spec.solved_success)?
-    );
+    // The plan as the run wrote it (entries.json), not planned a third time.
+    let entries = dir::load_plan(&out).map_err(classify)?;
+    println!("{}", status_table(&out, &entries, spec.solved_success)?);
     if let Some((name, code)) = interrupts.caught() {
         let shard_flag = args
             .shard
