@@ -716,3 +716,28 @@ fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
     plain.warm_start(0.01);
     assert_eq!(plain.search.sigma0, 0.01);
 }
+
+#[test]
+fn a_warm_start_of_a_task_whose_stages_are_all_nominal_keeps_its_last_stage() {
+    // The bug: every stage dropped with its budget, so the warm entry had 0 rollouts to search.
+    let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
+    for s in &mut rear.search.stages {
+        s.worlds = Some(1);
+        s.range_scale = None;
+    }
+    rear.robust = None;
+    rear.search.stages.truncate(3);
+    let budgets: Vec<usize> = rear
+        .search
+        .stages
+        .iter()
+        .map(|s| s.max_evals.unwrap())
+        .collect();
+    rear.search.max_evals = budgets.iter().sum();
+    rear.validate().unwrap();
+    rear.warm_start(0.02);
+    assert_eq!(rear.search.stages.len(), 1);
+    assert_eq!(rear.search.max_evals, budgets[2]);
+    assert_eq!(rear.search.stages[0].sigma0, Some(0.02));
+    rear.validate().unwrap();
+}

@@ -182,9 +182,10 @@ impl Task {
     }
 
     /// A warm start (`optimize --init-from`) stands for the leading nominal stages: they are
-    /// dropped, and their budgets with them.
+    /// dropped, and their budgets with them. The last stage stays, nominal or not: a task whose
+    /// stages are all nominal (`--worlds 1` of a task with several) keeps its last one to search.
     pub fn skip_nominal_stages(&mut self) {
-        while self.search.stages.first().is_some_and(StageSpec::nominal) {
+        while self.search.stages.len() > 1 && self.search.stages[0].nominal() {
             let s = self.search.stages.remove(0);
             self.search.max_evals = self
                 .search
