@@ -55,6 +55,7 @@ fn run_all(spec: &Path, out: &Path, shard: Option<Shard>) -> Vec<(String, EntryS
             out: out.to_path_buf(),
             shard,
             parallel: 4,
+            warm_from: vec![],
         },
         &mut be,
         &|_| {},
@@ -307,6 +308,7 @@ fn a_library_interrupted_part_way_resumes_to_the_library_run_straight() {
         out: resumed.clone(),
         shard: None,
         parallel: 4,
+        warm_from: vec![],
     };
     let counted = |event: hyq_gpu::library::run::LibraryEvent| {
         if let hyq_gpu::library::run::LibraryEvent::Generation { .. } = event {
@@ -378,6 +380,7 @@ fn shards_merged_equal_the_library_run_on_one_machine() {
             out: d.join("bad"),
             shard: Some(Shard { index: 0, count: 2 }),
             parallel: 1,
+            warm_from: vec![],
         },
         &mut be,
         &|_| {},
@@ -392,6 +395,7 @@ fn shards_merged_equal_the_library_run_on_one_machine() {
             out: shard_dirs[0].clone(),
             shard: Some(Shard { index: 1, count: 3 }),
             parallel: 1,
+            warm_from: vec![],
         },
         &mut be,
         &|_| {},
@@ -399,6 +403,67 @@ fn shards_merged_equal_the_library_run_on_one_machine() {
     )
     .unwrap_err();
     assert!(matches!(err, LibraryError::OtherShard { .. }), "{err}");
+}
+
+#[test]
+fn a_shard_warm_starts_from_what_the_other_shards_solved_when_asked() {
+    let d = tmpdir("library-across");
+    let spec = write_spec(&d, &lean_spec(2, ""));
+    let shards = d.join("shards");
+    let (first, second) = (shards.join("0"), shards.join("1"));
+    run_all(&spec, &first, Some(Shard { index: 0, count: 2 }));
+    let mut be = CpuBackend::new(2).unwrap();
+    run_library(
+        &LibraryOptions {
+            spec: spec.clone(),
+            out: second.clone(),
+            shard: Some(Shard { index: 1, count: 2 }),
+            parallel: 1,
+            warm_from: vec![shards.clone()],
+        },
+        &mut be,
+        &|_| {},
+        &|| false,
+    )
+    .unwrap();
+    let plan = dir::load_plan(&second).unwrap();
+    // The plan starts each chain of shard 1 from scratch; each such entry now starts from the
+    // nearest entry (the first of equals) that reached its goal in shard 0.
+    let solved: Vec<&hyq_gpu::library::plan::PlannedEntry> = plan
+        .iter()
+        .filter(|p| p.shard == 0 && dir::entry_state(&first, p).unwrap().reached_goal())
+        .collect();
+    assert!(!solved.is_empty());
+    let mut across = 0;
+    for e in plan.iter().filter(|e| e.shard == 1 && e.source.is_none()) {
+        let nearest = solved.iter().fold(
+            None,
+            |best: Option<&&hyq_gpu::library::plan::PlannedEntry>, p| match best {
+                Some(b) if b.goal.distance(&e.goal) <= p.goal.distance(&e.goal) => best,
+                _ => Some(p),
+            },
+        );
+        let src = dir::entry_dir(&first, &nearest.unwrap().id);
+        let record = dir::load_record(&second, &e.id).unwrap().unwrap();
+        assert_eq!(
+            record.warm_from,
+            Some(src.display().to_string()),
+            "{}",
+            e.id
+        );
+        let meta = hyq_gpu::run::load_meta(&dir::entry_dir(&second, &e.id)).unwrap();
+        let best = hyq_gpu::run::load_best(&src).unwrap();
+        assert_eq!(meta.initial_params.as_ref(), Some(&best.params));
+        across += 1;
+    }
+    assert!(across >= 1);
+    // Without `--warm-from` the same shard starts them from scratch, as planned.
+    let alone = d.join("alone");
+    run_all(&spec, &alone, Some(Shard { index: 1, count: 2 }));
+    for e in plan.iter().filter(|e| e.shard == 1 && e.source.is_none()) {
+        let record = dir::load_record(&alone, &e.id).unwrap().unwrap();
+        assert_eq!(record.warm_from, None);
+    }
 }
 
 #[test]
@@ -544,6 +609,33 @@ fn the_job_files_run_one_shard_per_array_task_or_completion_index() {
         .unwrap();
     let embedded: String = serde_json::from_str(line).unwrap();
     assert_eq!(embedded, spec_text);
+    assert!(!script.contains("--warm-from") && !manifest.contains("--warm-from"));
+    // `warm_across_shards`: each shard also starts from what the others have solved.
+    let across = write_spec(
+        &d,
+        &lean_spec(3, "").replace("shards = 3", "shards = 3\nwarm_across_shards = true"),
+    );
+    let out = d.join("across");
+    stdout_of(
+        hyq()
+            .args(["library", "slurm"])
+            .arg(&across)
+            .arg("--out")
+            .arg(&out),
+    );
+    let script = std::fs::read_to_string(out.join("library.sbatch")).unwrap();
+    let want = format!("--warm-from '{}'/shards", out.display());
+    assert!(script.contains(&want), "{want} not in\n{script}");
+    let manifest = stdout_of(
+        hyq()
+            .args(["library", "k8s"])
+            .arg(&across)
+            .args(["--out", "lean", "--image", "x"]),
+    );
+    assert!(
+        manifest.contains("--warm-from /data/lean/shards"),
+        "{manifest}"
+    );
 }
 
 #[test]
@@ -596,6 +688,7 @@ fn a_failed_entry_fails_alone_and_the_next_library_run_tries_it_again() {
         out: out.clone(),
         shard: None,
         parallel: 1,
+        warm_from: vec![],
     };
     let none = run_library(&opts, &mut be, &|_| {}, &|| true).unwrap();
     assert!(none.iter().all(|(_, s)| *s == EntryState::NotStarted));
@@ -637,6 +730,7 @@ fn a_failed_entry_fails_alone_and_the_next_library_run_tries_it_again() {
             out: foreign.clone(),
             shard: None,
             parallel: 1,
+            warm_from: vec![],
         },
         &mut be,
         &|_| {},

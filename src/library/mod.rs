@@ -16,6 +16,7 @@
 pub mod dir;
 pub mod gallery;
 pub mod merge;
+pub mod neighbours;
 pub mod overrides;
 pub mod pick;
 pub mod plan;

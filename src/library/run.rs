@@ -28,6 +28,9 @@ pub struct LibraryOptions {
     pub shard: Option<Shard>,
     /// Entries going at once.
     pub parallel: usize,
+    /// Other library directories (or folders of them, such as a cluster run's OUT/shards) whose
+    /// solved entries may warm-start an entry that this plan would start from scratch.
+    pub warm_from: Vec<PathBuf>,
 }
 
 /// What happens during a library run, for a progress display.
@@ -122,6 +125,7 @@ pub fn run_library(
     let mut feed = LibraryFeed {
         plan: &plan,
         out: &opts.out,
+        warm_from: &opts.warm_from,
         mine: &mine,
         states,
         queued: vec![false; plan.entries.len()],
@@ -180,6 +184,8 @@ impl Feed for NamedFeed<'_, '_> {
 struct LibraryFeed<'a> {
     plan: &'a Plan,
     out: &'a Path,
+    /// `--warm-from`'s directories.
+    warm_from: &'a [PathBuf],
     /// The entries this run takes.
     mine: &'a [usize],
     states: Vec<Option<EntryState>>,
@@ -243,21 +249,36 @@ impl LibraryFeed<'_> {
             Some(EntryState::NotStarted) => {}
             _ => return Ok(None),
         }
-        let source = match self.source(i) {
-            Warm::Wait => return Ok(None),
-            Warm::Cold => None,
-            Warm::From(s) => Some(s),
-        };
         let mut task = self.plan.tasks[i].clone();
         let mut initial_params = None;
-        if let Some(s) = source {
-            let best = crate::run::load_best(&dir::entry_dir(self.out, &self.plan.entries[s].id))
-                .map_err(LibraryError::Run)?;
-            initial_params = Some(best.params);
+        let mut warm_from = None;
+        match self.source(i) {
+            Warm::Wait => return Ok(None),
+            Warm::From(s) => {
+                let id = &self.plan.entries[s].id;
+                let best = crate::run::load_best(&dir::entry_dir(self.out, id))
+                    .map_err(LibraryError::Run)?;
+                initial_params = Some(best.params);
+                warm_from = Some(id.clone());
+            }
+            Warm::Cold if self.plan.spec.warm_start && !self.warm_from.is_empty() => {
+                // The nearest solved entry of another shard (or library), as it stands now.
+                let libraries = crate::library::neighbours::libraries(self.warm_from, self.out);
+                let found = crate::library::neighbours::nearest_solved(&libraries, e);
+                // One whose kept motion cannot be read (yet) is as none found.
+                if let Some((n, best)) =
+                    found.and_then(|n| crate::run::load_best(&n.run_dir).ok().map(|b| (n, b)))
+                {
+                    initial_params = Some(best.params);
+                    warm_from = Some(n.label);
+                }
+            }
+            Warm::Cold => {}
+        }
+        if initial_params.is_some() {
             // The source's motion stands for the stages that lead up to the full ranges.
             task.warm_start(self.plan.spec.warm_sigma0);
         }
-        let warm_from = source.map(|s| self.plan.entries[s].id.clone());
         // A failure recorded by an earlier library run is tried again.
         dir::write_json(
             &dir::record_path(self.out, &e.id),

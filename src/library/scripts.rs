@@ -83,8 +83,14 @@ pub fn slurm_script(spec: &LibrarySpec, o: &SlurmOptions) -> String {
         s.push_str("#SBATCH --gres=gpu:1\n");
     }
     s.push_str("set -euo pipefail\n");
+    // `warm_across_shards`: what the other shards have solved when an entry starts.
+    let warm = if spec.warm_across_shards {
+        format!(" --warm-from {}/shards", quoted(&o.out))
+    } else {
+        String::new()
+    };
     s.push_str(&format!(
-        "exec {} library run {} --out {}/shards/\"$SLURM_ARRAY_TASK_ID\" --shard \"$SLURM_ARRAY_TASK_ID/{}\" \
+        "exec {} library run {} --out {}/shards/\"$SLURM_ARRAY_TASK_ID\" --shard \"$SLURM_ARRAY_TASK_ID/{}\"{warm} \
          --backend {} --threads \"${{SLURM_CPUS_PER_TASK:-0}}\" --no-progress-bar\n",
         quoted(&o.binary),
         quoted(&o.spec),
@@ -154,9 +160,14 @@ pub fn k8s_manifest(spec: &LibrarySpec, spec_text: &str, o: &K8sOptions) -> Stri
     m.push_str("  template:\n    spec:\n      restartPolicy: OnFailure\n      containers:\n");
     m.push_str("        - name: shard\n");
     m.push_str(&format!("          image: {}\n", json_string(&o.image)));
+    let warm = if spec.warm_across_shards {
+        format!(" --warm-from /data/{}/shards", o.out)
+    } else {
+        String::new()
+    };
     let command = format!(
         "exec hyq-gpu library run /spec/spec.toml --out /data/{}/shards/$JOB_COMPLETION_INDEX \
-         --shard $JOB_COMPLETION_INDEX/{} --backend {} --threads {} --no-progress-bar",
+         --shard $JOB_COMPLETION_INDEX/{}{warm} --backend {} --threads {} --no-progress-bar",
         o.out,
         o.shards,
         if o.gpu { "gpu" } else { "cpu" },

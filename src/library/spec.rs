@@ -83,6 +83,8 @@ struct RawSpec {
     warm_sigma0: f64,
     #[serde(default)]
     shards: Option<usize>,
+    #[serde(default)]
+    warm_across_shards: bool,
     #[serde(default = "default_solved_success")]
     solved_success: f64,
     #[serde(default)]
@@ -126,6 +128,9 @@ pub struct LibrarySpec {
     /// warm-starts only from entries of its own shard, so one machine and N shards give the same
     /// library.
     pub shards: Option<usize>,
+    /// Whether the job files of `library slurm` and `k8s` let a shard's entries that its plan
+    /// starts from scratch start from what the other shards have solved (`--warm-from`).
+    pub warm_across_shards: bool,
     /// The held-out success rate at which an entry counts as robustly solved.
     pub solved_success: f64,
     pub entries: Vec<Entry>,
@@ -246,6 +251,7 @@ impl LibrarySpec {
             warm_start: raw.warm_start,
             warm_sigma0: raw.warm_sigma0,
             shards: raw.shards,
+            warm_across_shards: raw.warm_across_shards,
             solved_success: raw.solved_success,
             entries,
             base_dir: base_dir.to_path_buf(),

@@ -50,6 +50,13 @@ pub struct LibraryRunArgs {
     /// Entries going at once (their generations evaluated together).
     #[arg(long, default_value_t = 16, value_parser = at_least_one)]
     pub parallel: usize,
+    /// Another library directory, or a folder of them (a cluster run's OUT/shards), whose solved
+    /// entries may warm-start an entry that this run's plan starts from scratch: the nearest of
+    /// its group solved there when it starts (repeatable). The library then depends on what the
+    /// others had finished, not on the spec alone (the job files pass OUT/shards when the spec
+    /// says `warm_across_shards = true`).
+    #[arg(long, value_name = "DIR")]
+    pub warm_from: Vec<PathBuf>,
     /// Backend that simulates the candidates (default: auto).
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,

@@ -257,6 +257,7 @@ pub fn run_library(args: LibraryRunArgs) -> Result<()> {
         out: out.clone(),
         shard,
         parallel: args.parallel,
+        warm_from: args.warm_from.clone(),
     };
     let result = hyq_gpu::library::run::run_library(
         &opts,
