@@ -279,7 +279,7 @@ fn entries_start_from_their_planned_source_motion_with_the_warm_step_size() {
                 let best = hyq_gpu::run::load_best(&dir::entry_dir(&out, src)).unwrap();
                 assert_eq!(meta.initial_params.as_ref(), Some(&best.params));
                 let task = hyq_gpu::run::load_run_task(&dir::entry_dir(&out, &e.id)).unwrap();
-                assert_eq!(task.search.sigma0, 0.02);
+                assert_eq!(task.search.sigma0, 0.01);
             }
             None => assert_eq!(meta.initial_params, None),
         }
@@ -792,7 +792,7 @@ fn the_shipped_library_specs_plan_every_entry() {
 fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
     let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
     let full = rear.search.max_evals;
-    rear.warm_start(0.02);
+    rear.warm_start(0.01);
     // The nominal stage (30000 rollouts) is the neighbour's motion's.
     assert_eq!(rear.search.max_evals, full - 30000);
     assert_eq!(rear.search.stages.len(), 4);
@@ -804,7 +804,17 @@ fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
         .iter()
         .map(|s| s.sigma0.unwrap())
         .collect();
-    assert_eq!(sigmas, [0.02, 0.03, 0.02, 0.015]);
+    // No stage starts wider than the warm step size.
+    assert_eq!(sigmas, [0.01; 4]);
+    let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
+    rear.warm_start(0.02);
+    let sigmas: Vec<f64> = rear
+        .search
+        .stages
+        .iter()
+        .map(|s| s.sigma0.unwrap())
+        .collect();
+    assert_eq!(sigmas, [0.02, 0.02, 0.02, 0.015]);
     // A task without stages: its one search starts at the warm step size.
     let mut plain = crate::common::short_rear(None);
     plain.warm_start(0.01);

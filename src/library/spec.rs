@@ -107,7 +107,7 @@ fn default_true() -> bool {
     true
 }
 fn default_warm_sigma0() -> f64 {
-    0.02
+    0.01
 }
 fn default_solved_success() -> f64 {
     0.9
@@ -120,8 +120,8 @@ pub struct LibrarySpec {
     pub description: String,
     /// Held-out worlds each finished entry's motion is judged on (tasks with `[robust]` ranges).
     pub holdout: usize,
-    /// Whether an entry starts from its nearest solved neighbour's motion (`warm_sigma0` its
-    /// step size) instead of from scratch.
+    /// Whether an entry starts from its nearest solved neighbour's motion (no stage wider than
+    /// `warm_sigma0`) instead of from scratch.
     pub warm_start: bool,
     pub warm_sigma0: f64,
     /// The shard count the library is planned for (None: the `--shard` count, else 1): an entry

@@ -195,13 +195,18 @@ impl Task {
     }
 
     /// A library entry's warm start from a neighbour's motion ("its mean and a smaller
-    /// sigma"): the nominal stages are dropped with their budgets (as `--init-from`) and the
-    /// first stage left starts at `sigma0`; the later stages keep their own step sizes. (Capping
-    /// those at `sigma0` too, or dropping the narrowed stages as well, took more rollouts over
-    /// two rear pitches: BENCHMARKS.md.)
+    /// sigma"): the nominal stages are dropped with their budgets (as `--init-from`) and no stage
+    /// left starts wider than `sigma0`. (A robust rear's worlds pass in a narrow neighbourhood:
+    /// at the built-in's 0.03 the best of a generation's samples passed 2 of 8 worlds where the
+    /// motion they came from passed most, and the search took 25000 to 99000 rollouts to climb
+    /// back; at 0.01, 2256 and 4824: BENCHMARKS.md.)
     pub fn warm_start(&mut self, sigma0: f64) {
         self.skip_nominal_stages();
-        self.set_first_sigma0(sigma0);
+        self.search.sigma0 = self.search.sigma0.min(sigma0);
+        let base = self.search.sigma0;
+        for s in &mut self.search.stages {
+            s.sigma0 = Some(s.sigma0.unwrap_or(base).min(sigma0));
+        }
     }
 
     /// `--worlds K` (K > 1): every stage that is not nominal meets K worlds.
