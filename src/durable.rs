@@ -68,10 +68,14 @@ fn write_temporary_and_rename(
         Some(ext) => format!(".tmp.{}", ext.to_string_lossy()),
         None => ".tmp".to_string(),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(&suffix)
-        .tempfile_in(dir)?;
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(&suffix);
+    // A result file is as readable as any other file its user creates (0666 less the umask), not
+    // the owner's alone as tempfile's are: collaborators on a cluster read and merge it.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut tmp = builder.tempfile_in(dir)?;
     let tmp_path = tmp.path().to_path_buf();
     fill(&tmp_path, tmp.as_file_mut())?;
     tmp.as_file_mut().flush()?;

@@ -138,6 +138,28 @@ fn a_failed_write_keeps_the_old_file_and_leaves_no_temporary_file() {
     assert_eq!(names, ["best.json"]);
 }
 
+/// The bug: every result file was readable by its owner alone (tempfile's 0600), so a library
+/// written on a cluster could not be read or merged by a collaborator, nor its gallery served.
+#[cfg(unix)]
+#[test]
+fn a_written_file_has_the_permissions_of_any_file_its_user_creates() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tmpdir("durable-mode");
+    let ours = d.join("best.json");
+    hyq_gpu::durable::write(&ours, b"{}").unwrap();
+    // A file created the ordinary way: 0666 less the process's umask.
+    let plain = d.join("plain.txt");
+    std::fs::write(&plain, b"x").unwrap();
+    let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(
+        mode(&ours),
+        mode(&plain),
+        "{:o} against {:o}",
+        mode(&ours),
+        mode(&plain)
+    );
+}
+
 /// Waits until the run in `dir` has logged more than `rows` generations.
 fn wait_for_generations(dir: &std::path::Path, rows: usize) {
     let start = Instant::now();
