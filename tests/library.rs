@@ -466,6 +466,42 @@ fn a_shard_warm_starts_from_what_the_other_shards_solved_when_asked() {
     }
 }
 
+/// The bug: a resumed library's progress counted only the entries this run ended ("1/8 entries
+/// ended" with eight finished).
+#[test]
+fn a_resumed_library_counts_the_entries_it_finished_before() {
+    let d = tmpdir("library-count");
+    let spec = write_spec(&d, &lean_spec(1, ""));
+    let out = d.join("lib");
+    run_all(&spec, &out, None);
+    // The last entry (no entry starts from it) made again.
+    let last = dir::load_plan(&out).unwrap().last().unwrap().id.clone();
+    std::fs::remove_dir_all(dir::entry_dir(&out, &last)).unwrap();
+    std::fs::remove_file(dir::record_path(&out, &last)).unwrap();
+    let run = hyq()
+        .args(["library", "run"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .args(["--no-progress-bar", "--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let line = stderr
+        .lines()
+        .rfind(|l| l.contains("entries ended"))
+        .unwrap_or_else(|| panic!("no progress line in\n{stderr}"));
+    // Not robust (worlds = 1): solved is the goal reached.
+    let reached = dir::load_plan(&out)
+        .unwrap()
+        .iter()
+        .filter(|e| dir::entry_state(&out, e).unwrap().reached_goal())
+        .count();
+    let want = format!("8/8 entries ended ({reached} reached the goal, {reached} solved)");
+    assert!(line.starts_with(&want), "{line}");
+}
+
 #[test]
 fn pick_finds_the_nearest_solved_entry() {
     let d = tmpdir("library-pick");
@@ -790,31 +826,24 @@ fn the_shipped_library_specs_plan_every_entry() {
 
 #[test]
 fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
-    let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
-    let full = rear.search.max_evals;
-    rear.warm_start(0.01);
+    let warm = |sigma0: f64| {
+        let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
+        rear.warm_start(sigma0);
+        rear
+    };
+    let rear = warm(0.01);
+    let full = hyq_gpu::task::Task::load("rear").unwrap().search.max_evals;
     // The nominal stage (30000 rollouts) is the neighbour's motion's.
     assert_eq!(rear.search.max_evals, full - 30000);
     assert_eq!(rear.search.stages.len(), 4);
     assert!(rear.search.stages.iter().all(|s| !s.nominal()));
     assert_eq!(rear.search.stages[0].range_scale, Some(0.5));
-    let sigmas: Vec<f64> = rear
-        .search
-        .stages
-        .iter()
-        .map(|s| s.sigma0.unwrap())
-        .collect();
+    let sigmas = |t: &hyq_gpu::task::Task| -> Vec<f64> {
+        t.search.stages.iter().map(|s| s.sigma0.unwrap()).collect()
+    };
     // No stage starts wider than the warm step size.
-    assert_eq!(sigmas, [0.01; 4]);
-    let mut rear = hyq_gpu::task::Task::load("rear").unwrap();
-    rear.warm_start(0.02);
-    let sigmas: Vec<f64> = rear
-        .search
-        .stages
-        .iter()
-        .map(|s| s.sigma0.unwrap())
-        .collect();
-    assert_eq!(sigmas, [0.02, 0.02, 0.02, 0.015]);
+    assert_eq!(sigmas(&rear), [0.01; 4]);
+    assert_eq!(sigmas(&warm(0.02)), [0.02, 0.02, 0.02, 0.015]);
     // A task without stages: its one search starts at the warm step size.
     let mut plain = crate::common::short_rear(None);
     plain.warm_start(0.01);

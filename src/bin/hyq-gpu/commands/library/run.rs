@@ -83,9 +83,13 @@ struct LibraryProgress {
     rollouts_this_run: usize,
     entries: usize,
     ended: usize,
+    reached: usize,
+    /// Robustly solved: the goal, and held-out success of at least the spec's `solved_success`.
     solved: usize,
     going: usize,
     last_line: Instant,
+    planned: std::collections::HashMap<String, hyq_gpu::library::plan::PlannedEntry>,
+    solved_success: f64,
 }
 
 impl LibraryProgress {
@@ -96,20 +100,27 @@ impl LibraryProgress {
         }
     }
 
-    fn refresh(&mut self) {
+    /// The status: on the bar, or as a line at most every 10 s and after every entry that ends.
+    fn refresh(&mut self, entry_ended: bool) {
         let rate = self.rollouts_this_run as f64 / self.started.elapsed().as_secs_f64().max(1e-3);
-        let message = format!(
-            "{}/{} entries ended ({} reached the goal), {} going, {:.0} rollouts/s",
-            self.ended, self.entries, self.solved, self.going, rate
-        );
         let position = self.finished_budget + self.done_rollouts.values().sum::<usize>();
+        let total: usize = self.budgets.values().sum();
+        // Entries stop at their goals, most before their budgets: an upper bound.
+        let left = match total.saturating_sub(position) as f64 / rate {
+            s if self.rollouts_this_run == 0 || !s.is_finite() => String::new(),
+            s => format!(", at most {:.0} min left", (s / 60.0).ceil()),
+        };
+        let message = format!(
+            "{}/{} entries ended ({} reached the goal, {} solved), {} going, {:.0} rollouts/s{left}",
+            self.ended, self.entries, self.reached, self.solved, self.going, rate
+        );
         match &self.bar {
             Some(b) => {
                 b.set_position(position as u64);
                 b.set_message(message);
             }
             None => {
-                if self.last_line.elapsed().as_secs_f64() >= 10.0 {
+                if entry_ended || self.last_line.elapsed().as_secs_f64() >= 10.0 {
                     self.last_line = Instant::now();
                     eprintln!("{message}");
                 }
@@ -118,6 +129,7 @@ impl LibraryProgress {
     }
 
     fn event(&mut self, event: LibraryEvent) {
+        let ended = matches!(event, LibraryEvent::Ended { .. });
         match event {
             LibraryEvent::Started {
                 id,
@@ -139,17 +151,23 @@ impl LibraryProgress {
             LibraryEvent::Ended { id, state } => {
                 self.going = self.going.saturating_sub(1);
                 self.done_rollouts.remove(id);
-                if let EntryState::Finished(r) = state {
-                    self.ended += 1;
-                    self.finished_budget += self.budgets.get(id).copied().unwrap_or(0);
-                    if r.goal {
-                        self.solved += 1;
-                    }
-                }
+                self.count(id, state);
                 self.line(format!("{id}: {}", describe(state)));
             }
         }
-        self.refresh();
+        self.refresh(ended);
+    }
+
+    /// Counts a finished entry (one that ended now, or before this library run started).
+    fn count(&mut self, id: &str, state: &EntryState) {
+        if let EntryState::Finished(r) = state {
+            self.ended += 1;
+            self.finished_budget += self.budgets.get(id).copied().unwrap_or(0);
+            self.reached += usize::from(r.goal);
+            if let Some(e) = self.planned.get(id) {
+                self.solved += usize::from(state.solved(e, self.solved_success));
+            }
+        }
     }
 }
 
@@ -237,7 +255,7 @@ pub fn run_library(args: LibraryRunArgs) -> Result<()> {
         );
         b
     });
-    let progress = Mutex::new(LibraryProgress {
+    let mut progress = LibraryProgress {
         bar,
         started: Instant::now(),
         budgets,
@@ -246,10 +264,24 @@ pub fn run_library(args: LibraryRunArgs) -> Result<()> {
         rollouts_this_run: 0,
         entries: mine.len(),
         ended: 0,
+        reached: 0,
         solved: 0,
         going: 0,
         last_line: Instant::now(),
-    });
+        planned: mine
+            .iter()
+            .map(|&i| (plan.entries[i].id.clone(), plan.entries[i].clone()))
+            .collect(),
+        solved_success: spec.solved_success,
+    };
+    // Entries a library run before this one finished count from the start (a resumed library).
+    for &i in &mine {
+        let e = &plan.entries[i];
+        if let Ok(state) = dir::entry_state(&out, e) {
+            progress.count(&e.id, &state);
+        }
+    }
+    let progress = Mutex::new(progress);
     drop(plan);
     let interrupts = Interrupts::install()?;
     let opts = LibraryOptions {
