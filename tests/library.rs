@@ -48,6 +48,15 @@ pub fn write_spec(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn run_all(spec: &Path, out: &Path, shard: Option<Shard>) -> Vec<(String, EntryState)> {
+    run_warm_from(spec, out, shard, vec![])
+}
+
+fn run_warm_from(
+    spec: &Path,
+    out: &Path,
+    shard: Option<Shard>,
+    warm_from: Vec<PathBuf>,
+) -> Vec<(String, EntryState)> {
     let mut be = CpuBackend::new(2).unwrap();
     run_library(
         &LibraryOptions {
@@ -55,7 +64,7 @@ fn run_all(spec: &Path, out: &Path, shard: Option<Shard>) -> Vec<(String, EntryS
             out: out.to_path_buf(),
             shard,
             parallel: 4,
-            warm_from: vec![],
+            warm_from,
         },
         &mut be,
         &|_| {},
@@ -412,20 +421,13 @@ fn a_shard_warm_starts_from_what_the_other_shards_solved_when_asked() {
     let shards = d.join("shards");
     let (first, second) = (shards.join("0"), shards.join("1"));
     run_all(&spec, &first, Some(Shard { index: 0, count: 2 }));
-    let mut be = CpuBackend::new(2).unwrap();
-    run_library(
-        &LibraryOptions {
-            spec: spec.clone(),
-            out: second.clone(),
-            shard: Some(Shard { index: 1, count: 2 }),
-            parallel: 1,
-            warm_from: vec![shards.clone()],
-        },
-        &mut be,
-        &|_| {},
-        &|| false,
-    )
-    .unwrap();
+    // Shard 0 has finished: what shard 1 finds there does not depend on timing.
+    run_warm_from(
+        &spec,
+        &second,
+        Some(Shard { index: 1, count: 2 }),
+        vec![shards.clone()],
+    );
     let plan = dir::load_plan(&second).unwrap();
     // The plan starts each chain of shard 1 from scratch; each such entry now starts from the
     // nearest entry (the first of equals) that reached its goal in shard 0.
@@ -436,13 +438,12 @@ fn a_shard_warm_starts_from_what_the_other_shards_solved_when_asked() {
     assert!(!solved.is_empty());
     let mut across = 0;
     for e in plan.iter().filter(|e| e.shard == 1 && e.source.is_none()) {
-        let nearest = solved.iter().fold(
-            None,
-            |best: Option<&&hyq_gpu::library::plan::PlannedEntry>, p| match best {
-                Some(b) if b.goal.distance(&e.goal) <= p.goal.distance(&e.goal) => best,
-                _ => Some(p),
-            },
-        );
+        // `min_by` keeps the first of equals.
+        let nearest = solved.iter().min_by(|a, b| {
+            a.goal
+                .distance(&e.goal)
+                .total_cmp(&b.goal.distance(&e.goal))
+        });
         let src = dir::entry_dir(&first, &nearest.unwrap().id);
         let record = dir::load_record(&second, &e.id).unwrap().unwrap();
         assert_eq!(

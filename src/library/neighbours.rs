@@ -9,15 +9,6 @@ use std::path::{Path, PathBuf};
 use crate::library::dir;
 use crate::library::plan::PlannedEntry;
 
-/// A solved entry of another library directory.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Neighbour {
-    /// Its run directory (DIR/entries/ID).
-    pub run_dir: PathBuf,
-    /// How the record names it: DIR/entries/ID.
-    pub label: String,
-}
-
 /// The library directories `dirs` stand for: each one that is a library, and of each that is
 /// not, its subfolders that are (a cluster run's OUT/shards), in name order; `own` left out.
 pub fn libraries(dirs: &[PathBuf], own: &Path) -> Vec<PathBuf> {
@@ -43,11 +34,12 @@ pub fn libraries(dirs: &[PathBuf], own: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// The nearest entry of `entry`'s group (the first of equals) that has reached its goal in one of
-/// `libraries`. A library that cannot be read now (being written, another program's folder) is
-/// passed over: another shard's trouble is not this one's.
-pub fn nearest_solved(libraries: &[PathBuf], entry: &PlannedEntry) -> Option<Neighbour> {
-    let mut best: Option<(f64, Neighbour)> = None;
+/// The run directory (DIR/entries/ID) of the nearest entry of `entry`'s group (the first of
+/// equals) that has reached its goal in one of `libraries`. A library that cannot be read now
+/// (being written, another program's folder) is passed over: another shard's trouble is not this
+/// one's.
+pub fn nearest_solved(libraries: &[PathBuf], entry: &PlannedEntry) -> Option<PathBuf> {
+    let mut best: Option<(f64, PathBuf)> = None;
     for lib in libraries {
         let Ok(plan) = dir::load_plan(lib) else {
             continue;
@@ -56,14 +48,14 @@ pub fn nearest_solved(libraries: &[PathBuf], entry: &PlannedEntry) -> Option<Nei
             .iter()
             .filter(|p| p.group == entry.group && p.robust == entry.robust)
         {
-            let reached = dir::entry_state(lib, p).is_ok_and(|s| s.reached_goal());
             let d = p.goal.distance(&entry.goal);
-            if reached && best.as_ref().is_none_or(|(bd, _)| d < *bd) {
-                let run_dir = dir::entry_dir(lib, &p.id);
-                let label = run_dir.display().to_string();
-                best = Some((d, Neighbour { run_dir, label }));
+            // Only a nearer one is worth reading the state of.
+            if best.as_ref().is_none_or(|(bd, _)| d < *bd)
+                && dir::entry_state(lib, p).is_ok_and(|s| s.reached_goal())
+            {
+                best = Some((d, dir::entry_dir(lib, &p.id)));
             }
         }
     }
-    best.map(|(_, n)| n)
+    best.map(|(_, run_dir)| run_dir)
 }

@@ -265,12 +265,13 @@ impl LibraryFeed<'_> {
                 // The nearest solved entry of another shard (or library), as it stands now.
                 let libraries = crate::library::neighbours::libraries(self.warm_from, self.out);
                 let found = crate::library::neighbours::nearest_solved(&libraries, e);
-                // One whose kept motion cannot be read (yet) is as none found.
-                if let Some((n, best)) =
-                    found.and_then(|n| crate::run::load_best(&n.run_dir).ok().map(|b| (n, b)))
+                // One whose kept motion cannot be read (yet) is as none found; the record names
+                // its run directory.
+                if let Some((run_dir, best)) =
+                    found.and_then(|d| crate::run::load_best(&d).ok().map(|b| (d, b)))
                 {
                     initial_params = Some(best.params);
-                    warm_from = Some(n.label);
+                    warm_from = Some(run_dir.display().to_string());
                 }
             }
             Warm::Cold => {}

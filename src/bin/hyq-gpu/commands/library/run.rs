@@ -106,9 +106,11 @@ impl LibraryProgress {
         let position = self.finished_budget + self.done_rollouts.values().sum::<usize>();
         let total: usize = self.budgets.values().sum();
         // Entries stop at their goals, most before their budgets: an upper bound.
-        let left = match total.saturating_sub(position) as f64 / rate {
-            s if self.rollouts_this_run == 0 || !s.is_finite() => String::new(),
-            s => format!(", at most {:.0} min left", (s / 60.0).ceil()),
+        let seconds = total.saturating_sub(position) as f64 / rate;
+        let left = if self.rollouts_this_run > 0 && seconds.is_finite() {
+            format!(", at most {:.0} min left", (seconds / 60.0).ceil())
+        } else {
+            String::new()
         };
         let message = format!(
             "{}/{} entries ended ({} reached the goal, {} solved), {} going, {:.0} rollouts/s{left}",
