@@ -186,61 +186,9 @@ struct SolveResult {
     ok: bool,
 }
 
-// Scratch of `spatial_solve` at module scope: arrays declared inside a function that runs in the
-// step loop are stack allocations on some drivers (lavapipe), and those grew with every iteration
-// until the stack overflowed after about 200 steps.
-var<private> chol_l: array<array<f32, 6>, 6>;
-var<private> chol_b: array<f32, 6>;
-var<private> chol_y: array<f32, 6>;
-var<private> chol_x: array<f32, 6>;
-
-fn spatial_solve(m: SpatialMat, f: Force) -> SolveResult {
-    // The dense 6x6 form [[a, b], [b^T, c]] (constant indices only).
-    let a = m.a;
-    let b = m.b;
-    let c = m.c;
-    chol_l[0] = array<f32, 6>(a[0][0], a[1][0], a[2][0], b[0][0], b[1][0], b[2][0]);
-    chol_l[1] = array<f32, 6>(a[0][1], a[1][1], a[2][1], b[0][1], b[1][1], b[2][1]);
-    chol_l[2] = array<f32, 6>(a[0][2], a[1][2], a[2][2], b[0][2], b[1][2], b[2][2]);
-    chol_l[3] = array<f32, 6>(b[0][0], b[0][1], b[0][2], c[0][0], c[1][0], c[2][0]);
-    chol_l[4] = array<f32, 6>(b[1][0], b[1][1], b[1][2], c[0][1], c[1][1], c[2][1]);
-    chol_l[5] = array<f32, 6>(b[2][0], b[2][1], b[2][2], c[0][2], c[1][2], c[2][2]);
-    for (var j = 0u; j < 6u; j++) {
-        var d = chol_l[j][j];
-        for (var k = 0u; k < j; k++) {
-            d -= chol_l[j][k] * chol_l[j][k];
-        }
-        if !(d > 0.0) {
-            return SolveResult(motion_zero(), false);
-        }
-        d = sqrt(d);
-        chol_l[j][j] = d;
-        for (var i = j + 1u; i < 6u; i++) {
-            var s = chol_l[i][j];
-            for (var k = 0u; k < j; k++) {
-                s -= chol_l[i][k] * chol_l[j][k];
-            }
-            chol_l[i][j] = s / d;
-        }
-    }
-    chol_b = array<f32, 6>(f.ang.x, f.ang.y, f.ang.z, f.lin.x, f.lin.y, f.lin.z);
-    for (var i = 0u; i < 6u; i++) {
-        var s = chol_b[i];
-        for (var k = 0u; k < i; k++) {
-            s -= chol_l[i][k] * chol_y[k];
-        }
-        chol_y[i] = s / chol_l[i][i];
-    }
-    for (var ii = 0u; ii < 6u; ii++) {
-        let i = 5u - ii;
-        var s = chol_y[i];
-        for (var k = i + 1u; k < 6u; k++) {
-            s -= chol_l[k][i] * chol_x[k];
-        }
-        chol_x[i] = s / chol_l[i][i];
-    }
-    return SolveResult(Motion(vec3<f32>(chol_x[0], chol_x[1], chol_x[2]), vec3<f32>(chol_x[3], chol_x[4], chol_x[5])), true);
-}
+// fn spatial_solve(m: SpatialMat, f: Force) -> SolveResult: written out by the loader
+// (src/gpu/shaders.rs `spatial_solve_wgsl`) from the loops of src/spatial/algebra.rs
+// `solve_lanes`, one `let` per entry of the factor: no array, so nothing indexed at run time.
 
 // Whether a float is finite (by its bits: compilers may assume NaN never occurs).
 fn is_finite_f32(v: f32) -> bool {

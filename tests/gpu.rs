@@ -141,7 +141,17 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         };
         assert_eq!(
             strip(offsets_of_wgsl("Body")),
-            offsets!(GpuBody, rot, pos, parent, axis, mass, com, inertia_origin)
+            offsets!(
+                GpuBody,
+                rot,
+                pos,
+                parent,
+                axis,
+                mass,
+                com,
+                sphere_end,
+                inertia_origin
+            )
         );
         assert_eq!(
             strip(offsets_of_wgsl("Joint")),
@@ -149,7 +159,7 @@ fn assembled_wgsl_validates_and_struct_twins_match_its_layout() {
         );
         assert_eq!(
             strip(offsets_of_wgsl("Sphere")),
-            offsets!(GpuSphere, center, body, radius, role)
+            offsets!(GpuSphere, center, body, radius, role, index)
         );
         assert_eq!(
             strip(offsets_of_wgsl("TerrainBox")),
@@ -691,10 +701,11 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
     assert!(stdout.contains("at T = 3.00 s"), "{stdout}");
 }
 
-/// Bytes of private memory one invocation holds in the module's private globals (the state and
-/// scratch of `src/dynamics/state.wgsl`), from naga's layout of the assembled WGSL, and the
-/// largest sum of one function's `var` locals.
-fn private_memory(module: &naga::Module) -> (usize, usize) {
+/// Bytes of private memory one invocation of `entry` holds, from naga's layout of the assembled
+/// WGSL: the module's private globals (the state of `src/dynamics/state.wgsl`), and the `var`
+/// locals of the deepest call chain from the entry point (the functions on it, each with its
+/// locals), which are live together.
+fn private_memory(module: &naga::Module, entry: &str) -> (usize, usize, Vec<(String, usize)>) {
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).unwrap();
     let globals = module
@@ -703,24 +714,70 @@ fn private_memory(module: &naga::Module) -> (usize, usize) {
         .filter(|(_, g)| g.space == naga::AddressSpace::Private)
         .map(|(_, g)| layouter[g.ty].size as usize)
         .sum();
+    fn calls(block: &naga::Block, out: &mut Vec<naga::Handle<naga::Function>>) {
+        for statement in block.iter() {
+            match statement {
+                naga::Statement::Call { function, .. } => out.push(*function),
+                naga::Statement::Block(b) => calls(b, out),
+                naga::Statement::If { accept, reject, .. } => {
+                    calls(accept, out);
+                    calls(reject, out);
+                }
+                naga::Statement::Switch { cases, .. } => {
+                    cases.iter().for_each(|c| calls(&c.body, out))
+                }
+                naga::Statement::Loop {
+                    body, continuing, ..
+                } => {
+                    calls(body, out);
+                    calls(continuing, out);
+                }
+                _ => {}
+            }
+        }
+    }
     let locals = |f: &naga::Function| -> usize {
         f.local_variables
             .iter()
             .map(|(_, l)| layouter[l.ty].size as usize)
             .sum()
     };
-    let functions = module.functions.iter().map(|(_, f)| locals(f));
-    let entries = module.entry_points.iter().map(|e| locals(&e.function));
-    (globals, functions.chain(entries).max().unwrap_or(0))
+    // The deepest chain below a function: its locals, then its heaviest callee's chain.
+    fn chain(
+        module: &naga::Module,
+        f: &naga::Function,
+        locals: &dyn Fn(&naga::Function) -> usize,
+    ) -> (usize, Vec<(String, usize)>) {
+        let mut callees = vec![];
+        calls(&f.body, &mut callees);
+        let below = callees
+            .iter()
+            .map(|&h| chain(module, &module.functions[h], locals))
+            .max_by_key(|(bytes, _)| *bytes)
+            .unwrap_or_default();
+        let own = locals(f);
+        let mut path = vec![(f.name.clone().unwrap_or_default(), own)];
+        path.extend(below.1);
+        (own + below.0, path)
+    }
+    let entry = module
+        .entry_points
+        .iter()
+        .find(|e| e.name == entry)
+        .expect("the entry point");
+    let (bytes, path) = chain(module, &entry.function, &locals);
+    (globals, bytes, path)
 }
 
-/// The private state of one invocation measured with naga, against the arithmetic of
-/// docs/gpu-kernel.md: 472 bytes per body (two transforms of 64, six motions or forces of 32,
-/// the articulated inertia's 144, two scalars), 28 per joint (seven scalars), none per contact
-/// pair (anchors and forces live in pair-major buffers) and 364 besides (the trunk's state 60,
-/// the world 36, the rollout's and its candidate's indices 8, the base acceleration 32, the normal force 4, the 6x6
-/// solve's scratch 216, the spatial probe's 8). The design's budget is 1 KB per thread; today's
-/// kernel holds several times that (printed).
+/// The private memory of one invocation of `rollout` measured with naga, against the arithmetic
+/// of docs/gpu-kernel.md (design B): no private memory per body or contact pair (what the step's
+/// passes hand each other per body goes through the pair-major and body-major scratch buffers),
+/// 24 bytes per joint (q, qd, the PD target, demand, torque, acceleration) and 148 besides (the
+/// trunk's state 60, the world 32, the rollout's, world's and candidate's indices 12, the base
+/// acceleration 32, the normal force 4, the spatial probe's 8); and the locals of the deepest call
+/// chain, led by fwd_acceleration's running values (the trunk's articulated inertia and bias
+/// force, the leg's carried into it, the parent's acceleration). Together within the design's
+/// budget of 1 KB per thread, for any number of bodies and spheres.
 #[test]
 fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
     const BUDGET: usize = 1024;
@@ -728,20 +785,26 @@ fn private_memory_per_invocation_is_measured_against_the_kernel_budget() {
         let p = problem(task);
         let sizes = ShaderSizes::of(&p.system);
         let module = naga_module(&shaders::assemble(&sizes));
-        let (globals, locals) = private_memory(&module);
-        let arithmetic = 472 * sizes.nbody + 28 * sizes.nq + 364;
+        let (globals, locals, chain) = private_memory(&module, shaders::ROLLOUT_ENTRY);
+        let arithmetic = 24 * sizes.nq + 148;
         eprintln!(
             "{task}: {} bodies, {} joints, {} contact pairs: {globals} bytes of private state per \
-             invocation ({:.1}x the {BUDGET}-byte budget), at most {locals} bytes of one \
-             function's locals",
+             invocation and {locals} of locals on the deepest call chain {chain:?}: {} bytes, \
+             {:.2}x the {BUDGET}-byte budget",
             sizes.nbody,
             sizes.nq,
             sizes.npair(),
-            globals as f64 / BUDGET as f64
+            globals + locals,
+            (globals + locals) as f64 / BUDGET as f64
         );
         assert_eq!(
             globals, arithmetic,
             "{task}: the private state changed: update docs/gpu-kernel.md"
+        );
+        assert!(
+            globals + locals <= BUDGET,
+            "{task}: {globals} + {locals} bytes of private memory per invocation, over the \
+             {BUDGET}-byte budget"
         );
     }
 }

@@ -1,5 +1,11 @@
 // Stage fwd_actuation (src/dynamics/actuation.rs).
 
+// The torque the actuator of joint j delivers for a PD demand: the demand within +-effort.
+fn actuator_torque(j: u32, demand: f32) -> f32 {
+    let effort = model.joints[j].effort * world.effort_scale;
+    return min(max(demand, -effort), effort);
+}
+
 // Stage fwd_actuation: tau = clamp(Kp (q* - q) - Kd qd, +-effort) - b qd + one-sided joint stop.
 fn fwd_actuation() {
     let ks = params.stop_stiffness;
@@ -9,14 +15,12 @@ fn fwd_actuation() {
         let qj = q[j];
         let qdj = qd[j];
         let demand = world.kp * (q_target[j] - qj) - world.kd * qdj;
-        let effort = joint.effort * world.effort_scale;
-        let actuator = min(max(demand, -effort), effort);
+        let actuator = actuator_torque(j, demand);
         // Beyond the upper limit the stop only pushes down, beyond the lower one only up.
         let above = min(-ks * (qj - joint.upper) - ds * qdj, 0.0);
         let below = max(ks * (joint.lower - qj) - ds * qdj, 0.0);
         let stop = select(select(0.0, below, qj < joint.lower), above, qj > joint.upper);
         tau_demand[j] = demand;
-        tau_actuator[j] = actuator;
         tau[j] = actuator - joint.damping * qdj + stop;
     }
 }

@@ -1,4 +1,4 @@
-// Stage fwd_contact (src/dynamics/contact.rs).
+// Stage fwd_contact (src/dynamics/contact.rs), one body at a time.
 
 // Closest-surface query of a sphere centre against one terrain geometry.
 struct SurfaceHit {
@@ -32,19 +32,17 @@ fn box_hit(b: TerrainBox, p: vec3<f32>) -> SurfaceHit {
     return SurfaceHit(select(inside_normal, d * (1.0 / dist), outside), select(-gap, dist, outside));
 }
 
-// Stage fwd_contact: penalty normal force f_n = max(0, k d - c v_n), stiction spring
-// f_t = -k_t (p - a)_t - c_t v_t limited by |f_t| <= mu f_n (anchor dragged when sliding).
-fn fwd_contact() {
-    for (var i = 0u; i < NBODY; i++) {
-        body_ext_force[i] = force_zero();
-    }
-    total_normal_force = 0.0;
-    for (var s = 0u; s < NSPHERE; s++) {
+// Stage fwd_contact, body i (world pose x, twist v): penalty normal force f_n = max(0, k d - c v_n),
+// stiction spring f_t = -k_t (p - a)_t - c_t v_t limited by |f_t| <= mu f_n (anchor dragged when
+// sliding), of each of its spheres against each geometry; returns their sum as a body-frame force.
+fn fwd_contact_body(i: u32, x: Transform, v: Motion) -> Force {
+    var ext = force_zero();
+    let first = select(model.bodies[max(i, 1u) - 1u].sphere_end, 0u, i == 0u);
+    for (var s = first; s < model.bodies[i].sphere_end; s++) {
         let sphere = model.spheres[s];
-        let x = x_world_from_body[sphere.body];
         let centre = transform_point(x, sphere.center);
         for (var g = 0u; g < NGEOM; g++) {
-            let slot = pair_slot(s * NGEOM + g);
+            let slot = pair_slot(sphere.index * NGEOM + g);
             var hit: SurfaceHit;
             if g == 0u {
                 if params.ground == 0u {
@@ -65,7 +63,6 @@ fn fwd_contact() {
             let n = hit.normal;
             let point = centre - n * hit.distance;
             // Velocity of the body's material point there, in the world.
-            let v = body_vel[sphere.body];
             let omega_w = x.rot * v.ang;
             let vel = x.rot * v.lin + cross(omega_w, point - x.pos);
             let vn = dot(vel, n);
@@ -88,10 +85,8 @@ fn fwd_contact() {
             contacts[slot] = vec4<f32>(f, depth);
             total_normal_force += fn_mag;
             let rt = transpose(x.rot);
-            body_ext_force[sphere.body] = force_add(
-                body_ext_force[sphere.body],
-                force_at_point(rt * f, rt * (point - x.pos)),
-            );
+            ext = force_add(ext, force_at_point(rt * f, rt * (point - x.pos)));
         }
     }
+    return ext;
 }

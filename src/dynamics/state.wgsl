@@ -1,4 +1,7 @@
-// State and scratch of one invocation (src/dynamics/state.rs `State`, `Data`), in private memory.
+// State and scratch of one invocation (src/dynamics/state.rs `State`, `Data`). Private memory holds
+// the rollout's state and its joints' values; what the tree's passes hand each other per body goes
+// through the `bodies_scratch` buffer (`scratch_slot`), and each pass keeps only the body it is on
+// and the running values of its chain (docs/gpu-kernel.md, design B).
 
 // State (src/dynamics/state.rs `State`).
 var<private> base_pos: vec3<f32>;
@@ -22,27 +25,69 @@ var<private> candidate_index: u32;
 // Control: PD targets of this step.
 var<private> q_target: array<f32, NQ>;
 
-// Scratch (src/dynamics/state.rs `Data`).
-var<private> x_parent_from_body: array<Transform, NBODY>;
-var<private> x_world_from_body: array<Transform, NBODY>;
-var<private> body_vel: array<Motion, NBODY>;
-var<private> body_bias_acc: array<Motion, NBODY>;
-var<private> body_ext_force: array<Force, NBODY>;
-var<private> tau_actuator: array<f32, NQ>;
+// Per joint (src/dynamics/state.rs `Data`): the PD demand (the actuator's torque is it clamped,
+// `actuator_torque`), the joint torque and the joint acceleration.
 var<private> tau_demand: array<f32, NQ>;
 var<private> tau: array<f32, NQ>;
 var<private> qdd: array<f32, NQ>;
 var<private> base_acc: Motion;
 var<private> total_normal_force: f32;
-var<private> ia: array<SpatialMat, NBODY>;
-var<private> pa: array<Force, NBODY>;
-var<private> u_force: array<Force, NBODY>;
-var<private> d_inv: array<f32, NBODY>;
-var<private> u: array<f32, NBODY>;
-var<private> acc: array<Motion, NBODY>;
 
 // Contact pair p of this invocation's rollout in a pair-major buffer ([NPAIR][population]:
 // adjacent invocations read adjacent slots).
 fn pair_slot(p: u32) -> u32 {
     return p * params.population + rollout_index;
+}
+
+// What one body hands from one pass to the next, in `bodies_scratch` ([NBODY][SCRATCH_VEC4]
+// [population] vec4s: adjacent invocations read adjacent slots). Written by the sweep from the
+// base (fwd_tree), read by the passes back up and down (fwd_acceleration).
+const SCRATCH_BIAS_ACC: u32 = 0u; // c_i = v_i x S_i qd_i (2 vec4s: angular, linear)
+const SCRATCH_BIAS_FORCE: u32 = 2u; // p_i = v_i x* I_i v_i - f_ext,i (2)
+const SCRATCH_U_FORCE: u32 = 4u; // U_i = I^A_i S_i (2)
+const SCRATCH_D_INV_U: u32 = 6u; // (1 / D_i, u_i, -, -)
+const SCRATCH_POSE: u32 = 7u; // the world pose of the last substep: rotation columns, position (4)
+const SCRATCH_VEC4: u32 = 11u;
+
+fn scratch_slot(body: u32, field: u32) -> u32 {
+    return (body * SCRATCH_VEC4 + field) * params.population + rollout_index;
+}
+
+fn scratch_write_vec3(body: u32, field: u32, v: vec3<f32>) {
+    bodies_scratch[scratch_slot(body, field)] = vec4<f32>(v, 0.0);
+}
+
+fn scratch_read_vec3(body: u32, field: u32) -> vec3<f32> {
+    return bodies_scratch[scratch_slot(body, field)].xyz;
+}
+
+fn scratch_write_motion(body: u32, field: u32, m: Motion) {
+    scratch_write_vec3(body, field, m.ang);
+    scratch_write_vec3(body, field + 1u, m.lin);
+}
+
+fn scratch_read_motion(body: u32, field: u32) -> Motion {
+    return Motion(scratch_read_vec3(body, field), scratch_read_vec3(body, field + 1u));
+}
+
+fn scratch_write_force(body: u32, field: u32, f: Force) {
+    scratch_write_vec3(body, field, f.ang);
+    scratch_write_vec3(body, field + 1u, f.lin);
+}
+
+fn scratch_read_force(body: u32, field: u32) -> Force {
+    return Force(scratch_read_vec3(body, field), scratch_read_vec3(body, field + 1u));
+}
+
+fn scratch_write_pose(body: u32, x: Transform) {
+    scratch_write_vec3(body, SCRATCH_POSE, x.rot[0]);
+    scratch_write_vec3(body, SCRATCH_POSE + 1u, x.rot[1]);
+    scratch_write_vec3(body, SCRATCH_POSE + 2u, x.rot[2]);
+    scratch_write_vec3(body, SCRATCH_POSE + 3u, x.pos);
+}
+
+// Body i's world pose in the last substep's sweep (src/dynamics/state.rs `x_world_from_body`).
+fn body_pose(body: u32) -> Transform {
+    let rot = mat3x3<f32>(scratch_read_vec3(body, SCRATCH_POSE), scratch_read_vec3(body, SCRATCH_POSE + 1u), scratch_read_vec3(body, SCRATCH_POSE + 2u));
+    return Transform(rot, scratch_read_vec3(body, SCRATCH_POSE + 3u));
 }

@@ -13,8 +13,9 @@ use crate::gpu::{GpuBackend, GpuError, Prepared};
 use crate::task::system::System;
 
 /// Bytes of each population buffer for `n` rollouts (the seventh: the read-back of the states and
-/// running costs, and of a generation's timestamps; the last: the rollouts' jobs).
-pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 8] {
+/// running costs, and of a generation's timestamps; then the rollouts' jobs, and the step's
+/// per-body scratch).
+pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static str, u64); 9] {
     let sizes = [
         ("weights", (n * s.nparam * 4) as u64),
         ("base state", (n * size_of::<GpuBaseState>()) as u64),
@@ -38,8 +39,16 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
         sizes[5],
         ("read-back", readback),
         ("rollout job", (n * size_of::<GpuJob>()) as u64),
+        (
+            "body scratch",
+            (n * s.nbody * SCRATCH_VEC4_PER_BODY * 16) as u64,
+        ),
     ]
 }
+
+/// vec4s of the step's scratch per body and rollout (WGSL `SCRATCH_VEC4`, src/dynamics/state.wgsl):
+/// bias acceleration and force, U, 1 / D and u, and the world pose.
+pub(super) const SCRATCH_VEC4_PER_BODY: usize = 11;
 
 /// The start state of candidate `r`: one for all, or one each.
 pub(super) fn start_of(starts: &[State<f32>], r: usize) -> &State<f32> {
@@ -57,6 +66,8 @@ pub(super) struct PopulationBuffers {
     pub(super) accums: wgpu::Buffer,
     /// Each rollout's candidate and world ([`GpuJob`]).
     pub(super) jobs: wgpu::Buffer,
+    /// What the step's passes hand each other per body (not read back).
+    pub(super) scratch: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
     /// Worlds the world buffers hold.
     pub(super) world_capacity: usize,
@@ -109,6 +120,7 @@ impl GpuBackend {
         let contacts = storage("contact forces", sizes[5].1);
         let accums = storage("accums", sizes[4].1);
         let jobs = storage("jobs", sizes[7].1);
+        let scratch = storage("body scratch", sizes[8].1);
         let readback = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("read-back"),
             size: readback_bytes,
@@ -148,6 +160,7 @@ impl GpuBackend {
                 (13, &world_bodies),
                 (14, &world_held),
                 (16, &jobs),
+                (17, &scratch),
             ],
         );
         let timer = self
@@ -165,6 +178,7 @@ impl GpuBackend {
             contacts,
             accums,
             jobs,
+            scratch,
             readback,
             world_capacity: k,
             worlds,
@@ -201,6 +215,7 @@ impl GpuBackend {
                 (13, &b.world_bodies),
                 (14, &b.world_held),
                 (16, &b.jobs),
+                (17, &b.scratch),
             ],
         )
     }

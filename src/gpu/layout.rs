@@ -30,7 +30,8 @@ pub struct GpuBody {
     pub axis: [f32; 3],
     pub mass: f32,
     pub com: [f32; 3],
-    pub _pad0: f32,
+    /// One past its last sphere in the packed spheres (ordered body by body).
+    pub sphere_end: u32,
     pub inertia_origin: GpuMat3,
 }
 
@@ -57,7 +58,9 @@ pub struct GpuSphere {
     pub radius: f32,
     /// [`SPHERE_FOOT`] and [`SPHERE_SUPPORT`] bits.
     pub role: u32,
-    pub _pad: [u32; 2],
+    /// Its index in `Model::spheres` (its contact pairs: `index * NGEOM + g`).
+    pub index: u32,
+    pub _pad: u32,
 }
 
 /// `GpuSphere::role` bit of a foot (its contact force is tracked).
@@ -285,9 +288,20 @@ impl ShaderSizes {
     }
 }
 
-/// The WGSL `ModelBuffer` of a system: bodies, joints (with their policy index), spheres, boxes.
+/// The model's sphere indices body by body (in the model's order within a body): the order of
+/// `ModelBuffer.spheres`, so that the step's sweep finds a body's spheres together.
+pub fn spheres_by_body(m: &crate::model::Model<f32>) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..m.spheres.len()).collect();
+    order.sort_by_key(|&s| m.spheres[s].body);
+    order
+}
+
+/// The WGSL `ModelBuffer` of a system: bodies, joints (with their policy index), spheres (body by
+/// body), boxes.
 pub fn model_buffer(system: &System) -> Vec<u8> {
     let m = &system.model;
+    let order = spheres_by_body(m);
+    let sphere_end = |i: usize| order.iter().filter(|&&s| m.spheres[s].body <= i).count() as u32;
     let bodies: Vec<GpuBody> = (0..m.nbody())
         .map(|i| {
             let x = m.body_x_parent_from_joint[i];
@@ -299,7 +313,7 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
                 axis: v3(m.body_axis[i]),
                 mass: b.mass,
                 com: v3(b.com),
-                _pad0: 0.0,
+                sphere_end: sphere_end(i),
                 inertia_origin: gpu_mat3(&m.body_inertia_origin[i]),
             }
         })
@@ -320,10 +334,9 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
             _pad: [0; 2],
         })
         .collect();
-    let spheres: Vec<GpuSphere> = m
-        .spheres
+    let spheres: Vec<GpuSphere> = order
         .iter()
-        .enumerate()
+        .map(|&i| (i, &m.spheres[i]))
         .map(|(i, s)| GpuSphere {
             center: v3(s.center),
             body: s.body as u32,
@@ -337,7 +350,8 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
             } else {
                 0
             },
-            _pad: [0; 2],
+            index: i as u32,
+            _pad: 0,
         })
         .collect();
     let mut boxes: Vec<GpuTerrainBox> = system

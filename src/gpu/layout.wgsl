@@ -15,7 +15,9 @@ struct Body {
     axis: vec3<f32>,
     mass: f32,
     com: vec3<f32>,
-    _pad0: f32,
+    // One past its last sphere in `ModelBuffer.spheres`, which holds the spheres body by body
+    // (its first: the body before's `sphere_end`, 0 for the base).
+    sphere_end: u32,
     // Rotational inertia about the body origin.
     inertia_origin: mat3x3<f32>,
 }
@@ -40,7 +42,8 @@ struct Sphere {
     radius: f32,
     // SPHERE_FOOT | SPHERE_SUPPORT bits.
     role: u32,
-    _pad1: u32,
+    // Its index in the model (`Model::spheres`): its contact pairs are index * NGEOM + g.
+    index: u32,
     _pad2: u32,
 }
 

@@ -33,9 +33,18 @@ pub use rollout::GpuRollout;
 /// 3000 steps done), where HyQ2Max's 21 to 42 pairs run whole: past this, the CPU backend.
 pub const MAX_CONTACT_PAIRS: usize = 256;
 
-/// What the shaders cannot run: a model without collision spheres, or with more contact pairs
-/// than [`MAX_CONTACT_PAIRS`].
+/// What the shaders cannot run: a model without collision spheres, with more contact pairs than
+/// [`MAX_CONTACT_PAIRS`], or whose tree is not the trunk with chains hanging from it (the step's
+/// sweep takes a body's parent to be the trunk or the body before it).
 fn check_model(system: &System) -> Result<(), GpuError> {
+    let parents = &system.model.body_parent;
+    if let Some(i) = (1..parents.len()).find(|&i| parents[i] != 0 && parents[i] != i - 1) {
+        return Err(GpuError::Unsupported(format!(
+            "body '{}' hangs from '{}', which is neither the trunk nor the body before it: the \
+             GPU backend takes robots whose limbs are chains from the trunk (use --backend cpu)",
+            system.model.body_name[i], system.model.body_name[parents[i]]
+        )));
+    }
     if system.model.spheres.is_empty() {
         return Err(GpuError::Unsupported(
             "the model has no collision spheres (the GPU backend needs at least one)".into(),

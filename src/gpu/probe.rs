@@ -65,6 +65,7 @@ impl GpuBackend {
                 (12, &b.worlds),
                 (13, &b.world_bodies),
                 (16, &b.jobs),
+                (17, &b.scratch),
             ],
         );
         let mut params = sim_params(system, n, step_index, 1);

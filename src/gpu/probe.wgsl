@@ -17,15 +17,13 @@ fn probe_stages(@builtin(global_invocation_id) gid: vec3<u32>) {
     load_world(r);
     load_state(r);
     eval_policy(params.first_step);
-    fwd_position();
-    fwd_velocity();
     fwd_actuation();
-    fwd_contact();
+    fwd_tree(true);
     let ok = fwd_acceleration();
     store_state(r);
     var o = r * PROBE_FLOATS;
     for (var i = 0u; i < NBODY; i++) {
-        let x = x_world_from_body[i];
+        let x = body_pose(i);
         for (var row = 0u; row < 3u; row++) {
             for (var col = 0u; col < 3u; col++) {
                 probe[o] = x.rot[col][row];

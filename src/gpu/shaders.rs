@@ -83,6 +83,60 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
     for (name, text) in SOURCES {
         src.push_str(&format!("\n// ---- src/{name} ----\n"));
         src.push_str(text);
+        if name == "spatial.wgsl" {
+            src.push_str(&spatial_solve_wgsl());
+        }
     }
     src
+}
+
+/// WGSL `spatial_solve`: src/spatial/algebra.rs `solve_lanes` (Cholesky of the dense 6x6, then
+/// forward and back substitution) with its loops unrolled, in the same order of operations, each
+/// entry a `let` (`l_i_j` the factor, `y_i` and `x_i` the substitutions).
+fn spatial_solve_wgsl() -> String {
+    // The dense entry (i, j), i >= j, of [[a, b], [b^T, c]] (WGSL matrices index [column][row]).
+    let dense = |i: usize, j: usize| match (i < 3, j < 3) {
+        (true, _) => format!("m.a[{j}][{i}]"),
+        (false, true) => format!("m.b[{}][{j}]", i - 3),
+        (false, false) => format!("m.c[{j}][{i}]", i = i - 3, j = j - 3),
+    };
+    let mut w = String::from(
+        "fn spatial_solve(m: SpatialMat, f: Force) -> SolveResult {\n    var ok = true;\n",
+    );
+    for j in 0..6 {
+        let mut d = dense(j, j);
+        for k in 0..j {
+            d = format!("{d} - l_{j}_{k} * l_{j}_{k}");
+        }
+        w.push_str(&format!(
+            "    let d_{j} = {d};\n    ok = ok && d_{j} > 0.0;\n    let l_{j}_{j} = sqrt(d_{j});\n"
+        ));
+        for i in j + 1..6 {
+            let mut s = dense(i, j);
+            for k in 0..j {
+                s = format!("{s} - l_{i}_{k} * l_{j}_{k}");
+            }
+            w.push_str(&format!("    let l_{i}_{j} = ({s}) / l_{j}_{j};\n"));
+        }
+    }
+    let b = ["f.ang.x", "f.ang.y", "f.ang.z", "f.lin.x", "f.lin.y", "f.lin.z"];
+    for i in 0..6 {
+        let mut s = b[i].to_string();
+        for k in 0..i {
+            s = format!("{s} - l_{i}_{k} * y_{k}");
+        }
+        w.push_str(&format!("    let y_{i} = ({s}) / l_{i}_{i};\n"));
+    }
+    for i in (0..6).rev() {
+        let mut s = format!("y_{i}");
+        for k in i + 1..6 {
+            s = format!("{s} - l_{k}_{i} * x_{k}");
+        }
+        w.push_str(&format!("    let x_{i} = ({s}) / l_{i}_{i};\n"));
+    }
+    w.push_str(
+        "    if !ok {\n        return SolveResult(motion_zero(), false);\n    }\n    \
+         return SolveResult(Motion(vec3<f32>(x_0, x_1, x_2), vec3<f32>(x_3, x_4, x_5)), true);\n}\n",
+    );
+    w
 }

@@ -18,6 +18,9 @@
 @group(0) @binding(6) var<storage, read_write> anchors: array<Anchor>;
 // The last substep's contact force (xyz) and depth (w) of every pair, pair-major like `anchors`.
 @group(0) @binding(15) var<storage, read_write> contacts: array<vec4<f32>>;
+// What the step's passes hand each other per body, [NBODY][SCRATCH_VEC4][population] vec4s
+// (`scratch_slot`, src/dynamics/state.wgsl): written and read within a step, not read back.
+@group(0) @binding(17) var<storage, read_write> bodies_scratch: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> accums: array<Accum>;
 // Every control step of candidate `params.trace_candidate`, [steps][TRACE_FLOATS] (a one-element
 // placeholder when nothing is traced).
@@ -100,7 +103,7 @@ fn stance_error(rot: mat3x3<f32>, z: f32) -> f32 {
 fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var j = 0u; j < NQ; j++) {
         let joint = model.joints[j];
-        (*a).effort += abs(tau_actuator[j]);
+        (*a).effort += abs(actuator_torque(j, tau_demand[j]));
         let ratio = abs(tau_demand[j]) / joint.effort;
         (*a).excess += max(ratio - 1.0, 0.0);
         (*a).peak_ratio = max((*a).peak_ratio, ratio);
@@ -137,7 +140,7 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var s = 0u; s < NSPHERE; s++) {
         if model.spheres[s].body == 0u {
             for (var g = 0u; g < NGEOM; g++) {
-                trunk = trunk || contacts[pair_slot(s * NGEOM + g)].w > 0.0;
+                trunk = trunk || contacts[pair_slot(model.spheres[s].index * NGEOM + g)].w > 0.0;
             }
         }
     }
@@ -151,7 +154,7 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
     for (var s = 0u; s < NSPHERE; s++) {
         let foot = (model.spheres[s].role & SPHERE_FOOT) != 0u;
         for (var g = 0u; g < NGEOM; g++) {
-            let c = contacts[pair_slot(s * NGEOM + g)];
+            let c = contacts[pair_slot(model.spheres[s].index * NGEOM + g)];
             touching = touching || c.w > 0.0;
             if !foot {
                 body += c.xyz;
@@ -170,7 +173,7 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
             // Depth is the radius minus the distance: negative when apart.
             var depth = -3.0e38;
             for (var g = 0u; g < NGEOM; g++) {
-                let c = contacts[pair_slot(s * NGEOM + g)];
+                let c = contacts[pair_slot(model.spheres[s].index * NGEOM + g)];
                 f += c.xyz;
                 depth = max(depth, c.w);
             }
@@ -181,9 +184,9 @@ fn running_cost(a: ptr<function, Accum>, k: u32) {
             }
             if (role & SPHERE_FOOT) != 0u && params.friction_ratio > 0.0 {
                 let sphere = model.spheres[s];
-                let centre = transform_point(x_world_from_body[sphere.body], sphere.center);
+                let centre = transform_point(body_pose(sphere.body), sphere.center);
                 for (var g = 0u; g < NGEOM; g++) {
-                    let c = contacts[pair_slot(s * NGEOM + g)];
+                    let c = contacts[pair_slot(model.spheres[s].index * NGEOM + g)];
                     // The surface's normal there, as the contact stage found it.
                     var n = vec3<f32>(0.0, 0.0, 1.0);
                     if g != 0u {
@@ -217,7 +220,7 @@ fn write_trace(k: u32) {
     for (var j = 0u; j < NQ; j++) {
         trace[o + j] = q[j];
         trace[o + NQ + j] = qd[j];
-        trace[o + 2u * NQ + j] = tau_actuator[j];
+        trace[o + 2u * NQ + j] = actuator_torque(j, tau_demand[j]);
         trace[o + 3u * NQ + j] = q_target[j];
     }
     o += 4u * NQ;
