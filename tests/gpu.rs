@@ -52,6 +52,27 @@ pub fn problem(task: &str) -> Problem {
     Problem::new(&Task::load(task).unwrap()).unwrap()
 }
 
+/// The rear on ANYmal C (282 contact spheres, 3 substeps), where scripts/fetch-example-robots.sh
+/// fetched its URDF (in CI it must have).
+fn anymal_c_rear() -> Option<Problem> {
+    let urdf = crate::common::example_robots()
+        .into_iter()
+        .find(|p| p.file_stem().is_some_and(|s| s == "anymal_c"))?;
+    let choice = hyq_gpu::task::RobotChoice {
+        robot: Some("anymal_c".into()),
+        urdf: Some(urdf),
+    };
+    Some(Problem::new(&Task::load_on("rear", &choice).unwrap()).unwrap())
+}
+
+/// HyQ2Max's rear with its collision spheres in reverse order (the trunk's last): the GPU packs
+/// them body by body, and its contact pairs must still be the model's.
+fn rear_with_spheres_reversed() -> Problem {
+    let mut p = problem("rear");
+    p.system.model.spheres.reverse();
+    p
+}
+
 /// Candidates as CMA-ES's first generation draws them: the holding weights plus N(0, sigma^2).
 fn candidates(problem: &Problem, n: usize, sigma: f64, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = StdRng::seed_from_u64(seed);
@@ -306,8 +327,16 @@ fn random_states(problem: &Problem, n: usize, seed: u64) -> Vec<State<f32>> {
 #[test]
 fn stages_on_the_gpu_equal_the_cpu_f32_stages() {
     with_gpu("stages_on_the_gpu_equal_the_cpu_f32_stages", |gpu| {
-        for task in ["rear", "recover"] {
-            let p = problem(task);
+        let mut problems = vec![
+            ("rear".to_string(), problem("rear")),
+            ("recover".to_string(), problem("recover")),
+            (
+                "rear, spheres in reverse order".to_string(),
+                rear_with_spheres_reversed(),
+            ),
+        ];
+        problems.extend(anymal_c_rear().map(|p| ("rear on ANYmal C".to_string(), p)));
+        for (task, p) in problems {
             let n = 128;
             let states = random_states(&p, n, 7);
             let cands = candidates(&p, n, 0.3, 11);
@@ -433,9 +462,16 @@ fn state_vector(s: &State<f32>) -> Vec<f32> {
 fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
     with_gpu("rollouts_on_the_gpu_agree_with_the_cpu_backend", |gpu| {
         let mut cpu = CpuBackend::new(0).unwrap();
-        for task in ["rear", "recover", "recover-side"] {
-            let p = problem(task);
-            let n = 256;
+        // Each with its rollouts and the largest configuration error allowed within 100 steps.
+        let mut problems: Vec<(String, Problem, usize, f64)> = ["rear", "recover", "recover-side"]
+            .into_iter()
+            .map(|t| (t.to_string(), problem(t), 256, 1e-4))
+            .collect();
+        // ANYmal C (282 spheres, 3 substeps): 64 rollouts, of which one leaves 1e-4 at 1.1e-4
+        // (its stages agree to 3e-6, like HyQ2Max's: a contact that sticks on one backend and
+        // slides on the other within the first 100 steps).
+        problems.extend(anymal_c_rear().map(|p| ("rear on ANYmal C".to_string(), p, 64, 1e-3)));
+        for (task, p, n, config_tolerance) in problems {
             let cands = candidates(&p, n, 0.1, 5);
             // States over the first 100 steps (every candidate, against the CPU f32 step):
             // per candidate, the worst relative error of the configuration (base pose, q) and of
@@ -482,7 +518,7 @@ fn rollouts_on_the_gpu_agree_with_the_cpu_backend() {
                 q(1.0)
             );
             assert!(
-                max_config <= 1e-4,
+                max_config <= config_tolerance,
                 "{task}: configurations differ by {max_config:.2e} within 100 steps"
             );
             // Velocities can jump apart where a contact switches between sticking and sliding on

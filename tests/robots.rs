@@ -371,11 +371,13 @@ fn a_run_directory_keeps_its_robot_and_works_after_a_move() {
     );
 }
 
-/// The GPU backend on a robot with hundreds of spheres: refused before dispatch with the count
-/// and the limit (ANYmal C's 282 spheres ran for minutes on lavapipe without a word); and a GPU
-/// that does not finish a dispatch in time is an error naming the time-out, not a silent hang.
+/// The GPU backend on a robot with hundreds of spheres: ANYmal C's 282 (refused before the kernel
+/// kept its contact pairs out of private memory and its dispatches within lavapipe's loop limit;
+/// before that, minutes on lavapipe without a word) optimises a generation; a robot whose limb
+/// branches is refused with the body and what to do; and a GPU that does not finish a dispatch in
+/// time is an error naming the time-out, not a silent hang.
 #[test]
-fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message() {
+fn anymal_c_optimizes_on_the_gpu_a_branched_limb_is_refused_and_a_stuck_dispatch_times_out() {
     let mut available = false;
     crate::gpu::with_gpu("gpu-limits", |_| available = true);
     if !available {
@@ -383,7 +385,7 @@ fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message()
     }
     let d = tmpdir("gpu-limits");
     if let Some(urdf) = example("anymal_c") {
-        let (code, err) = failure_of(
+        let out = stdout_of(
             hyq()
                 .args([
                     "optimize",
@@ -391,18 +393,51 @@ fn the_gpu_backend_refuses_too_many_contact_pairs_and_times_out_with_a_message()
                     "gpu",
                     "--robot",
                     "anymal_c",
+                    "--pop",
+                    "17",
+                    "--max-evals",
+                    "17",
+                    "--holdout",
+                    "0",
+                    "--no-progress-bar",
                     "--urdf",
                 ])
                 .arg(&urdf)
                 .arg("--out")
                 .arg(d.join("anymal")),
         );
-        assert_eq!(code, 2, "{err}");
-        assert!(
-            err.contains("282 contact pairs") && err.contains("at most 256"),
-            "{err}"
-        );
+        assert!(out.contains("17 rollouts, 1 generations"), "{out}");
     }
+    // The front right leg hung from the front left hip: a tree the step's sweep does not take.
+    let branched = d.join("branched.urdf");
+    let text = hyq_gpu::urdf::HYQ2MAX_URDF.replacen(
+        "<parent link=\"trunk\"/>\n    <child link=\"rf_hipassembly\"/>",
+        "<parent link=\"lf_hipassembly\"/>\n    <child link=\"rf_hipassembly\"/>",
+        1,
+    );
+    assert_ne!(text, hyq_gpu::urdf::HYQ2MAX_URDF);
+    std::fs::write(&branched, text).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .args([
+                "optimize",
+                "--backend",
+                "gpu",
+                "--robot",
+                "hyq2max",
+                "--urdf",
+            ])
+            .arg(&branched)
+            .arg("--out")
+            .arg(d.join("branched")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("'rf_hipassembly' hangs from 'lf_hipassembly'")
+            && err.contains("--backend cpu"),
+        "{err}"
+    );
+    assert!(!d.join("branched").join("best.json").exists());
     // 2048 x 8 rollouts of 100 physics steps in one dispatch take lavapipe seconds (recover-side:
     // its first generation meets its 8 worlds; the rear's and recover's first stages are their
     // nominal world alone).

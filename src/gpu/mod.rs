@@ -27,14 +27,7 @@ pub use error::GpuError;
 pub use probe::StageProbe;
 pub use rollout::GpuRollout;
 
-/// The most contact pairs (spheres x terrain geometries) the GPU backend takes. Their anchors and
-/// forces live in pair-major buffers, not in private memory, but on lavapipe ANYmal C's 282
-/// spheres (3 substeps) cut every rollout short in its last dispatch without an error (2986 of
-/// 3000 steps done), where HyQ2Max's 21 to 42 pairs run whole: past this, the CPU backend.
-pub const MAX_CONTACT_PAIRS: usize = 256;
-
-/// What the shaders cannot run: a model without collision spheres, with more contact pairs than
-/// [`MAX_CONTACT_PAIRS`], or whose tree is not the trunk with chains hanging from it (the step's
+/// What the shaders cannot run: a model without collision spheres, or one whose tree is not the trunk with chains hanging from it (the step's
 /// sweep takes a body's parent to be the trunk or the body before it).
 fn check_model(system: &System) -> Result<(), GpuError> {
     let parents = &system.model.body_parent;
@@ -49,17 +42,6 @@ fn check_model(system: &System) -> Result<(), GpuError> {
         return Err(GpuError::Unsupported(
             "the model has no collision spheres (the GPU backend needs at least one)".into(),
         ));
-    }
-    let ngeom = system.cfg.terrain.ngeom();
-    let pairs = system.model.spheres.len() * ngeom;
-    if pairs > MAX_CONTACT_PAIRS {
-        return Err(GpuError::Unsupported(format!(
-            "the robot's {} contact spheres x {ngeom} terrain geometries make {pairs} contact \
-             pairs, and the GPU backend takes at most {MAX_CONTACT_PAIRS}: use --backend cpu, \
-             or fewer collision spheres (a robot description's [[spheres]] in place of the \
-             URDF's meshes)",
-            system.model.spheres.len()
-        )));
     }
     Ok(())
 }

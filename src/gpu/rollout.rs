@@ -20,18 +20,34 @@ use crate::task::system::System;
 /// driver allows a dispatch.
 const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 
-/// The most physics steps one invocation runs per dispatch on a software adapter (control steps x
-/// substeps). lavapipe silently stops (or corrupts) an invocation after about 200 steps of this
-/// shader in one dispatch; 100 is safe there. Hardware adapters take the whole budget above. `run`
-/// checks every rollout finished.
-const SOFTWARE_MAX_STEPS_PER_DISPATCH: usize = 100;
+/// The loop iterations one invocation may run per dispatch on lavapipe: llvmpipe ends every loop
+/// of a shader invocation once the loops together have iterated 65535 times
+/// (`LP_MAX_TGSI_LOOP_ITERATIONS`, one counter shared by every loop), without an error: the
+/// rollout just stops. `run` checks every rollout finished.
+const SOFTWARE_LOOP_ITERATIONS: usize = 65535;
 
-/// The control steps per dispatch for `n` rollouts of `substeps` physics steps each.
-pub fn chunk_steps(n: usize, substeps: usize, software: bool) -> usize {
+/// Loop iterations of one control step of `rollout` (src/task/rollout.wgsl, the traced pipeline),
+/// every loop counted as if the compiler unrolled none: an upper bound (HyQ2Max's rear, 723 by
+/// this count, stopped after 200 control steps in one dispatch: about 330 each).
+pub fn loop_iterations_per_step(s: &ShaderSizes, substeps: usize) -> usize {
+    let (nq, nbody, nsphere, npair) = (s.nq, s.nbody, s.nsphere, s.npair());
+    // eval_policy (the joints, each its kernels), the finiteness check
+    let policy = nq + nq * s.nkernel + nq;
+    // fwd_actuation, fwd_tree (bodies, their spheres, their pairs), fwd_acceleration's two passes,
+    // integrate
+    let substep = nq + (nbody - 1) + nsphere + npair + 2 * (nbody - 1) + 2 * nq;
+    // running_cost (joints; trunk, contacts, feet: spheres and pairs), write_trace
+    let cost = nq + 3 * nsphere + 4 * npair + nq + npair + 4 * npair;
+    1 + policy + substeps * (1 + substep) + cost
+}
+
+/// The control steps per dispatch for `n` rollouts of `substeps` physics steps each: the hardware
+/// budget above, and on a software adapter no more than its loop limit lets one invocation run.
+pub fn chunk_steps(n: usize, sizes: &ShaderSizes, substeps: usize, software: bool) -> usize {
     let substeps = substeps.max(1);
     let budget = (STEPS_PER_DISPATCH_BUDGET / (n.max(1) * substeps)).max(1);
     if software {
-        budget.min((SOFTWARE_MAX_STEPS_PER_DISPATCH / substeps).max(1))
+        budget.min((SOFTWARE_LOOP_ITERATIONS / loop_iterations_per_step(sizes, substeps)).max(1))
     } else {
         budget
     }
@@ -213,8 +229,8 @@ impl GpuBackend {
         self.upload(starts, candidates, worlds, jobs);
         let steps = steps.min(system.steps);
         let substeps = system.cfg.substeps.max(1);
-        let chunk = chunk_steps(n, substeps, self.ctx.is_software());
         let p = self.prepared.as_ref().expect("prepared");
+        let chunk = chunk_steps(n, &p.sizes, substeps, self.ctx.is_software());
         let b = p.population.as_ref().expect("population buffers");
         let trace_bytes = (steps.max(1) * p.sizes.trace_floats() * 4) as u64;
         let trace_buffers = match trace {

@@ -119,7 +119,9 @@ fn spatial_solve_wgsl() -> String {
             w.push_str(&format!("    let l_{i}_{j} = ({s}) / l_{j}_{j};\n"));
         }
     }
-    let b = ["f.ang.x", "f.ang.y", "f.ang.z", "f.lin.x", "f.lin.y", "f.lin.z"];
+    let b = [
+        "f.ang.x", "f.ang.y", "f.ang.z", "f.lin.x", "f.lin.y", "f.lin.z",
+    ];
     for i in 0..6 {
         let mut s = b[i].to_string();
         for k in 0..i {
