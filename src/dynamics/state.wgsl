@@ -43,11 +43,14 @@ fn pair_slot(p: u32) -> u32 {
 // [population] vec4s: adjacent invocations read adjacent slots). Written by the sweep from the
 // base (fwd_tree), read by the passes back up and down (fwd_acceleration).
 const SCRATCH_BIAS_ACC: u32 = 0u; // c_i = v_i x S_i qd_i (2 vec4s: angular, linear)
-const SCRATCH_BIAS_FORCE: u32 = 2u; // p_i = v_i x* I_i v_i - f_ext,i (2)
-const SCRATCH_U_FORCE: u32 = 4u; // U_i = I^A_i S_i (2)
-const SCRATCH_D_INV_U: u32 = 6u; // (1 / D_i, u_i, -, -)
-const SCRATCH_POSE: u32 = 7u; // the world pose of the last substep: rotation columns, position (4)
-const SCRATCH_VEC4: u32 = 11u;
+// p_i = v_i x* I_i v_i - f_ext,i from the sweep to pass 2, which reads it and writes U_i = I^A_i S_i
+// in its place for pass 3 (2)
+const SCRATCH_BIAS_FORCE: u32 = 2u;
+const SCRATCH_U_FORCE: u32 = 2u;
+const SCRATCH_D_INV_U: u32 = 4u; // (1 / D_i, u_i, -, -)
+// The world pose of the last substep: the rotation's columns, the position in their w (3).
+const SCRATCH_POSE: u32 = 5u;
+const SCRATCH_VEC4: u32 = 8u;
 
 fn scratch_slot(body: u32, field: u32) -> u32 {
     return (body * SCRATCH_VEC4 + field) * params.population + rollout_index;
@@ -80,14 +83,15 @@ fn scratch_read_force(body: u32, field: u32) -> Force {
 }
 
 fn scratch_write_pose(body: u32, x: Transform) {
-    scratch_write_vec3(body, SCRATCH_POSE, x.rot[0]);
-    scratch_write_vec3(body, SCRATCH_POSE + 1u, x.rot[1]);
-    scratch_write_vec3(body, SCRATCH_POSE + 2u, x.rot[2]);
-    scratch_write_vec3(body, SCRATCH_POSE + 3u, x.pos);
+    bodies_scratch[scratch_slot(body, SCRATCH_POSE)] = vec4<f32>(x.rot[0], x.pos.x);
+    bodies_scratch[scratch_slot(body, SCRATCH_POSE + 1u)] = vec4<f32>(x.rot[1], x.pos.y);
+    bodies_scratch[scratch_slot(body, SCRATCH_POSE + 2u)] = vec4<f32>(x.rot[2], x.pos.z);
 }
 
 // Body i's world pose in the last substep's sweep (src/dynamics/state.rs `x_world_from_body`).
 fn body_pose(body: u32) -> Transform {
-    let rot = mat3x3<f32>(scratch_read_vec3(body, SCRATCH_POSE), scratch_read_vec3(body, SCRATCH_POSE + 1u), scratch_read_vec3(body, SCRATCH_POSE + 2u));
-    return Transform(rot, scratch_read_vec3(body, SCRATCH_POSE + 3u));
+    let c0 = bodies_scratch[scratch_slot(body, SCRATCH_POSE)];
+    let c1 = bodies_scratch[scratch_slot(body, SCRATCH_POSE + 1u)];
+    let c2 = bodies_scratch[scratch_slot(body, SCRATCH_POSE + 2u)];
+    return Transform(mat3x3<f32>(c0.xyz, c1.xyz, c2.xyz), vec3<f32>(c0.w, c1.w, c2.w));
 }

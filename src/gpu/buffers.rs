@@ -47,8 +47,8 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
 }
 
 /// vec4s of the step's scratch per body and rollout (WGSL `SCRATCH_VEC4`, src/dynamics/state.wgsl):
-/// bias acceleration and force, U, 1 / D and u, and the world pose.
-pub(super) const SCRATCH_VEC4_PER_BODY: usize = 11;
+/// the bias acceleration, the bias force (then U in its place), 1 / D and u, and the world pose.
+pub(super) const SCRATCH_VEC4_PER_BODY: usize = 8;
 
 /// The start state of candidate `r`: one for all, or one each.
 pub(super) fn start_of(starts: &[State<f32>], r: usize) -> &State<f32> {
