@@ -438,7 +438,7 @@ fn anymal_c_optimizes_on_the_gpu_a_branched_limb_is_refused_and_a_stuck_dispatch
         "{err}"
     );
     assert!(!d.join("branched").join("best.json").exists());
-    // 2048 x 8 rollouts of 100 physics steps in one dispatch take lavapipe seconds (recover-side:
+    // 2048 x 8 rollouts of one dispatch's control steps take lavapipe seconds (recover-side:
     // its first generation meets its 8 worlds; the rear's and recover's first stages are their
     // nominal world alone).
     let (code, err) = failure_of(

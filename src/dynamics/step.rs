@@ -1,4 +1,6 @@
-//! One control step: the stage chain, repeated for each physics substep.
+//! One control step: the stage chain, repeated for each physics substep. Each stage runs over the
+//! whole tree in turn; the WGSL twin (step.wgsl) runs the same arithmetic body by body, in one
+//! sweep from the base and the ABA's passes up and down (docs/gpu-kernel.md, design B).
 
 use rayon::prelude::*;
 
