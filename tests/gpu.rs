@@ -740,7 +740,8 @@ fn optimize_on_the_gpu_backend_improves_its_best_cost() {
 /// Bytes of private memory one invocation of `entry` holds, from naga's layout of the assembled
 /// WGSL: the module's private globals (the state of `src/dynamics/state.wgsl`), and the `var`
 /// locals of the deepest call chain from the entry point (the functions on it, each with its
-/// locals), which are live together.
+/// locals), which are live together. `let` values and arguments are not counted: the compiler
+/// keeps them in registers or drops them as it schedules; what spills is the driver's to report.
 fn private_memory(module: &naga::Module, entry: &str) -> (usize, usize, Vec<(String, usize)>) {
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).unwrap();
@@ -1293,4 +1294,31 @@ fn gpu_batches_evaluated_together_equal_each_batch_alone() {
             crate::common::assert_batches_equal_alone(gpu, &batches, &[9, 4, 6]);
         },
     );
+}
+
+/// lavapipe ends an invocation's loops after 65535 iterations of all of them together; with no
+/// cap, the rear's rollouts stopped after exactly 200 control steps of one dispatch (about 330
+/// iterations a step). The bound dispatches are sized by must not be below that, must not shorten
+/// the rear's dispatches below the old cap (100 physics steps: 50 control steps), and must say
+/// when one control step cannot fit (2000 spheres against the ground and three boxes, 4 substeps).
+#[test]
+fn lavapipe_dispatches_are_sized_by_a_bound_above_the_measured_loop_count() {
+    use hyq_gpu::gpu::rollout::{chunk_steps, fits_software_dispatch, loop_iterations_per_step};
+    let rear = ShaderSizes::of(&problem("rear").system);
+    let per_step = loop_iterations_per_step(&rear, 2);
+    assert!(per_step * 200 >= 65535, "{per_step} a step");
+    let chunk = chunk_steps(256, &rear, 2, true);
+    assert!(
+        (50..=200).contains(&chunk),
+        "{chunk} control steps a dispatch"
+    );
+    assert!(fits_software_dispatch(&rear, 2));
+    let huge = ShaderSizes {
+        nsphere: 2000,
+        ngeom: 4,
+        ..rear
+    };
+    assert!(!fits_software_dispatch(&huge, 4));
+    // Hardware adapters: the rollout-step budget alone (4M: a rear generation's horizon at 256).
+    assert_eq!(chunk_steps(256, &rear, 2, false), (1 << 22) / (256 * 2));
 }

@@ -50,7 +50,7 @@ const SCRATCH_U_FORCE: u32 = 2u;
 const SCRATCH_D_INV_U: u32 = 4u; // (1 / D_i, u_i, -, -)
 // The world pose of the last substep: the rotation's columns, the position in their w (3).
 const SCRATCH_POSE: u32 = 5u;
-const SCRATCH_VEC4: u32 = 8u;
+// SCRATCH_VEC4 (8: the fields above), from the loader (src/gpu/buffers.rs sizes the buffer by it).
 
 fn scratch_slot(body: u32, field: u32) -> u32 {
     return (body * SCRATCH_VEC4 + field) * params.population + rollout_index;

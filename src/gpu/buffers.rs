@@ -46,8 +46,9 @@ pub(super) fn population_buffer_sizes(s: &ShaderSizes, n: usize) -> [(&'static s
     ]
 }
 
-/// vec4s of the step's scratch per body and rollout (WGSL `SCRATCH_VEC4`, src/dynamics/state.wgsl):
-/// the bias acceleration, the bias force (then U in its place), 1 / D and u, and the world pose.
+/// vec4s of the step's scratch per body and rollout (the loader passes it to the WGSL as
+/// `SCRATCH_VEC4`; its fields: src/dynamics/state.wgsl): the bias acceleration, the bias force
+/// (then U in its place), 1 / D and u, and the world pose.
 pub(super) const SCRATCH_VEC4_PER_BODY: usize = 8;
 
 /// The start state of candidate `r`: one for all, or one each.

@@ -114,6 +114,16 @@ impl GpuBackend {
     fn prepare(&mut self, system: &System) -> Result<(), GpuError> {
         check_model(system)?;
         let sizes = ShaderSizes::of(system);
+        let substeps = system.cfg.substeps.max(1);
+        if self.ctx.is_software() && !rollout::fits_software_dispatch(&sizes, substeps) {
+            return Err(GpuError::Unsupported(format!(
+                "one control step of this robot ({} spheres, {substeps} substeps) runs {} loop \
+                 iterations, more than the software adapter's 65535 per dispatch: use \
+                 --backend cpu, or fewer collision spheres",
+                sizes.nsphere,
+                rollout::loop_iterations_per_step(&sizes, substeps)
+            )));
+        }
         let model_bytes = model_buffer(system);
         self.check_model_uniform(system, model_bytes.len())?;
         if let Some(p) = &self.prepared

@@ -27,27 +27,54 @@ const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 const SOFTWARE_LOOP_ITERATIONS: usize = 65535;
 
 /// Loop iterations of one control step of `rollout` (src/task/rollout.wgsl, the traced pipeline),
-/// every loop counted as if the compiler unrolled none: an upper bound (HyQ2Max's rear, 723 by
-/// this count, stopped after 200 control steps in one dispatch: about 330 each).
+/// as llvmpipe counts them: a loop of k iterations costs k + 1 (the pass that leaves it counts
+/// too), every loop as if the compiler unrolled none, both the policy's and the held targets'
+/// loops (lanes of a group may take either). An upper bound: HyQ2Max's rear, 951 by this count,
+/// stopped after 200 control steps in one dispatch (about 330 each).
 pub fn loop_iterations_per_step(s: &ShaderSizes, substeps: usize) -> usize {
-    let (nq, nbody, nsphere, npair) = (s.nq, s.nbody, s.nsphere, s.npair());
-    // eval_policy (the joints, each its kernels), the finiteness check
-    let policy = nq + nq * s.nkernel + nq;
-    // fwd_actuation, fwd_tree (bodies, their spheres, their pairs), fwd_acceleration's two passes,
-    // integrate
-    let substep = nq + (nbody - 1) + nsphere + npair + 2 * (nbody - 1) + 2 * nq;
-    // running_cost (joints; trunk, contacts, feet: spheres and pairs), write_trace
-    let cost = nq + 3 * nsphere + 4 * npair + nq + npair + 4 * npair;
-    1 + policy + substeps * (1 + substep) + cost
+    let pass = |k: usize| k + 1;
+    let (nq, nbody, nsphere, ngeom) = (s.nq, s.nbody, s.nsphere, s.ngeom);
+    let npair = nsphere * ngeom;
+    // eval_policy (the joints, each its kernels), the held targets
+    let targets = pass(nq) + nq * pass(s.nkernel) + pass(nq);
+    // fwd_actuation; fwd_tree's bodies, each body's spheres, each sphere's geometries;
+    // fwd_acceleration's two passes; integrate's two loops
+    let substep = pass(nq)
+        + pass(nbody - 1)
+        + (nsphere + nbody)
+        + nsphere * pass(ngeom)
+        + 2 * pass(nbody - 1)
+        + 2 * pass(nq);
+    // running_cost: the joints, then three loops over the spheres, each with the geometries of
+    // some (the foot loop twice)
+    let cost = pass(nq) + 3 * pass(nsphere) + 4 * nsphere * pass(ngeom);
+    // write_trace
+    let trace = pass(3) + pass(4) + pass(nq) + pass(npair) + npair * pass(4);
+    // the chunk loop's iteration, the substeps, the finiteness check
+    1 + targets + pass(substeps) + substeps * substep + pass(nq) + cost + trace
+}
+
+/// Loop iterations of a dispatch besides its control steps: loading and storing the state, and
+/// the chunk loop's last pass.
+fn loop_iterations_per_dispatch(s: &ShaderSizes) -> usize {
+    2 * (s.nq + 1) + 1
+}
+
+/// Whether one control step fits a software adapter's loop limit in one dispatch.
+pub fn fits_software_dispatch(sizes: &ShaderSizes, substeps: usize) -> bool {
+    loop_iterations_per_dispatch(sizes) + loop_iterations_per_step(sizes, substeps.max(1))
+        <= SOFTWARE_LOOP_ITERATIONS
 }
 
 /// The control steps per dispatch for `n` rollouts of `substeps` physics steps each: the hardware
-/// budget above, and on a software adapter no more than its loop limit lets one invocation run.
+/// budget above, and on a software adapter no more than its loop limit lets one invocation run
+/// (at least one: [`fits_software_dispatch`] says whether one fits).
 pub fn chunk_steps(n: usize, sizes: &ShaderSizes, substeps: usize, software: bool) -> usize {
     let substeps = substeps.max(1);
     let budget = (STEPS_PER_DISPATCH_BUDGET / (n.max(1) * substeps)).max(1);
     if software {
-        budget.min((SOFTWARE_LOOP_ITERATIONS / loop_iterations_per_step(sizes, substeps)).max(1))
+        let free = SOFTWARE_LOOP_ITERATIONS.saturating_sub(loop_iterations_per_dispatch(sizes));
+        budget.min((free / loop_iterations_per_step(sizes, substeps)).max(1))
     } else {
         budget
     }

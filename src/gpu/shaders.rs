@@ -67,7 +67,8 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
          const NPAIR: u32 = {}u;\n\
          const WORKGROUP_SIZE: u32 = {}u;\n\
          const SPATIAL_IN_FLOATS: u32 = {}u;\n\
-         const SPATIAL_OUT_FLOATS: u32 = {}u;\n",
+         const SPATIAL_OUT_FLOATS: u32 = {}u;\n\
+         const SCRATCH_VEC4: u32 = {}u;\n",
         sizes.nbody,
         sizes.nq,
         sizes.nsphere,
@@ -79,6 +80,7 @@ pub fn assemble(sizes: &ShaderSizes) -> String {
         WORKGROUP_SIZE,
         SPATIAL_IN_FLOATS,
         SPATIAL_OUT_FLOATS,
+        crate::gpu::buffers::SCRATCH_VEC4_PER_BODY,
     );
     for (name, text) in SOURCES {
         src.push_str(&format!("\n// ---- src/{name} ----\n"));
