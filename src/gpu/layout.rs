@@ -300,8 +300,7 @@ pub fn spheres_by_body(m: &crate::model::Model<f32>) -> Vec<usize> {
 /// body), boxes.
 pub fn model_buffer(system: &System) -> Vec<u8> {
     let m = &system.model;
-    let order = spheres_by_body(m);
-    let sphere_end = |i: usize| order.iter().filter(|&&s| m.spheres[s].body <= i).count() as u32;
+    let sphere_end = |i: usize| m.spheres.iter().filter(|s| s.body <= i).count() as u32;
     let bodies: Vec<GpuBody> = (0..m.nbody())
         .map(|i| {
             let x = m.body_x_parent_from_joint[i];
@@ -334,9 +333,9 @@ pub fn model_buffer(system: &System) -> Vec<u8> {
             _pad: [0; 2],
         })
         .collect();
-    let spheres: Vec<GpuSphere> = order
-        .iter()
-        .map(|&i| (i, &m.spheres[i]))
+    let spheres: Vec<GpuSphere> = spheres_by_body(m)
+        .into_iter()
+        .map(|i| (i, &m.spheres[i]))
         .map(|(i, s)| GpuSphere {
             center: v3(s.center),
             body: s.body as u32,

@@ -27,8 +27,9 @@ pub use error::GpuError;
 pub use probe::StageProbe;
 pub use rollout::GpuRollout;
 
-/// What the shaders cannot run: a model without collision spheres, or one whose tree is not the trunk with chains hanging from it (the step's
-/// sweep takes a body's parent to be the trunk or the body before it).
+/// What the shaders cannot run: a model without collision spheres, or one whose tree is not the
+/// trunk with chains hanging from it (the step's sweep takes a body's parent to be the trunk or the
+/// body before it).
 fn check_model(system: &System) -> Result<(), GpuError> {
     let parents = &system.model.body_parent;
     if let Some(i) = (1..parents.len()).find(|&i| parents[i] != 0 && parents[i] != i - 1) {
@@ -118,10 +119,11 @@ impl GpuBackend {
         if self.ctx.is_software() && !rollout::fits_software_dispatch(&sizes, substeps) {
             return Err(GpuError::Unsupported(format!(
                 "one control step of this robot ({} spheres, {substeps} substeps) runs {} loop \
-                 iterations, more than the software adapter's 65535 per dispatch: use \
+                 iterations, more than the software adapter's {} per dispatch: use \
                  --backend cpu, or fewer collision spheres",
                 sizes.nsphere,
-                rollout::loop_iterations_per_step(&sizes, substeps)
+                rollout::loop_iterations_per_step(&sizes, substeps),
+                rollout::SOFTWARE_LOOP_ITERATIONS
             )));
         }
         let model_bytes = model_buffer(system);

@@ -24,7 +24,7 @@ const STEPS_PER_DISPATCH_BUDGET: usize = 1 << 22;
 /// of a shader invocation once the loops together have iterated 65535 times
 /// (`LP_MAX_TGSI_LOOP_ITERATIONS`, one counter shared by every loop), without an error: the
 /// rollout just stops. `run` checks every rollout finished.
-const SOFTWARE_LOOP_ITERATIONS: usize = 65535;
+pub const SOFTWARE_LOOP_ITERATIONS: usize = 65535;
 
 /// Loop iterations of one control step of `rollout` (src/task/rollout.wgsl, the traced pipeline),
 /// as llvmpipe counts them: a loop of k iterations costs k + 1 (the pass that leaves it counts
