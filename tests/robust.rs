@@ -557,6 +557,24 @@ fn the_pose_excess_cost_counts_the_final_pose_beyond_the_success_tolerances() {
     let p = Problem::new(&task).unwrap();
     let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
     assert_eq!(s.terms.pose_excess, 0.0);
+    // With a margin it counts from that share of each tolerance inside it: the same pose, now
+    // beyond 0.3 of tolerances it is within (a rear 2.9 deg off passes, and fails a little
+    // heavier).
+    task.cost.pose_margin = 0.7;
+    let p = Problem::new(&task).unwrap();
+    let (s, _) = rollout_in(&p, &p.system, &offset_candidate(&p, 0.3), None);
+    let from = |e: f64, tol: f64| (e.abs() / tol - 0.3).max(0.0);
+    let expected = 10.0
+        * (from(roll, roll.abs() + 1.0)
+            + from(pitch, pitch.abs() + 1.0)
+            + from(dz, dz.abs() + 0.01));
+    assert!(expected > 0.0, "the margin binds");
+    assert!(
+        (s.terms.pose_excess - expected).abs() <= 1e-3 * expected,
+        "{} against {expected} with the margin",
+        s.terms.pose_excess
+    );
+    task.cost.pose_margin = 0.0;
     task.success.roll_tolerance_deg = Some(1e-3);
     task.cost.pose_excess = 0.0;
     let p = Problem::new(&task).unwrap();
@@ -1013,6 +1031,18 @@ fn a_still_margin_of_the_whole_limit_or_more_is_refused() {
     task.cost.still_margin = -0.5;
     assert!(task.validate().is_err(), "a negative margin");
     task.cost.still_margin = 0.5;
+    assert!(task.validate().is_ok());
+}
+
+#[test]
+fn a_pose_margin_of_the_whole_tolerance_or_more_is_refused() {
+    let mut task = short_rear(None);
+    task.cost.pose_margin = 1.0;
+    let err = validation_error(&task);
+    assert!(err.contains("cost.pose_margin"), "{err}");
+    task.cost.pose_margin = -0.1;
+    assert!(task.validate().is_err(), "a negative margin");
+    task.cost.pose_margin = 0.5;
     assert!(task.validate().is_ok());
 }
 

@@ -78,6 +78,12 @@ pub struct CostSpec {
     /// against a 3 deg tolerance cost 18 where one within it costs 2.7.
     #[serde(default)]
     pub pose_excess: f64,
+    /// Share of the pose tolerances inside them from which `pose_excess` counts (0: the
+    /// tolerances themselves; 0.5: from half of them, per tolerance over): a rear pitched 2.9 deg
+    /// off a 3 deg tolerance in one world is 3.5 deg off in a world a little heavier. The success
+    /// check uses the tolerances themselves.
+    #[serde(default)]
+    pub pose_margin: f64,
     /// x the mean over the last `stance_window` seconds of the trunk's pose error in the success
     /// check's tolerances: (tilt from the goal's up direction / the smaller of the roll and pitch
     /// tolerances)^2 + (height error / `height_tolerance`)^2 + (shortfall below `height_min` /

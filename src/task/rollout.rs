@@ -397,7 +397,8 @@ pub fn summarize(problem: &Problem, running: &RunningCost, state: &State<f32>) -
     if c.pose_excess > 0.0 {
         // The errors as `success` reads them: roll and pitch in degrees from the goal's, the
         // height in metres.
-        let beyond = |e: f64, tol: Option<f64>| excess(e.abs(), tol, 1.0);
+        // Per tolerance over, counted from `pose_margin` of the tolerance inside it.
+        let beyond = |e: f64, tol: Option<f64>| excess(e.abs(), tol, 1.0 - c.pose_margin);
         let s = &t.success;
         terms.pose_excess = c.pose_excess
             * (beyond(rpy[0].to_degrees() - g.roll_deg, s.roll_tolerance_deg)

@@ -269,6 +269,7 @@ impl Task {
             ("cost.still_margin", c.still_margin),
             ("cost.force_margin", c.force_margin),
             ("cost.pose_excess", c.pose_excess),
+            ("cost.pose_margin", c.pose_margin),
             ("cost.stance", c.stance),
             ("cost.stance_window", c.stance_window),
             ("cost.friction_excess", c.friction_excess),
@@ -286,6 +287,11 @@ impl Task {
                 "cost.force_margin",
                 c.force_margin,
                 "the force limits, below 1 (0.2 counts from 80% of them)",
+            ),
+            (
+                "cost.pose_margin",
+                c.pose_margin,
+                "the pose tolerances, below 1 (0.5 counts from half of them)",
             ),
         ] {
             if margin >= 1.0 {
