@@ -437,3 +437,28 @@ fn the_staged_recover_side_example_is_the_builtin_recover_side_with_recovers_sta
     builtin.base_dir = file.base_dir.clone();
     assert_eq!(builtin, file);
 }
+
+/// The rear with margins in its randomised stages of BENCHMARKS.md ("Margins on the checks at
+/// T ..."), shipped as an example task file, loads and is the built-in rear but for those stages'
+/// cost tables.
+#[test]
+fn the_rear_margins_example_is_the_builtin_rear_with_margins_in_its_randomised_stages() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/tasks/rear-margins.toml"
+    );
+    let mut file = Task::load(path).unwrap();
+    let builtin = Task::load("rear").unwrap();
+    assert_eq!(file.search.stages.len(), builtin.search.stages.len());
+    assert_eq!(file.search.stages[0], builtin.search.stages[0]);
+    for stage in &mut file.search.stages[1..] {
+        let cost = stage.cost.take().expect("every randomised stage has its margins");
+        for key in ["still_margin", "pose_margin", "force_margin", "stance"] {
+            assert!(cost.contains_key(key), "{key} in {cost:?}");
+        }
+    }
+    assert_eq!(file.search.stages, builtin.search.stages);
+    file.name = builtin.name.clone();
+    file.base_dir = builtin.base_dir.clone();
+    assert_eq!(file, builtin);
+}
