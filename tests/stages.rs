@@ -452,7 +452,10 @@ fn the_rear_margins_example_is_the_builtin_rear_with_margins_in_its_randomised_s
     assert_eq!(file.search.stages.len(), builtin.search.stages.len());
     assert_eq!(file.search.stages[0], builtin.search.stages[0]);
     for stage in &mut file.search.stages[1..] {
-        let cost = stage.cost.take().expect("every randomised stage has its margins");
+        let cost = stage
+            .cost
+            .take()
+            .expect("every randomised stage has its margins");
         for key in ["still_margin", "pose_margin", "force_margin", "stance"] {
             assert!(cost.contains_key(key), "{key} in {cost:?}");
         }
