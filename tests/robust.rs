@@ -1022,28 +1022,27 @@ fn a_friction_cost_without_its_ratio_is_refused_not_silently_off() {
     assert!(task.validate().is_ok());
 }
 
-#[test]
-fn a_still_margin_of_the_whole_limit_or_more_is_refused() {
+/// A cost margin (a share of the limits it counts from) is refused at the whole limit or more and
+/// below 0, naming `field`, and accepted at half.
+fn assert_margin_refused_outside_0_to_1(field: &str, negative: f64, set: fn(&mut Task, f64)) {
     let mut task = short_rear(None);
-    task.cost.still_margin = 1.0;
+    set(&mut task, 1.0);
     let err = validation_error(&task);
-    assert!(err.contains("cost.still_margin"), "{err}");
-    task.cost.still_margin = -0.5;
+    assert!(err.contains(field), "{err}");
+    set(&mut task, negative);
     assert!(task.validate().is_err(), "a negative margin");
-    task.cost.still_margin = 0.5;
+    set(&mut task, 0.5);
     assert!(task.validate().is_ok());
 }
 
 #[test]
+fn a_still_margin_of_the_whole_limit_or_more_is_refused() {
+    assert_margin_refused_outside_0_to_1("cost.still_margin", -0.5, |t, m| t.cost.still_margin = m);
+}
+
+#[test]
 fn a_pose_margin_of_the_whole_tolerance_or_more_is_refused() {
-    let mut task = short_rear(None);
-    task.cost.pose_margin = 1.0;
-    let err = validation_error(&task);
-    assert!(err.contains("cost.pose_margin"), "{err}");
-    task.cost.pose_margin = -0.1;
-    assert!(task.validate().is_err(), "a negative margin");
-    task.cost.pose_margin = 0.5;
-    assert!(task.validate().is_ok());
+    assert_margin_refused_outside_0_to_1("cost.pose_margin", -0.1, |t, m| t.cost.pose_margin = m);
 }
 
 #[test]
