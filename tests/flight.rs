@@ -222,3 +222,22 @@ fn the_force_costs_count_from_their_margin_below_the_limits_and_the_checks_do_no
     soft.cost.force_margin = 0.0;
     assert_eq!(judged(&soft, &drop).0.terms.foot_force_peak, 0.0);
 }
+
+#[test]
+fn rear_seed_5s_kneel_on_its_front_knees_is_not_a_rear() {
+    // The bug: the rear checked the trunk's contacts during the policy but the knees' only at T,
+    // so a motion that knelt on its front knees for 0.4 s with 5.7 kN there passed every check
+    // and counted in 91% of the held-out worlds.
+    let mut task = Task::load("rear").unwrap();
+    let kneel = fixture_params("rear-seed-5-knee-knock");
+    let (s, r) = judged(&task, &kneel);
+    assert!(!r.success, "{r}");
+    assert!(!passes(&r, "peak body force"), "{r}");
+    assert!(s.peak_body_force > 5000.0, "{r}");
+    assert!(s.terms.body_force_peak > 0.0, "{s:?}");
+    // Everything else about it holds: this check is what fails it.
+    task.success.max_body_force = None;
+    task.cost.body_force_peak = 0.0;
+    let (_, r) = judged(&task, &kneel);
+    assert!(r.success, "{r}");
+}
