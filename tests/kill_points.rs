@@ -179,7 +179,9 @@ fn few_steps_rear() -> hyq_gpu::task::Task {
 fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result() {
     let d = tmpdir("kill-points-stages");
     let mut task = few_steps_rear();
-    task.search.stages.truncate(2);
+    // The first nominal stage and the first randomised one.
+    let randomised = task.search.stages.iter().find(|s| !s.nominal()).unwrap();
+    task.search.stages = vec![task.search.stages[0].clone(), randomised.clone()];
     task.search.stages[0].max_evals = Some(8);
     task.search.stages[0].population = None;
     // The short rear never reaches its goal: the second stage runs from the first's best.

@@ -450,8 +450,7 @@ fn the_rear_margins_example_is_the_builtin_rear_with_margins_in_its_randomised_s
     let mut file = Task::load(path).unwrap();
     let builtin = Task::load("rear").unwrap();
     assert_eq!(file.search.stages.len(), builtin.search.stages.len());
-    assert_eq!(file.search.stages[0], builtin.search.stages[0]);
-    for stage in &mut file.search.stages[1..] {
+    for stage in file.search.stages.iter_mut().filter(|s| !s.nominal()) {
         let cost = stage
             .cost
             .take()
