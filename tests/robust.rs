@@ -708,6 +708,8 @@ fn the_failure_penalty_adds_to_the_ranked_cost_per_share_of_worlds_failed() {
 fn easy_rear(k: usize, validation: usize) -> Task {
     let mut task = short_rear(Some(all_ranges(k)));
     task.success = hyq_gpu::task::SuccessSpec::default();
+    // Its limit went with the checks.
+    task.cost.body_force_peak = 0.0;
     task.search.population = 4;
     task.search.validation_worlds = validation;
     task

@@ -19,6 +19,8 @@ pub(crate) fn staged_rear() -> Task {
     t.scenario.phases[0].duration = 0.2;
     t.policy.horizon = 0.3;
     t.success = hyq_gpu::task::SuccessSpec::default();
+    // Its limit went with the checks.
+    t.cost.body_force_peak = 0.0;
     t.search.population = 4;
     t.search.validation_worlds = 0;
     t.search.max_evals = 60;
@@ -253,8 +255,14 @@ fn optimize_worlds_1_dropped_the_nominal_stage_cost_weights() {
 #[test]
 fn a_stage_range_scale_draws_its_worlds_within_the_ranges_shrunk_about_the_nominal_world() {
     let mut task = Task::load("rear").unwrap();
-    task.search.stages[1].range_scale = Some(0.5);
-    let stage = task.stage_task(1, 0);
+    let first_randomised = task
+        .search
+        .stages
+        .iter()
+        .position(|s| !s.nominal())
+        .unwrap();
+    task.search.stages[first_randomised].range_scale = Some(0.5);
+    let stage = task.stage_task(first_randomised, 0);
     let r = stage.robust.as_ref().unwrap();
     // Friction 0.6 to 1.2 about the nominal 0.9; effort 0.9 to 1.0 about its upper end 1.0;
     // delay 0 to 10 steps about 0; stiffness 5e4 to 2e5 N/m about 1e5.
@@ -278,9 +286,9 @@ fn a_stage_range_scale_draws_its_worlds_within_the_ranges_shrunk_about_the_nomin
         assert!(w.delay_steps <= 5);
     }
     // The other stages keep the full ranges, and scale 1 changes nothing.
-    assert_eq!(task.stage_task(2, 0).robust, task.robust);
-    task.search.stages[1].range_scale = Some(1.0);
-    assert_eq!(task.stage_task(1, 0).robust, task.robust);
+    assert_eq!(task.stage_task(first_randomised + 1, 0).robust, task.robust);
+    task.search.stages[first_randomised].range_scale = Some(1.0);
+    assert_eq!(task.stage_task(first_randomised, 0).robust, task.robust);
 }
 
 #[test]
