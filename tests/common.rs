@@ -250,6 +250,22 @@ pub fn short_rear(robust: Option<hyq_gpu::task::robust::RobustSpec>) -> hyq_gpu:
     t
 }
 
+/// `task` judged on nothing but staying finite and within the joint limits: the success checks at
+/// their defaults, and with them the body's cost, which counts from `success.max_body_force`.
+pub fn clear_success_checks(task: &mut hyq_gpu::task::Task) {
+    task.success = hyq_gpu::task::SuccessSpec::default();
+    task.cost.body_force_peak = 0.0;
+}
+
+/// The index of `task`'s first stage that randomises its worlds (after the nominal ones).
+pub fn first_randomised_stage(task: &hyq_gpu::task::Task) -> usize {
+    task.search
+        .stages
+        .iter()
+        .position(|s| !s.nominal())
+        .expect("a randomised stage")
+}
+
 /// The initial pose with every joint policy's targets moved by `amplitude`, alternately up and
 /// down (a kernel-by-kernel spread averages out over the kernels' width).
 pub fn offset_candidate(p: &hyq_gpu::task::problem::Problem, amplitude: f64) -> Vec<f64> {

@@ -5,7 +5,7 @@ use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
 use std::process::{Command, ExitStatus, Output, Stdio};
 
-use crate::common::tmpdir;
+use crate::common::{first_randomised_stage, tmpdir};
 
 fn hyq_gpu() -> Command {
     Command::new(assert_cmd::cargo::cargo_bin!("hyq-gpu"))
@@ -180,8 +180,8 @@ fn every_kill_point_across_a_change_of_stage_resumes_to_the_uninterrupted_result
     let d = tmpdir("kill-points-stages");
     let mut task = few_steps_rear();
     // The first nominal stage and the first randomised one.
-    let randomised = task.search.stages.iter().find(|s| !s.nominal()).unwrap();
-    task.search.stages = vec![task.search.stages[0].clone(), randomised.clone()];
+    let randomised = task.search.stages[first_randomised_stage(&task)].clone();
+    task.search.stages = vec![task.search.stages[0].clone(), randomised];
     task.search.stages[0].max_evals = Some(8);
     task.search.stages[0].population = None;
     // The short rear never reaches its goal: the second stage runs from the first's best.

@@ -10,8 +10,9 @@ use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
 use hyq_gpu::task::success::judge;
 
 use crate::common::{
-    assert_refused_naming, assert_same_checkpoint, brief_optimize, failure_of, hyq,
-    offset_candidate, optimize_task_file, run_options, short_rear, stdout_of, tmpdir,
+    assert_refused_naming, assert_same_checkpoint, brief_optimize, clear_success_checks,
+    failure_of, hyq, offset_candidate, optimize_task_file, run_options, short_rear, stdout_of,
+    tmpdir,
 };
 
 /// The short rear in `ranges`' worlds, population 4, `max_evals` rollouts.
@@ -707,9 +708,7 @@ fn the_failure_penalty_adds_to_the_ranked_cost_per_share_of_worlds_failed() {
 /// the standing pose passes every world.
 fn easy_rear(k: usize, validation: usize) -> Task {
     let mut task = short_rear(Some(all_ranges(k)));
-    task.success = hyq_gpu::task::SuccessSpec::default();
-    // Its limit went with the checks.
-    task.cost.body_force_peak = 0.0;
+    clear_success_checks(&mut task);
     task.search.population = 4;
     task.search.validation_worlds = validation;
     task

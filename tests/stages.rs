@@ -7,8 +7,8 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::stages::StageSpec;
 
 use crate::common::{
-    assert_resumes_bit_identically, failure_of, hyq, optimize_task_file, run_options, run_to_goal,
-    stdout_of, tmpdir,
+    assert_resumes_bit_identically, clear_success_checks, failure_of, first_randomised_stage, hyq,
+    optimize_task_file, run_options, run_to_goal, stdout_of, tmpdir,
 };
 
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
@@ -18,9 +18,7 @@ pub(crate) fn staged_rear() -> Task {
     let mut t = Task::load("rear").unwrap();
     t.scenario.phases[0].duration = 0.2;
     t.policy.horizon = 0.3;
-    t.success = hyq_gpu::task::SuccessSpec::default();
-    // Its limit went with the checks.
-    t.cost.body_force_peak = 0.0;
+    clear_success_checks(&mut t);
     t.search.population = 4;
     t.search.validation_worlds = 0;
     t.search.max_evals = 60;
@@ -255,12 +253,7 @@ fn optimize_worlds_1_dropped_the_nominal_stage_cost_weights() {
 #[test]
 fn a_stage_range_scale_draws_its_worlds_within_the_ranges_shrunk_about_the_nominal_world() {
     let mut task = Task::load("rear").unwrap();
-    let first_randomised = task
-        .search
-        .stages
-        .iter()
-        .position(|s| !s.nominal())
-        .unwrap();
+    let first_randomised = first_randomised_stage(&task);
     task.search.stages[first_randomised].range_scale = Some(0.5);
     let stage = task.stage_task(first_randomised, 0);
     let r = stage.robust.as_ref().unwrap();
