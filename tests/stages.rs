@@ -7,8 +7,8 @@ use hyq_gpu::task::Task;
 use hyq_gpu::task::stages::StageSpec;
 
 use crate::common::{
-    assert_resumes_bit_identically, clear_success_checks, failure_of, first_randomised_stage, hyq,
-    optimize_task_file, run_options, run_to_goal, stdout_of, tmpdir,
+    assert_resumes_bit_identically, assert_same_checkpoint, clear_success_checks, failure_of,
+    first_randomised_stage, hyq, optimize_task_file, run_options, run_to_goal, stdout_of, tmpdir,
 };
 
 /// The built-in rear cut short (0.2 s settle, 0.3 s policy), judged only on staying finite and
@@ -56,6 +56,7 @@ fn stage() -> StageSpec {
         require_goal: false,
         success_scale: None,
         handover_success: None,
+        only_after_miss: false,
     }
 }
 
@@ -291,6 +292,11 @@ fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
     for (i, (from, to, says)) in [
         ("worlds = 1", "worlds = 0", "search.stages[0].worlds is 0"),
         (
+            "worlds = 1",
+            "worlds = 1\nonly_after_miss = true",
+            "search.stages[0].only_after_miss is set on the first stage",
+        ),
+        (
             "sigma0 = 0.05",
             "sigma0 = -0.05",
             "search.stages[1].sigma0 is -0.05",
@@ -397,6 +403,117 @@ fn a_stage_that_requires_its_goal_ends_the_run_when_its_budget_ends_without_it()
     task.search.stages[0].require_goal = false;
     let done = run_to_end(&task, "stages-require-not", 0);
     assert_eq!(done.checkpoint.stage, 2);
+}
+
+/// `staged_rear` with a second nominal stage (8 rollouts at sigma0 0.05) that runs only where
+/// the first missed its goal (`only_after_miss`): four stages.
+fn staged_rear_with_a_mending_stage() -> Task {
+    let mut task = staged_rear();
+    task.search.stages.insert(
+        1,
+        StageSpec {
+            worlds: Some(1),
+            sigma0: Some(0.05),
+            max_evals: Some(8),
+            only_after_miss: true,
+            ..stage()
+        },
+    );
+    task.search.max_evals += 8;
+    task
+}
+
+#[test]
+fn a_stage_only_after_a_miss_is_passed_over_at_the_goal_of_the_stage_before() {
+    let task = staged_rear_with_a_mending_stage();
+    assert_eq!(task.stage_after_goal(0), Some(2));
+    assert_eq!(task.stage_after_goal(1), Some(2));
+    assert_eq!(task.stage_after_goal(3), None);
+    // At the nominal goal the checkpoint moves on to the randomised stage, from its motion.
+    let mut at_goal = None;
+    let done = run_to_goal(&task, "stages-mend-passed", 5, &mut |row, ck| {
+        if row.stage == 0 {
+            at_goal = Some(ck.clone());
+        }
+        true
+    });
+    let at_goal = at_goal.unwrap();
+    assert_eq!(at_goal.stage, 2);
+    assert_eq!(
+        at_goal.stage_start.as_ref(),
+        Some(&at_goal.chosen.as_ref().unwrap().params)
+    );
+    let ck = &done.checkpoint;
+    // The nominal goal in the first generation goes straight to the randomised worlds, whose
+    // first generation (3 worlds) ends the run.
+    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    assert_eq!(stages, [0, 2], "{:?}", ck.rows);
+    assert_eq!(ck.rows[1].rollouts, 4 + 4 * 3);
+    let reason = ck.stop_reason.as_deref().unwrap();
+    assert!(reason.contains("of 3 worlds after 16 rollouts"), "{reason}");
+}
+
+#[test]
+fn a_stage_only_after_a_miss_runs_where_the_stage_before_ended_at_its_budget() {
+    let mut task = staged_rear_with_a_mending_stage();
+    // A goal no candidate reaches in a 0.3 s policy: the trunk 1.3 m up at T.
+    task.success.height_min = Some(1.3);
+    let done = run_to_end(&task, "stages-mend-runs", 0);
+    let ck = &done.checkpoint;
+    let rollouts_of = |s: usize| {
+        ck.rows
+            .iter()
+            .filter(|r| r.stage == s)
+            .map(|r| r.rollouts)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(rollouts_of(0), [4, 8, 12]);
+    // The mending stage's own 8 rollouts, one world each, then the randomised stages.
+    assert_eq!(rollouts_of(1), [16, 20]);
+    assert_eq!(rollouts_of(2).first(), Some(&(20 + 12)));
+    assert_eq!(ck.stage, 3);
+}
+
+#[test]
+fn a_run_interrupted_at_a_goal_that_passes_over_a_stage_resumes_bit_identically() {
+    // Interrupted at the nominal goal, the checkpoint already in the stage after the passed-over
+    // one: the resumed run goes on there, as the run straight through did.
+    let task = staged_rear_with_a_mending_stage();
+    let mut opts = run_options(&task, tmpdir("stages-mend-resume-straight"), 5, 0);
+    opts.stop_on_success = true;
+    let mut be = CpuBackend::new(2).unwrap();
+    let straight = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    for stop_after in 1..straight.checkpoint.rows.len().max(2) {
+        opts.out = tmpdir(&format!("stages-mend-resume-{stop_after}"));
+        run::optimize(&opts, &mut be, &mut |row, _| row.generation < stop_after).unwrap();
+        let mut be1 = CpuBackend::new(1).unwrap();
+        let done = run::resume(&opts.out, &mut be1, &mut |_, _| true).unwrap();
+        assert_eq!(done.checkpoint.stage, 2, "stopped after {stop_after}");
+        assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
+    }
+}
+
+#[test]
+fn the_rears_second_nominal_stage_runs_only_after_a_miss_and_worlds_1_ends_at_the_first_goal() {
+    let task = Task::load("rear").unwrap();
+    assert!(task.search.stages[1].only_after_miss);
+    // At its goal the first stage hands over to the narrowed worlds, judged in their ranges.
+    assert_eq!(task.stage_after_goal(0), Some(2));
+    assert_eq!(task.search.stages[2].range_scale, Some(0.5));
+    let narrowed = task.stage_task(2, 0).robust.unwrap();
+    assert_eq!(task.next_stage_ranges(0), Some(narrowed));
+    assert!(task.stage_lines()[1].ends_with(", only where the stage before missed its goal"));
+    // `--worlds 1`: both nominal stages, the run's end at the first one's goal.
+    let mut nominal = task.clone();
+    nominal.nominal_only();
+    assert_eq!(nominal.search.stages.len(), 2);
+    assert_eq!(nominal.stage_after_goal(0), None);
+    nominal.validate().unwrap();
+    // A warm start drops the first and leaves the second, which then runs: none is before it.
+    nominal.skip_nominal_stages();
+    assert_eq!(nominal.search.stages.len(), 1);
+    assert!(!nominal.search.stages[0].only_after_miss);
+    nominal.validate().unwrap();
 }
 
 /// The run of `task` (seed 5, `holdout` held-out worlds) from start to end, uninterrupted.

@@ -88,7 +88,8 @@ pub(super) fn run_stages(
                 // its kept motion.
                 ck.cma = cma.state();
                 let fallback = stage.problem.initial_params();
-                advance(task, meta, &mut ck, spent, &fallback);
+                let next = ck.stage + 1;
+                advance(task, meta, &mut ck, next, spent, &fallback);
                 save_checkpoint(dir, &ck)?;
                 (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
                 continue;
@@ -100,26 +101,26 @@ pub(super) fn run_stages(
             break;
         }
         let (row, reached) = generation(&stage, meta, &mut ck, &mut cma, backend, wall0, started)?;
-        let mut next_stage = false;
+        let mut next_stage = None;
         if reached && meta.stop_on_success {
-            if stage.hands_over && task.stage_has_next(ck.stage) {
-                next_stage = true;
-            } else {
+            // Past the stages that only mend a miss (`only_after_miss`).
+            next_stage = task.stage_after_goal(ck.stage).filter(|_| stage.hands_over);
+            if next_stage.is_none() {
                 ck.stop_reason = Some(goal_reason(&stage, &row));
             }
         }
         ck.cma = cma.state();
-        if next_stage {
-            // The nominal stage's goal: the next stage starts from it, in this checkpoint.
+        if let Some(next) = next_stage {
+            // The stage's goal: the next stage starts from it, in this checkpoint.
             let fallback = stage.problem.initial_params();
-            advance(task, meta, &mut ck, row.rollouts, &fallback);
+            advance(task, meta, &mut ck, next, row.rollouts, &fallback);
         }
         save_checkpoint(dir, &ck)?;
         let go_on = on_generation(&row, &ck);
         if ck.stop_reason.is_some() {
             break;
         }
-        if next_stage {
+        if next_stage.is_some() {
             (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
         }
         if !go_on {

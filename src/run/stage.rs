@@ -180,12 +180,14 @@ fn handover_ranges(task: &Task, i: usize, robust: &RobustSpec) -> Option<(f64, R
     Some((share, task.next_stage_ranges(i)?))
 }
 
-/// Moves the checkpoint on to the next stage, started from the kept motion (the lowest cost if
-/// none succeeded). The kept candidate stays until the new stage has one to replace it with.
+/// Moves the checkpoint on to stage `to` (the next, or past the ones that only mend a miss),
+/// started from the kept motion (the lowest cost if none succeeded). The kept candidate stays
+/// until the new stage has one to replace it with.
 pub(super) fn advance(
     task: &Task,
     meta: &RunMeta,
     ck: &mut Checkpoint,
+    to: usize,
     spent: usize,
     fallback: &[f64],
 ) {
@@ -195,10 +197,11 @@ pub(super) fn advance(
         .map(|c| c.params.clone())
         .or_else(|| ck.stage_start.clone())
         .unwrap_or_else(|| fallback.to_vec());
-    ck.stage += 1;
+    let from = ck.stage;
+    ck.stage = to;
     ck.stage_rollouts_before = spent;
     let next = task.stage_task(ck.stage, spent);
-    if worlds_of(&task.stage_task(ck.stage - 1, 0)) != worlds_of(&next) {
+    if worlds_of(&task.stage_task(from, 0)) != worlds_of(&next) {
         // The goal first reached counts in the stages that judge as the last ones do.
         ck.first_success_rollouts = None;
         ck.first_success_seconds = None;

@@ -59,6 +59,13 @@ pub struct StageSpec {
     /// hands over the pass that the most of the worlds passed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub handover_success: Option<f64>,
+    /// The stage runs only where the stage before it ended without its goal (at its budget's
+    /// end): a stage that mends a miss. Where the stage before reached its goal, its motion goes
+    /// on to the stage after this one, or the run ends at that goal where none follows. (The
+    /// rear's second nominal stage: from a motion that already passed, it handed over a nearby
+    /// pass that the robust stages did worse from.)
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub only_after_miss: bool,
 }
 
 impl StageSpec {
@@ -97,13 +104,17 @@ impl Task {
         i + 1 < self.stage_count()
     }
 
-    /// The ranges the stage after `i` draws its worlds from, where one follows and randomises
-    /// (what a nominal stage's `handover_success` judges it in).
+    /// The stage that stage `i` hands over to at its goal: the next one that does not run only
+    /// after a miss (`only_after_miss`); None: the run ends at that goal.
+    pub fn stage_after_goal(&self, i: usize) -> Option<usize> {
+        (i + 1..self.search.stages.len()).find(|&j| !self.search.stages[j].only_after_miss)
+    }
+
+    /// The ranges of the stage that stage `i` hands over to at its goal, where one follows and
+    /// randomises (what a nominal stage's `handover_success` judges it in).
     pub fn next_stage_ranges(&self, i: usize) -> Option<RobustSpec> {
-        if !self.stage_has_next(i) {
-            return None;
-        }
-        self.stage_task(i + 1, 0).robust.filter(|r| r.randomises())
+        let next = self.stage_after_goal(i)?;
+        self.stage_task(next, 0).robust.filter(|r| r.randomises())
     }
 
     /// The task that stage `i` searches, `spent` rollouts into the run: `[search]` with the
@@ -168,6 +179,7 @@ impl Task {
         }
         let one = stages.len() == 1;
         self.search.stages = stages;
+        self.first_stage_runs_always();
         for s in &mut self.search.stages {
             // No worlds follow to hand over to.
             s.handover_success = None;
@@ -191,6 +203,14 @@ impl Task {
                 .search
                 .max_evals
                 .saturating_sub(s.max_evals.unwrap_or(0));
+        }
+        self.first_stage_runs_always();
+    }
+
+    /// The stage left first by dropping stages runs: none comes before it to miss its goal.
+    fn first_stage_runs_always(&mut self) {
+        if let Some(first) = self.search.stages.first_mut() {
+            first.only_after_miss = false;
         }
     }
 
@@ -265,6 +285,11 @@ impl Task {
                     ),
                     None => String::new(),
                 };
+                let only = if self.search.stages[i].only_after_miss {
+                    ", only where the stage before missed its goal"
+                } else {
+                    ""
+                };
                 let ends = match (self.stage_has_next(i), t.robust.is_none()) {
                     (true, true) if self.search.stages[i].require_goal => {
                         ", until the goal, which the next stages need"
@@ -283,7 +308,7 @@ impl Task {
                     )
                 };
                 format!(
-                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{checks}{ends}{handover}",
+                    "stage {} of {}: {worlds}, sigma0 {}, population {}, {budget}{checks}{ends}{handover}{only}",
                     i + 1,
                     self.search.stages.len(),
                     t.search.sigma0,
@@ -380,6 +405,12 @@ impl Task {
                 if let Some(why) = why {
                     return Err(self.invalid(format!("{} {why}", field("handover_success"))));
                 }
+            }
+            if s.only_after_miss && i == 0 {
+                return Err(self.invalid(format!(
+                    "{} is set on the first stage, which no stage comes before to miss its goal",
+                    field("only_after_miss")
+                )));
             }
             if let Some(m) = s.max_evals
                 && !(1..=MAX_EVALS).contains(&m)

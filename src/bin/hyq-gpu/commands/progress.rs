@@ -120,12 +120,12 @@ impl Progress {
     pub fn update(&mut self, row: &GenerationRow, ck: &Checkpoint) -> bool {
         let rate = (row.rollouts - self.start_rollouts) as f64
             / self.start.elapsed().as_secs_f64().max(1e-9);
-        if self.stage.is_some_and(|s| s != row.stage) {
+        if let Some(before) = self.stage.filter(|&s| s != row.stage) {
             let line = format!(
                 "{}stage {}: from the kept motion of stage {}",
                 self.label,
                 row.stage + 1,
-                row.stage
+                before + 1
             );
             match &self.bar {
                 Some(b) => b.println(line),
@@ -198,6 +198,12 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
         for stage in 0..=ck.stage {
             let rows: Vec<_> = ck.rows.iter().filter(|r| r.stage == stage).collect();
             let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+                if stage < ck.stage {
+                    println!(
+                        "stage {}: not run (the stage before it reached its goal)",
+                        stage + 1
+                    );
+                }
                 continue;
             };
             let goal = rows.iter().find(|r| r.success).map_or(String::new(), |r| {
