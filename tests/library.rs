@@ -834,8 +834,9 @@ fn a_warm_start_skips_the_nominal_stages_and_starts_at_the_warm_step_size() {
     };
     let rear = warm(0.01);
     let full = hyq_gpu::task::Task::load("rear").unwrap().search.max_evals;
-    // The nominal stages (30000 and 15000 rollouts) are the neighbour's motion's.
-    assert_eq!(rear.search.max_evals, full - 30000 - 15000);
+    // The first nominal stage (30000 rollouts) is the neighbour's motion's; the second runs
+    // only after a miss, which a warm start is not: its 15000 stay the run's.
+    assert_eq!(rear.search.max_evals, full - 30000);
     assert_eq!(rear.search.stages.len(), 4);
     assert!(rear.search.stages.iter().all(|s| !s.nominal()));
     assert_eq!(rear.search.stages[0].range_scale, Some(0.5));

@@ -297,6 +297,12 @@ fn bad_stages_exit_2_naming_the_stage_and_write_nothing() {
             "search.stages[0].only_after_miss is set on the first stage",
         ),
         (
+            "max_evals = 12\n",
+            "max_evals = 12\nrequire_goal = true\n\n[[search.stages]]\nworlds = 1\n\
+             max_evals = 8\nonly_after_miss = true\n",
+            "search.stages[1].only_after_miss is set, but search.stages[0].require_goal",
+        ),
+        (
             "sigma0 = 0.05",
             "sigma0 = -0.05",
             "search.stages[1].sigma0 is -0.05",
@@ -471,6 +477,23 @@ fn a_stage_only_after_a_miss_runs_where_the_stage_before_ended_at_its_budget() {
     // The mending stage's own 8 rollouts, one world each, then the randomised stages.
     assert_eq!(rollouts_of(1), [16, 20]);
     assert_eq!(rollouts_of(2).first(), Some(&(20 + 12)));
+    assert_eq!(ck.stage, 3);
+}
+
+#[test]
+fn keep_going_past_a_goal_ran_the_stage_that_only_mends_a_miss() {
+    // The bug: with `--keep-going` (no stop at the goal) the nominal stage that reached its goal
+    // in its first generation searched on to its budget and then handed over to the mending
+    // stage, as after a miss.
+    let task = staged_rear_with_a_mending_stage();
+    let done = run_to_end(&task, "stages-mend-keep-going", 0);
+    let ck = &done.checkpoint;
+    assert!(ck.rows[0].success, "{:?}", ck.rows[0]);
+    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    assert_eq!(stages[..3], [0, 0, 0], "{stages:?}");
+    assert!(!stages.contains(&1), "{stages:?}");
+    // The randomised stage starts after the nominal stage's 12 rollouts, with 3 worlds each.
+    assert_eq!((ck.rows[3].stage, ck.rows[3].rollouts), (2, 12 + 12));
     assert_eq!(ck.stage, 3);
 }
 

@@ -85,14 +85,22 @@ pub(super) fn run_stages(
                     break;
                 }
                 // The stage's budget (or a CMA-ES criterion) ends it: the next one starts from
-                // its kept motion.
-                ck.cma = cma.state();
-                let fallback = stage.problem.initial_params();
-                let next = ck.stage + 1;
-                advance(task, meta, &mut ck, next, spent, &fallback);
-                save_checkpoint(dir, &ck)?;
-                (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
-                continue;
+                // its kept motion; past the stages that only mend a miss where it reached its
+                // goal and searched on (`--keep-going`).
+                let goal = ck.rows.iter().any(|r| r.stage == ck.stage && r.success);
+                let next = if goal {
+                    task.stage_after_goal(ck.stage)
+                } else {
+                    Some(ck.stage + 1)
+                };
+                if let Some(next) = next {
+                    ck.cma = cma.state();
+                    let fallback = stage.problem.initial_params();
+                    advance(task, meta, &mut ck, next, spent, &fallback);
+                    save_checkpoint(dir, &ck)?;
+                    (stage, cma) = Stage::enter(task, meta, &ck, backend)?;
+                    continue;
+                }
             }
             ck.stop_reason = Some(match reason {
                 StopReason::MaxEvals(_) => format!("maxevals: {spent} rollouts"),

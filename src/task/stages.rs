@@ -194,15 +194,25 @@ impl Task {
     }
 
     /// A warm start (`optimize --init-from`) stands for the leading nominal stages: they are
-    /// dropped, and their budgets with them. The last stage stays, nominal or not: a task whose
+    /// dropped, and their budgets with them, but for a stage that runs only after a miss (a warm
+    /// start stands for a goal, past which it would not run). The last stage stays, nominal or not: a task whose
     /// stages are all nominal (`--worlds 1` of a task with several) keeps its last one to search.
     pub fn skip_nominal_stages(&mut self) {
         while self.search.stages.len() > 1 && self.search.stages[0].nominal() {
             let s = self.search.stages.remove(0);
-            self.search.max_evals = self
-                .search
-                .max_evals
-                .saturating_sub(s.max_evals.unwrap_or(0));
+            // The warm start stands for a goal, past which a stage that only mends a miss
+            // (`only_after_miss`) would not run: its budget stays the run's.
+            if !s.only_after_miss {
+                self.search.max_evals = self
+                    .search
+                    .max_evals
+                    .saturating_sub(s.max_evals.unwrap_or(0));
+            }
+        }
+        // At most what the stages left can spend, where each has a budget of its own.
+        let left: Option<usize> = self.search.stages.iter().map(|s| s.max_evals).sum();
+        if let Some(left) = left.filter(|_| !self.search.stages.is_empty()) {
+            self.search.max_evals = self.search.max_evals.min(left);
         }
         self.first_stage_runs_always();
     }
@@ -410,6 +420,14 @@ impl Task {
                 return Err(self.invalid(format!(
                     "{} is set on the first stage, which no stage comes before to miss its goal",
                     field("only_after_miss")
+                )));
+            }
+            if s.only_after_miss && self.search.stages[i - 1].require_goal {
+                return Err(self.invalid(format!(
+                    "{} is set, but search.stages[{}].require_goal ends the run where that stage \
+                     misses its goal: this stage would never run",
+                    field("only_after_miss"),
+                    i - 1
                 )));
             }
             if let Some(m) = s.max_evals

@@ -199,10 +199,16 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
             let rows: Vec<_> = ck.rows.iter().filter(|r| r.stage == stage).collect();
             let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
                 if stage < ck.stage {
-                    println!(
-                        "stage {}: not run (the stage before it reached its goal)",
-                        stage + 1
-                    );
+                    // Passed over at the goal of the last stage before it that reached one.
+                    let why = ck.rows.iter().rev().find(|r| r.stage < stage && r.success);
+                    match why {
+                        Some(r) => println!(
+                            "stage {}: not run (stage {} reached its goal)",
+                            stage + 1,
+                            r.stage + 1
+                        ),
+                        None => println!("stage {}: not run", stage + 1),
+                    }
                 }
                 continue;
             };
