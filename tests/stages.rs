@@ -44,6 +44,11 @@ pub(crate) fn staged_rear() -> Task {
     t
 }
 
+/// The stage of each generation of `ck`, in order.
+fn stage_of_each_row(ck: &run::Checkpoint) -> Vec<usize> {
+    ck.rows.iter().map(|r| r.stage).collect()
+}
+
 fn stage() -> StageSpec {
     StageSpec {
         worlds: None,
@@ -76,7 +81,7 @@ fn each_stage_starts_from_the_motion_the_one_before_kept_within_its_own_budget()
     )
     .unwrap();
     let ck = &done.checkpoint;
-    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    let stages = stage_of_each_row(ck);
     assert_eq!(stages.first(), Some(&0));
     assert_eq!(ck.stage, 2, "{stages:?}");
     // The nominal stage: one rollout per candidate, 12 rollouts (3 generations of 4).
@@ -137,7 +142,7 @@ fn a_stage_of_narrowed_ranges_hands_over_at_its_goal_and_its_kept_candidate_is_n
     let ck = &done.checkpoint;
     // Nominal goal at rollout 4, the narrowed worlds' at 16: both hand over; the full worlds'
     // first generation passes all 3 and ends the run, keeping its own candidate.
-    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    let stages = stage_of_each_row(ck);
     assert_eq!(stages, [0, 1, 2], "{:?}", ck.rows);
     assert_eq!(ck.rows[2].rollouts, 4 + 12 + 12);
     assert_eq!(ck.stage, 2);
@@ -452,7 +457,7 @@ fn a_stage_only_after_a_miss_is_passed_over_at_the_goal_of_the_stage_before() {
     let ck = &done.checkpoint;
     // The nominal goal in the first generation goes straight to the randomised worlds, whose
     // first generation (3 worlds) ends the run.
-    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    let stages = stage_of_each_row(ck);
     assert_eq!(stages, [0, 2], "{:?}", ck.rows);
     assert_eq!(ck.rows[1].rollouts, 4 + 4 * 3);
     let reason = ck.stop_reason.as_deref().unwrap();
@@ -489,7 +494,7 @@ fn keep_going_past_a_goal_ran_the_stage_that_only_mends_a_miss() {
     let done = run_to_end(&task, "stages-mend-keep-going", 0);
     let ck = &done.checkpoint;
     assert!(ck.rows[0].success, "{:?}", ck.rows[0]);
-    let stages: Vec<usize> = ck.rows.iter().map(|r| r.stage).collect();
+    let stages = stage_of_each_row(ck);
     assert_eq!(stages[..3], [0, 0, 0], "{stages:?}");
     assert!(!stages.contains(&1), "{stages:?}");
     // The randomised stage starts after the nominal stage's 12 rollouts, with 3 worlds each.

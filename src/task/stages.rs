@@ -195,13 +195,12 @@ impl Task {
 
     /// A warm start (`optimize --init-from`) stands for the leading nominal stages: they are
     /// dropped, and their budgets with them, but for a stage that runs only after a miss (a warm
-    /// start stands for a goal, past which it would not run). The last stage stays, nominal or not: a task whose
-    /// stages are all nominal (`--worlds 1` of a task with several) keeps its last one to search.
+    /// start stands for a goal, past which it would not run); the run's budget is then at most
+    /// what the stages left can spend. The last stage stays, nominal or not: a task whose stages
+    /// are all nominal (`--worlds 1` of a task with several) keeps its last one to search.
     pub fn skip_nominal_stages(&mut self) {
         while self.search.stages.len() > 1 && self.search.stages[0].nominal() {
             let s = self.search.stages.remove(0);
-            // The warm start stands for a goal, past which a stage that only mends a miss
-            // (`only_after_miss`) would not run: its budget stays the run's.
             if !s.only_after_miss {
                 self.search.max_evals = self
                     .search
@@ -209,7 +208,7 @@ impl Task {
                     .saturating_sub(s.max_evals.unwrap_or(0));
             }
         }
-        // At most what the stages left can spend, where each has a budget of its own.
+        // Where each stage left has a budget of its own.
         let left: Option<usize> = self.search.stages.iter().map(|s| s.max_evals).sum();
         if let Some(left) = left.filter(|_| !self.search.stages.is_empty()) {
             self.search.max_evals = self.search.max_evals.min(left);
