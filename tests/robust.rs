@@ -749,9 +749,12 @@ fn validation_worlds_judge_the_kept_candidate_count_in_the_budget_and_stop_the_r
         csv.lines()
             .next()
             .unwrap()
-            .ends_with(",validation_rate,stage")
+            .ends_with(",validation_rate,stage,confirmation_rate")
     );
-    assert!(csv.lines().nth(1).unwrap().ends_with(",1.0000,0"), "{csv}");
+    assert!(
+        csv.lines().nth(1).unwrap().ends_with(",1.0000,0,NaN"),
+        "{csv}"
+    );
 }
 
 #[test]
@@ -801,6 +804,7 @@ fn a_validated_candidate_beats_any_unvalidated_one_then_the_higher_rate_then_the
         world_costs: vec![cost],
         summary: s.clone(),
         validation_rate: validation,
+        confirmation_rate: None,
     };
     assert!(chosen(0.5, Some(0.2), 9.0).beats(&chosen(1.0, None, 1.0)));
     assert!(chosen(0.5, Some(0.7), 9.0).beats(&chosen(1.0, Some(0.6), 1.0)));

@@ -114,8 +114,13 @@ fn each_stage_starts_from_the_motion_the_one_before_kept_within_its_own_budget()
     let kept = ck.chosen.clone().unwrap();
     assert!(kept == second_kept || kept.beats(&second_kept));
     let csv = std::fs::read_to_string(done.dir.join("generations.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with(",stage"));
-    assert!(csv.lines().last().unwrap().ends_with(",2"), "{csv}");
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with(",stage,confirmation_rate")
+    );
+    assert!(csv.lines().last().unwrap().ends_with(",2,NaN"), "{csv}");
 }
 
 #[test]

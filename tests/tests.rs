@@ -4,6 +4,7 @@ mod common;
 
 mod cli;
 mod cmaes;
+mod confirmation;
 mod conservation;
 mod contact;
 mod cross_check;

@@ -11,6 +11,9 @@ use crate::policy::{KernelPolicy, ParamMap};
 use crate::task::rollout::RolloutSummary;
 use crate::task::{Task, TaskError};
 
+pub use crate::run::chosen::Chosen;
+use crate::run::chosen::unrecorded;
+
 /// Errors of a run directory.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -288,9 +291,13 @@ pub struct GenerationRow {
     /// The stage of the search (`search.stages`; 0 for the first).
     #[serde(default)]
     pub stage: usize,
+    /// The success rate of that candidate in the confirmation worlds, where it was judged there.
+    #[serde(default)]
+    #[serde_as(as = "Option<crate::lossless::Lossless>")]
+    pub confirmation_rate: Option<f64>,
 }
 
-const GENERATIONS_HEADER: [&str; 15] = [
+const GENERATIONS_HEADER: [&str; 16] = [
     "generation",
     "rollouts",
     "best",
@@ -306,6 +313,7 @@ const GENERATIONS_HEADER: [&str; 15] = [
     "population",
     "validation_rate",
     "stage",
+    "confirmation_rate",
 ];
 
 impl GenerationRow {
@@ -325,11 +333,16 @@ impl GenerationRow {
             self.restart.to_string(),
             self.population.to_string(),
             // NaN where the generation's best was not judged in the validation worlds.
-            self.validation_rate
-                .map_or("NaN".to_string(), |v| format!("{v:.4}")),
+            rate_field(self.validation_rate),
             self.stage.to_string(),
+            rate_field(self.confirmation_rate),
         ]
     }
+}
+
+/// A rate as a CSV field: NaN where there is none.
+fn rate_field(rate: Option<f64>) -> String {
+    rate.map_or("NaN".to_string(), |v| format!("{v:.4}"))
 }
 
 /// Records as CSV text (RFC 4180 quoting, through the csv crate).
@@ -343,58 +356,6 @@ where
         w.write_record(r).expect("CSV into memory cannot fail");
     }
     w.into_inner().expect("CSV into memory cannot fail")
-}
-
-/// The candidate a run keeps.
-#[serde_with::serde_as]
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Chosen {
-    pub params: Vec<f64>,
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub cost: f64,
-    pub rollouts: usize,
-    pub generation: usize,
-    /// Whether its success rate reached `search.target_success`.
-    pub success: bool,
-    /// The share of its generation's worlds in which every check held.
-    #[serde(default = "unrecorded")]
-    #[serde_as(as = "crate::lossless::Lossless")]
-    pub success_rate: f64,
-    /// Its cost in each of its generation's worlds.
-    #[serde(default)]
-    #[serde_as(as = "Vec<crate::lossless::Lossless>")]
-    pub world_costs: Vec<f64>,
-    /// Its summary in its generation's first world.
-    pub summary: RolloutSummary,
-    /// The share of the run's validation worlds in which every check held (None: not judged in
-    /// them).
-    #[serde(default)]
-    #[serde_as(as = "Option<crate::lossless::Lossless>")]
-    pub validation_rate: Option<f64>,
-}
-
-impl Chosen {
-    /// What the kept candidate is chosen by: judged in the validation worlds first, then the
-    /// higher rate (the validation rate where there is one), then the lower cost.
-    pub fn beats(&self, other: &Chosen) -> bool {
-        let key = |c: &Chosen| {
-            (
-                c.validation_rate.is_some(),
-                c.validation_rate.unwrap_or(c.success_rate),
-            )
-        };
-        let (a, b) = (key(self), key(other));
-        a.0.cmp(&b.0)
-            .then(a.1.total_cmp(&b.1))
-            .then(other.cost.total_cmp(&self.cost))
-            .is_gt()
-    }
-}
-
-/// The success rate of a file from before rates were recorded (one world): its loader sets it
-/// from the success itself.
-fn unrecorded() -> f64 {
-    f64::NAN
 }
 
 /// A rate left unrecorded becomes the success itself (one world: 1 or 0).

@@ -11,6 +11,7 @@
 //! - `best_trajectory.csv`: that candidate's rollout, the phases before the policy included.
 
 pub mod checks;
+pub mod chosen;
 pub mod export;
 pub mod files;
 pub mod lock;

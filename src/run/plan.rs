@@ -151,7 +151,8 @@ impl Plan {
             .iter()
             .map(|p| (p.duration / dt).round() as u64 * substeps)
             .sum();
-        // A randomised run builds K worlds a generation, its validation worlds once, and its
+        // A randomised run builds K worlds a generation, its validation and confirmation worlds
+        // once, and its
         // held-out worlds at the end; a nominal one only the task's own world.
         let robust = task.robust.as_ref().filter(|r| r.randomises());
         let worlds_built = robust.map_or(0, |r| {
@@ -160,7 +161,10 @@ impl Plan {
                 .search
                 .max_evals
                 .div_ceil(task.search.population.max(1) * k);
-            generations * k + task.search.validation_worlds + holdout
+            generations * k
+                + task.search.validation_worlds
+                + task.search.confirmation_worlds
+                + holdout
         });
         Self {
             rollouts: task.search.max_evals,

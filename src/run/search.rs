@@ -174,18 +174,26 @@ fn final_problem(task: &Task, stage: &Stage) -> Result<Option<Problem>, RunError
 /// Why the run stops at its goal, reached by `row`'s generation.
 fn goal_reason(stage: &Stage, row: &GenerationRow) -> String {
     let total = row.rollouts;
-    match row.validation_rate {
-        Some(v) => format!(
+    match (row.validation_rate, row.confirmation_rate) {
+        (Some(v), Some(c)) => format!(
+            "goal reached in {:.0}% of {} validation and {:.0}% of {} confirmation worlds after \
+             {total} rollouts",
+            v * 100.0,
+            stage.validation.len(),
+            c * 100.0,
+            stage.confirmation.len()
+        ),
+        (Some(v), None) => format!(
             "goal reached in {:.0}% of {} validation worlds after {total} rollouts",
             v * 100.0,
             stage.validation.len()
         ),
-        None if stage.k > 1 => format!(
+        (None, _) if stage.k > 1 => format!(
             "goal reached in {:.0}% of {} worlds after {total} rollouts",
             row.success_rate * 100.0,
             stage.k
         ),
-        None => format!("goal reached after {total} rollouts"),
+        (None, _) => format!("goal reached after {total} rollouts"),
     }
 }
 
@@ -271,9 +279,8 @@ fn generation(
         .chosen
         .as_ref()
         .filter(|c| alike(c, &ck.rows))
-        .and_then(|c| c.validation_rate)
-        .unwrap_or(0.0);
-    let validation = &stage.validation;
+        .map_or(0.0, Chosen::rate_to_beat);
+    let (validation, confirmation) = (&stage.validation, &stage.confirmation);
     let validation_rate =
         if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
             let v = worlds::success_rate_in(problem, backend, validation, &candidates[pick])?;
@@ -282,10 +289,25 @@ fn generation(
         } else {
             None
         };
+    // A pick that passes as many validation worlds as the kept one's rate, judged in the
+    // confirmation worlds too: the kept one is the best of many judged in the validation worlds.
+    let confirmation_rate = match validation_rate {
+        Some(v) if !confirmation.is_empty() && v >= kept_rate => {
+            let c = worlds::success_rate_in(problem, backend, confirmation, &candidates[pick])?;
+            stage.spend_extra(confirmation.len(), cma, ck);
+            Some(c)
+        }
+        _ => None,
+    };
     let rate = if validation.is_empty() {
         Some(rates[pick])
-    } else {
+    } else if confirmation.is_empty() {
         validation_rate
+    } else {
+        // The goal asks both shares.
+        confirmation_rate
+            .zip(validation_rate)
+            .map(|(c, v)| c.min(v))
     };
     let reached = rate.is_some_and(|r| r > 0.0 && r >= stage.goal_share);
     let wall = wall0 + started.elapsed().as_secs_f64();
@@ -306,6 +328,7 @@ fn generation(
         world_costs: world_costs[pick].clone(),
         summary: results[pick * k].clone(),
         validation_rate,
+        confirmation_rate,
     };
     if ck
         .chosen
@@ -337,6 +360,7 @@ fn generation(
         population: ck.population,
         validation_rate,
         stage: ck.stage,
+        confirmation_rate,
     };
     ck.rows.push(row.clone());
     ck.wall_seconds = wall;

@@ -19,6 +19,9 @@ pub(super) struct Stage {
     /// Rollouts per candidate evaluation: one per world.
     pub k: usize,
     pub validation: Vec<System>,
+    /// The worlds that confirm a validated candidate (`search.confirmation_worlds`; none in a
+    /// nominal stage).
+    pub confirmation: Vec<System>,
     /// Where CMA-ES starts and restarts: the run's warm start in the first stage, the previous
     /// stage's kept motion in the others; None: the parameters that hold the initial pose.
     pub start: Option<Vec<f64>>,
@@ -56,16 +59,21 @@ impl Stage {
         let lanes = worlds::world_lanes(backend);
         let n = stage_task.search.validation_worlds;
         let handover = handover_ranges(task, ck.stage, &robust);
-        let (validation, goal_share) = match handover {
+        let judging = |n, seed| worlds::judging_worlds(&problem, &robust, n, seed, lanes);
+        let (validation, confirmation, goal_share) = match handover {
             // A nominal stage judged, before it hands over, in worlds of the next stage's ranges
             // (drawn apart from that stage's own validation worlds).
             Some((share, next)) => {
                 let seed = worlds::handover_seed(meta.seed, ck.stage);
                 let w = worlds::draw_worlds(&problem, &next, seed, n, lanes)?;
-                (w, share)
+                (w, vec![], share)
             }
             None => (
-                worlds::validation_worlds(&problem, &robust, n, meta.seed, lanes)?,
+                judging(n, worlds::validation_seed(meta.seed))?,
+                judging(
+                    stage_task.search.confirmation_worlds,
+                    worlds::confirmation_seed(meta.seed),
+                )?,
                 stage_task.search.target_success,
             ),
         };
@@ -96,6 +104,7 @@ impl Stage {
             robust,
             k,
             validation,
+            confirmation,
             start,
         })
     }

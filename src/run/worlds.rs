@@ -35,25 +35,32 @@ pub fn validation_seed(run_seed: u64) -> u64 {
     robust::mix(run_seed ^ 0x0000_7A11_DA7E_0000, u64::MAX - 1)
 }
 
+/// The seed of a run's confirmation worlds (apart from its validation, generations' and held-out
+/// ones).
+pub fn confirmation_seed(run_seed: u64) -> u64 {
+    robust::mix(run_seed ^ 0x0000_C0F1_A3ED_0000, u64::MAX - 2)
+}
+
 /// The seed of the worlds nominal stage `stage` is judged in before it hands over
 /// (`handover_success`; apart from the next stage's own validation worlds).
 pub fn handover_seed(run_seed: u64, stage: usize) -> u64 {
     robust::mix(run_seed ^ 0x0000_4A4D_0FE2_0000, stage as u64)
 }
 
-/// The run's validation worlds (`search.validation_worlds`; none where nothing is randomised):
-/// drawn once from a seed of their own, the same after a resume.
-pub(crate) fn validation_worlds(
+/// The run's validation or confirmation worlds (`search.validation_worlds`,
+/// `search.confirmation_worlds`; none where nothing is randomised): `n` drawn once from `seed`
+/// ([`validation_seed`], [`confirmation_seed`]), the same after a resume.
+pub(crate) fn judging_worlds(
     problem: &Problem,
     robust: &RobustSpec,
     n: usize,
-    run_seed: u64,
+    seed: u64,
     lanes: LaneWidth,
 ) -> Result<Vec<System>, RunError> {
     if !robust.randomises() || n == 0 {
         return Ok(vec![]);
     }
-    draw_worlds(problem, robust, validation_seed(run_seed), n, lanes)
+    draw_worlds(problem, robust, seed, n, lanes)
 }
 
 /// The share of `worlds` in which `candidate` passes every check.

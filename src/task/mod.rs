@@ -276,6 +276,15 @@ pub struct SearchSpec {
     /// in the budget.
     #[serde(default)]
     pub validation_worlds: usize,
+    /// Confirmation worlds (0: none; needs validation worlds): drawn once per run from the
+    /// stage's ranges with a seed of their own, apart from the validation worlds. A candidate
+    /// whose validation rate is at least the kept one's rate is judged in them too, and the kept
+    /// candidate is the one with the highest rate in them: the validation rate of the best of
+    /// many candidates judged in the same few worlds overstates its rate in fresh worlds (the
+    /// rear's seeds 1 to 5 kept motions validated at 66 to 100% that held 51.5 to 92% out of
+    /// sample). `target_success` then applies to both rates. Their rollouts count in the budget.
+    #[serde(default)]
+    pub confirmation_worlds: usize,
     /// The search in stages, each starting from the motion the one before kept
     /// ([`stages::StageSpec`]); empty: one stage, this table's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

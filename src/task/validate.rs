@@ -345,6 +345,21 @@ impl Task {
                 crate::task::robust::MAX_SCENARIOS
             )));
         }
+        if self.search.confirmation_worlds > crate::task::robust::MAX_SCENARIOS {
+            return Err(self.invalid(format!(
+                "search.confirmation_worlds is {}, at most {}",
+                self.search.confirmation_worlds,
+                crate::task::robust::MAX_SCENARIOS
+            )));
+        }
+        if self.search.confirmation_worlds > 0 && self.search.validation_worlds == 0 {
+            return Err(self.invalid(format!(
+                "search.confirmation_worlds is {}, but search.validation_worlds is 0: the \
+                 confirmation worlds judge the candidates that the validation worlds pass; set \
+                 both",
+                self.search.confirmation_worlds
+            )));
+        }
         if self.search.max_evals > MAX_EVALS {
             return Err(self.invalid(format!(
                 "search.max_evals is {}, at most {MAX_EVALS}",

@@ -145,9 +145,18 @@ impl Progress {
             row.median,
             row.sigma,
             row.success_rate * 100.0,
-            match ck.chosen.as_ref().and_then(|c| c.validation_rate) {
-                Some(v) => format!(" (kept: {:.0}% validated)", v * 100.0),
-                None => String::new(),
+            match ck
+                .chosen
+                .as_ref()
+                .map(|c| (c.validation_rate, c.confirmation_rate))
+            {
+                Some((Some(v), Some(c))) => format!(
+                    " (kept: {:.0}% validated, {:.0}% confirmed)",
+                    v * 100.0,
+                    c * 100.0
+                ),
+                Some((Some(v), None)) => format!(" (kept: {:.0}% validated)", v * 100.0),
+                _ => String::new(),
             },
             rate,
             match ck.first_success_rollouts {
@@ -222,8 +231,15 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
                 .map_or(String::new(), |v| {
                     format!(", best validated {:.0}%", v * 100.0)
                 });
+            let confirmed = rows
+                .iter()
+                .filter_map(|r| r.confirmation_rate)
+                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+                .map_or(String::new(), |v| {
+                    format!(", best confirmed {:.0}%", v * 100.0)
+                });
             println!(
-                "stage {}: generations {} to {}, rollouts to {}{goal}{validated}",
+                "stage {}: generations {} to {}, rollouts to {}{goal}{validated}{confirmed}",
                 stage + 1,
                 first.generation,
                 last.generation,
@@ -235,6 +251,12 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
         (Some(n), _) => println!(
             "goal first reached after {n} rollouts ({:.1} s)",
             ck.first_success_seconds.unwrap_or(0.0)
+        ),
+        (None, Some(c)) if c.confirmation_rate.is_some() => println!(
+            "goal not reached: the kept motion passes {:.0}% of the validation worlds and {:.0}% \
+             of the confirmation worlds, short of search.target_success",
+            c.validation_rate.unwrap_or(0.0) * 100.0,
+            c.confirmation_rate.unwrap_or(0.0) * 100.0
         ),
         (None, Some(c)) if c.validation_rate.is_some() => println!(
             "goal not reached: the kept motion passes {:.0}% of the validation worlds, short of \
@@ -253,6 +275,12 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
         );
         if let Some(v) = c.validation_rate {
             println!("  and in {:.0}% of the run's validation worlds", v * 100.0);
+        }
+        if let Some(v) = c.confirmation_rate {
+            println!(
+                "  and in {:.0}% of the run's confirmation worlds",
+                v * 100.0
+            );
         }
     }
     if let Some(r) = &outcome.report {
