@@ -67,7 +67,10 @@ fn the_confirmation_worlds_are_not_the_validation_worlds() {
         let v = draw_worlds(&p, ranges, validation_seed(seed), 4, LaneWidth::One).unwrap();
         let c = draw_worlds(&p, ranges, confirmation_seed(seed), 4, LaneWidth::One).unwrap();
         for (a, b) in v.iter().zip(&c) {
-            assert_ne!(a.cfg.contact.friction, b.cfg.contact.friction, "seed {seed}");
+            assert_ne!(
+                a.cfg.contact.friction, b.cfg.contact.friction,
+                "seed {seed}"
+            );
         }
     }
 }
@@ -155,10 +158,10 @@ fn the_kept_candidate_has_the_highest_confirmation_rate_of_the_run_and_each_judg
                 "generation {}",
                 r.generation
             );
-            if let Some(c) = r.confirmation_rate {
-                if best.is_none_or(|b| (c, v) > b) {
-                    best = Some((c, v));
-                }
+            if let Some(c) = r.confirmation_rate
+                && best.is_none_or(|b| (c, v) > b)
+            {
+                best = Some((c, v));
             }
         }
     }
