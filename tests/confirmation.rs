@@ -205,3 +205,32 @@ fn confirmation_worlds_without_validation_worlds_or_too_many_exit_2_naming_the_f
     let task = judged_rear(8, 1_000_000);
     assert_refused_naming(&task, "search.confirmation_worlds", &d);
 }
+
+#[test]
+fn a_randomised_stage_restarted_from_its_start_on_a_stall_of_its_noisy_best_costs() {
+    // The bug: a stage of randomised worlds counted a stall on its generations' best costs, the
+    // lowest of which is the luckiest draw of worlds, and started its CMA-ES again from the
+    // stage's start with twice the population; the rear's seeds 2 and 3 lost their robust
+    // stages' progress that way. A stall counts in the nominal world only.
+    let mut task = judged_rear(0, 0);
+    task.search.max_evals = 4 * 3 * 200;
+    task.search.stall_rollouts = 1;
+    let opts = run_options(&task, tmpdir("noisy-stall"), 2, 0);
+    let mut be = CpuBackend::new(2).unwrap();
+    let done = run::optimize(&opts, &mut be, &mut |_, _| true).unwrap();
+    let rows = &done.checkpoint.rows;
+    assert!(rows.len() >= 195, "{}", rows.len());
+    assert!(
+        rows.iter().all(|r| r.restart == 0 && r.population == 4),
+        "restarted at generation {:?}",
+        rows.iter().find(|r| r.restart > 0).map(|r| r.generation)
+    );
+    // ... though its best costs stalled by the nominal world's rule: the lowest of them improved
+    // by less than 1% over 30 generations.
+    let best: Vec<f64> = rows.iter().map(|r| r.best).collect();
+    let lowest = |n: usize| best[..n].iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(
+        (31..=best.len()).any(|g| lowest(g) >= lowest(g - 30) - 0.01 * lowest(g - 30).abs()),
+        "{best:?}"
+    );
+}

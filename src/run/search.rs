@@ -35,7 +35,10 @@ pub(super) fn run_stages(
     let (mut stage, mut cma) = Stage::enter(task, meta, &ck, backend)?;
     loop {
         let search = &stage.search;
-        let stalled = search.restarts && stalled(&cma, search.stall_rollouts);
+        // A stall counts in the nominal world only: in randomised worlds a generation's best cost
+        // is as much its worlds' luck as its candidates', and the lowest of them stops falling
+        // while the search still gains (the rear's seeds 2 and 3 restarted robust stages on it).
+        let stalled = search.restarts && stage.k == 1 && stalled(&cma, search.stall_rollouts);
         let reason = cma.stop();
         let budget_left = stage.spent(&ck, &cma) - ck.stage_rollouts_before < search.max_evals;
         let restart = budget_left
@@ -44,7 +47,8 @@ pub(super) fn run_stages(
                 || stage.missed_handover(&ck)
                 || matches!(reason, Some(ref r) if !matches!(r, StopReason::MaxEvals(_) | StopReason::TargetCost(_))));
         if restart {
-            // IPOP: start again from the stage's start with a larger population (twice, by default).
+            // IPOP: start again from the stage's start with a larger population (twice, by
+            // default); a randomised stage from its kept motion, not to lose what it has gained.
             ck.evals_before += cma.evaluations;
             ck.restarts += 1;
             ck.population *= search.restart_population_factor;
@@ -52,8 +56,11 @@ pub(super) fn run_stages(
                 .seed
                 .wrapping_add(1_000_003 * ck.restarts as u64)
                 .wrapping_add(7_000_003 * ck.stage as u64);
+            let kept = stage.kept(&ck).filter(|_| stage.k > 1);
             let x0 = if stage.uses_start_map(ck.restarts) {
                 stage.problem.initial_start_params()
+            } else if let Some(kept) = kept {
+                kept.params.clone()
             } else {
                 stage
                     .start
@@ -272,14 +279,7 @@ fn generation(
             .expect("a non-empty generation")
     };
     // The pick in the validation worlds, where it may beat the kept candidate there.
-    // Whether a kept candidate was judged as this stage judges (else the stage's first replaces it).
-    let alike =
-        |c: &Chosen, rows: &[GenerationRow]| rows[c.generation - 1].stage >= stage.alike_from;
-    let kept_rate = ck
-        .chosen
-        .as_ref()
-        .filter(|c| alike(c, &ck.rows))
-        .map_or(0.0, Chosen::rate_to_beat);
+    let kept_rate = stage.kept(ck).map_or(0.0, Chosen::rate_to_beat);
     let (validation, confirmation) = (&stage.validation, &stage.confirmation);
     let validation_rate =
         if !validation.is_empty() && rates[pick] >= 0.5 && rates[pick] >= kept_rate {
@@ -330,11 +330,7 @@ fn generation(
         validation_rate,
         confirmation_rate,
     };
-    if ck
-        .chosen
-        .as_ref()
-        .is_none_or(|c| !alike(c, &ck.rows) || candidate.beats(c))
-    {
+    if stage.kept(ck).is_none_or(|c| candidate.beats(c)) {
         ck.chosen = Some(candidate);
     }
     // Costs of different stages are not alike: the best so far starts again with each stage.

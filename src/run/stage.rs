@@ -9,7 +9,7 @@ use crate::task::system::System;
 use crate::task::{SearchSpec, Task};
 
 use crate::run::worlds;
-use crate::run::{Checkpoint, GenerationRow, RunError, RunMeta};
+use crate::run::{Checkpoint, Chosen, GenerationRow, RunError, RunMeta};
 
 /// What one stage searches: its task's problem, CMA-ES settings and worlds.
 pub(super) struct Stage {
@@ -121,6 +121,14 @@ impl Stage {
         let mut cma = Cma::from_state(&ck.cma, ck.population, meta.active_cma);
         stage.set_limits(&mut cma, ck);
         Ok((stage, cma))
+    }
+
+    /// The kept candidate where it was judged as this stage judges (else the stage's first
+    /// candidate replaces it).
+    pub(super) fn kept<'a>(&self, ck: &'a Checkpoint) -> Option<&'a Chosen> {
+        ck.chosen
+            .as_ref()
+            .filter(|c| ck.rows[c.generation - 1].stage >= self.alike_from)
     }
 
     /// Whether this stage's CMA-ES run after `restarts` restarts searches the start map.
