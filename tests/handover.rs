@@ -46,6 +46,7 @@ fn recover_seed_4s_nominal_pass_at_the_edge_of_its_checks_is_not_handed_over() {
 fn staged_rear_with_handover(share: f64) -> Task {
     let mut task = staged_rear();
     task.search.validation_worlds = 4;
+    task.search.confirmation_worlds = 0;
     task.search.stages[0].handover_success = Some(share);
     let r = task.robust.as_mut().unwrap();
     r.joint_noise = Some([-0.6, 0.6]);
@@ -158,6 +159,7 @@ fn a_handover_success_out_of_bounds_or_where_nothing_follows_exits_2_naming_it()
     // With no validation worlds to judge it in.
     let mut task = Task::load("recover").unwrap();
     task.search.validation_worlds = 0;
+    task.search.confirmation_worlds = 0;
     assert_refused_naming(&task, field, &tmpdir("handover-bad-no-worlds"));
     // With nothing after it.
     let mut task = Task::load("recover").unwrap();

@@ -169,6 +169,7 @@ fn few_steps_rear() -> hyq_gpu::task::Task {
     task.policy.horizon = 0.02;
     task.cost.settle_window = 0.005;
     task.search.validation_worlds = 0;
+    task.search.confirmation_worlds = 0;
     task
 }
 

@@ -711,6 +711,7 @@ fn easy_rear(k: usize, validation: usize) -> Task {
     clear_success_checks(&mut task);
     task.search.population = 4;
     task.search.validation_worlds = validation;
+    task.search.confirmation_worlds = 0;
     task
 }
 

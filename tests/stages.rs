@@ -21,6 +21,7 @@ pub(crate) fn staged_rear() -> Task {
     clear_success_checks(&mut t);
     t.search.population = 4;
     t.search.validation_worlds = 0;
+    t.search.confirmation_worlds = 0;
     t.search.max_evals = 60;
     t.robust.as_mut().unwrap().scenarios = 3;
     // Each generation's pick is its best sample: the tests count rollouts.
