@@ -224,20 +224,17 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
             let goal = rows.iter().find(|r| r.success).map_or(String::new(), |r| {
                 format!(", goal reached at rollout {}", r.rollouts)
             });
-            let validated = rows
-                .iter()
-                .filter_map(|r| r.validation_rate)
-                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
-                .map_or(String::new(), |v| {
-                    format!(", best validated {:.0}%", v * 100.0)
-                });
-            let confirmed = rows
-                .iter()
-                .filter_map(|r| r.confirmation_rate)
-                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
-                .map_or(String::new(), |v| {
-                    format!(", best confirmed {:.0}%", v * 100.0)
-                });
+            // The best rate of the stage's rows, as ", best NAME N%" (nothing where none was judged).
+            let best = |rate: fn(&GenerationRow) -> Option<f64>, name: &str| {
+                rows.iter()
+                    .filter_map(|r| rate(r))
+                    .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+                    .map_or(String::new(), |v| {
+                        format!(", best {name} {:.0}%", v * 100.0)
+                    })
+            };
+            let validated = best(|r| r.validation_rate, "validated");
+            let confirmed = best(|r| r.confirmation_rate, "confirmed");
             println!(
                 "stage {}: generations {} to {}, rollouts to {}{goal}{validated}{confirmed}",
                 stage + 1,
