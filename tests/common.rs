@@ -195,13 +195,13 @@ pub fn passes(r: &hyq_gpu::task::success::SuccessReport, name: &str) -> bool {
 
 /// A run of `task` at `seed` interrupted after each of its first `at_most` generations (all but
 /// the last where it has fewer) and resumed on another thread count ends as the straight run
-/// does; returns the straight run's generation count.
+/// does; returns the straight run's checkpoint.
 pub fn assert_resumes_bit_identically(
     task: &hyq_gpu::task::Task,
     name: &str,
     seed: u64,
     at_most: usize,
-) -> usize {
+) -> hyq_gpu::run::Checkpoint {
     use hyq_gpu::backend::CpuBackend;
     let opts = |out| run_options(task, out, seed, 0);
     let mut be = CpuBackend::new(2).unwrap();
@@ -222,7 +222,7 @@ pub fn assert_resumes_bit_identically(
         let done = hyq_gpu::run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
         assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
     }
-    generations
+    straight.checkpoint
 }
 
 /// A run of `task` at `seed` that stops at its goal (`stop_on_success`), on two CPU threads;

@@ -10,8 +10,8 @@ use hyq_gpu::task::problem::Problem;
 use hyq_gpu::task::rollout::rollout_in;
 
 use crate::common::{
-    assert_refused_naming, assert_same_checkpoint, clear_success_checks, run_options, short_rear,
-    tmpdir,
+    assert_refused_naming, assert_resumes_bit_identically, clear_success_checks, run_options,
+    short_rear, tmpdir,
 };
 
 /// The short rear in 3 worlds of the built-in ranges a generation, population 4, judged on
@@ -175,26 +175,11 @@ fn the_kept_candidate_has_the_highest_confirmation_rate_of_the_run_and_each_judg
 fn resume_is_bit_identical_with_confirmation_worlds() {
     let mut task = judged_rear(2, 3);
     task.search.max_evals = 60;
-    let opts = |out| run_options(&task, out, 6, 0);
-    let mut be = CpuBackend::new(2).unwrap();
-    let straight = run::optimize(
-        &opts(tmpdir("confirmation-straight")),
-        &mut be,
-        &mut |_, _| true,
-    )
-    .unwrap();
-    let ck = &straight.checkpoint;
+    // Interrupted after its first and its second generation.
+    let ck = assert_resumes_bit_identically(&task, "confirmation-resume", 6, 2);
     // Every pick passes every world, so every one is validated and confirmed.
     assert!(ck.rows.len() >= 3);
     assert_eq!(ck.extra_rollouts, (2 + 3) * ck.rows.len());
-    let dir = tmpdir("confirmation-resumed");
-    run::optimize(&opts(dir.clone()), &mut be, &mut |row, _| {
-        row.generation < 2
-    })
-    .unwrap();
-    let mut be1 = CpuBackend::new(1).unwrap();
-    let done = run::resume(&dir, &mut be1, &mut |_, _| true).unwrap();
-    assert_same_checkpoint(&straight.checkpoint, &done.checkpoint);
 }
 
 #[test]

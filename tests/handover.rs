@@ -121,13 +121,13 @@ fn a_run_interrupted_after_a_restart_at_population_factor_1_resumes_bit_identica
     // restart of their nominal stage (factor 1), refused to resume ("population is 48, but the
     // task's 48 after 1 IPOP restarts gives 96"). Here every generation of the nominal stage,
     // waiting to hand over, restarts.
-    let generations = assert_resumes_bit_identically(
+    let straight = assert_resumes_bit_identically(
         &staged_rear_missing_its_handover(),
         "handover-resume",
         7,
         6,
     );
-    assert!(generations >= 6);
+    assert!(straight.rows.len() >= 6);
 }
 
 #[test]

@@ -159,9 +159,8 @@ fn a_stage_of_narrowed_ranges_hands_over_at_its_goal_and_its_kept_candidate_is_n
 #[test]
 fn a_run_interrupted_in_any_stage_or_at_a_change_of_stage_resumes_bit_identically() {
     // Every generation: the last of a stage (the checkpoint then in the next), the first of one.
-    let generations =
-        assert_resumes_bit_identically(&staged_rear(), "stages-resume", 7, usize::MAX);
-    assert!(generations >= 6);
+    let straight = assert_resumes_bit_identically(&staged_rear(), "stages-resume", 7, usize::MAX);
+    assert!(straight.rows.len() >= 6);
 }
 
 #[test]

@@ -152,8 +152,7 @@ impl Plan {
             .map(|p| (p.duration / dt).round() as u64 * substeps)
             .sum();
         // A randomised run builds K worlds a generation, its validation and confirmation worlds
-        // once, and its
-        // held-out worlds at the end; a nominal one only the task's own world.
+        // once, and its held-out worlds at the end; a nominal one only the task's own world.
         let robust = task.robust.as_ref().filter(|r| r.randomises());
         let worlds_built = robust.map_or(0, |r| {
             let k = r.scenarios.max(1);

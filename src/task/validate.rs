@@ -338,19 +338,16 @@ impl Task {
                 self.search.population
             )));
         }
-        if self.search.validation_worlds > crate::task::robust::MAX_SCENARIOS {
-            return Err(self.invalid(format!(
-                "search.validation_worlds is {}, at most {}",
-                self.search.validation_worlds,
-                crate::task::robust::MAX_SCENARIOS
-            )));
-        }
-        if self.search.confirmation_worlds > crate::task::robust::MAX_SCENARIOS {
-            return Err(self.invalid(format!(
-                "search.confirmation_worlds is {}, at most {}",
-                self.search.confirmation_worlds,
-                crate::task::robust::MAX_SCENARIOS
-            )));
+        for (field, n) in [
+            ("validation_worlds", self.search.validation_worlds),
+            ("confirmation_worlds", self.search.confirmation_worlds),
+        ] {
+            if n > crate::task::robust::MAX_SCENARIOS {
+                return Err(self.invalid(format!(
+                    "search.{field} is {n}, at most {}",
+                    crate::task::robust::MAX_SCENARIOS
+                )));
+            }
         }
         if self.search.confirmation_worlds > 0 && self.search.validation_worlds == 0 {
             return Err(self.invalid(format!(

@@ -249,16 +249,14 @@ pub fn print_outcome(outcome: &run::RunOutcome) {
             "goal first reached after {n} rollouts ({:.1} s)",
             ck.first_success_seconds.unwrap_or(0.0)
         ),
-        (None, Some(c)) if c.confirmation_rate.is_some() => println!(
-            "goal not reached: the kept motion passes {:.0}% of the validation worlds and {:.0}% \
-             of the confirmation worlds, short of search.target_success",
-            c.validation_rate.unwrap_or(0.0) * 100.0,
-            c.confirmation_rate.unwrap_or(0.0) * 100.0
-        ),
         (None, Some(c)) if c.validation_rate.is_some() => println!(
-            "goal not reached: the kept motion passes {:.0}% of the validation worlds, short of \
-             search.target_success",
-            c.validation_rate.unwrap_or(0.0) * 100.0
+            "goal not reached: the kept motion passes {:.0}% of the validation worlds{}, short \
+             of search.target_success",
+            c.validation_rate.unwrap_or(0.0) * 100.0,
+            c.confirmation_rate.map_or(String::new(), |v| format!(
+                " and {:.0}% of the confirmation worlds",
+                v * 100.0
+            ))
         ),
         (None, _) => println!("goal not reached"),
     }
