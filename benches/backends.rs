@@ -1,7 +1,8 @@
 //! Backend throughput on the rear task's policy rollouts: 256 candidates x 100 control steps,
 //! the CPU backend on one core (scalar and in lanes) and on every core, against the WGSL backend
 //! (if wgpu finds an adapter); and one recover candidate judged in 16 drawn worlds on one core
-//! (the worlds' phases and the rollouts), scalar against lanes carrying worlds.
+//! (the worlds' phases and the rollouts), scalar against lanes carrying worlds; and recover's 2 s
+//! balance hold after the policy in those 16 worlds on one core, one at a time against lanes.
 //!
 //! `cargo bench --bench backends`. For the full table over batch sizes: `hyq-gpu bench`.
 
@@ -96,10 +97,42 @@ fn bench_worlds(c: &mut Criterion) {
     group.finish();
 }
 
+fn bench_holds(c: &mut Criterion) {
+    let task = Task::load("recover").unwrap();
+    let problem = Problem::new(&task).unwrap();
+    let ranges = task.robust.clone().expect("recover randomises its worlds");
+    let params: Vec<_> = (0..WORLDS)
+        .map(|w| problem.draw_world(&ranges, 1, w))
+        .collect();
+    let worlds = build_worlds(&problem, &params, LaneWidth::detect()).unwrap();
+    // Each hold from where its world's fall left the robot (on the step, its feet and body in
+    // contact): a hold's cost is its steps, whatever the pose.
+    let jobs: Vec<_> = worlds.iter().map(|w| (w, &w.start)).collect();
+    let seconds = task
+        .success
+        .balance_seconds
+        .expect("recover holds its pose after T");
+    let mut group = c.benchmark_group("recover_balance_holds_in_16_worlds");
+    group.sample_size(10);
+    for lanes in [LaneWidth::One, LaneWidth::detect()] {
+        group.bench_function(format!("cpu_1_thread_{lanes}_lanes"), |b| {
+            b.iter(|| {
+                let held: Vec<_> = lanes
+                    .groups(jobs.len())
+                    .into_iter()
+                    .flat_map(|(range, width)| width.balances(&problem, &jobs[range], seconds))
+                    .collect();
+                black_box(held)
+            })
+        });
+    }
+    group.finish();
+}
+
 // No plots: criterion's plotters backend panics on a machine without system fonts.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = bench_backends, bench_worlds
+    targets = bench_backends, bench_worlds, bench_holds
 }
 criterion_main!(benches);

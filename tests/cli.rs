@@ -618,7 +618,9 @@ fn a_generation_that_does_not_fit_in_memory_is_refused_with_the_estimate() {
 }
 
 /// Issue 11: the plan counts the phases before the policy of every world a run builds (recover's
-/// two phases of 2 s are more steps than its 3 s policy), checked against the recorded prelude.
+/// two phases of 2 s are more steps than its 3 s policy), checked against the recorded prelude;
+/// issue 9: and the balance holds after the policy, which its estimate had left out (a recover
+/// planned for about 8 minutes took 18).
 #[test]
 fn the_plan_counts_the_phases_of_every_world_the_run_builds() {
     let task = hyq_gpu::task::Task::load("recover").unwrap();
@@ -641,6 +643,20 @@ fn the_plan_counts_the_phases_of_every_world_the_run_builds() {
         plan.physics_steps() - rollout_steps,
         (plan.worlds_built as u64 * plan.phase_steps) as f64
     );
+    // The balance hold after the policy, counted apart (it follows only the rollouts that pass at
+    // T): recover's 2 s at 1 ms, two substeps each; the rear has none.
+    assert_eq!(plan.hold_steps, 4000);
+    let cpu = hyq_gpu::run::plan::CpuSpeed::nominal(2, hyq_gpu::backend::LaneWidth::One);
+    let line = plan.describe(Some(&cpu));
+    assert!(
+        line.contains("up to") && line.contains("4000 steps"),
+        "{line}"
+    );
+    let rear =
+        hyq_gpu::task::problem::Problem::new(&hyq_gpu::task::Task::load("rear").unwrap()).unwrap();
+    let rear_plan = hyq_gpu::run::plan::Plan::new(&rear, 200);
+    assert_eq!(rear_plan.hold_steps, 0);
+    assert!(!rear_plan.describe(Some(&cpu)).contains("up to"));
     // A nominal run builds no world but its own.
     let mut nominal = task.clone();
     nominal.robust = None;

@@ -2,7 +2,7 @@
 //! (`search.stages[].handover_success`): judged in worlds of the next stage's ranges before it
 //! hands over, it starts its search again from a pass at the edge of its checks.
 
-use hyq_gpu::backend::{Backend, CpuBackend};
+use hyq_gpu::backend::{Backend, CpuBackend, LaneWidth};
 use hyq_gpu::run::worlds;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
@@ -27,7 +27,7 @@ fn handover_rate(task: &Task, seed: u64, params: &[f64]) -> f64 {
         .unwrap()
         .into_iter()
         .unzip();
-    worlds::success_rates(&own, &w, &results, &states)[0]
+    worlds::success_rates(&own, &w, &results, &states, LaneWidth::detect())[0]
 }
 
 #[test]

@@ -15,7 +15,9 @@ use hyq_gpu::spatial::{F32x4, F32x8, F32x16, Lane, QuatExt, Vec3};
 use hyq_gpu::task::Task;
 use hyq_gpu::task::lanes::rollout_lanes;
 use hyq_gpu::task::problem::Problem;
-use hyq_gpu::task::rollout::rollout_in;
+use hyq_gpu::task::rollout::{RolloutSummary, rollout_in};
+use hyq_gpu::task::success::{balance, judge_with_balance, passes_before_balance};
+use hyq_gpu::task::system::System;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -564,4 +566,104 @@ fn a_batch_splits_into_full_groups_and_a_remainder_that_wastes_few_lanes() {
             );
         }
     }
+}
+
+/// A rollout's summary and final state.
+type RolloutEnd = (RolloutSummary, State<f32>);
+
+/// Recover's worlds and the states 2 x 13 of its candidates end in there (each rollout alone).
+fn recover_rollouts_in_worlds() -> (Problem, Vec<System>, Vec<RolloutEnd>) {
+    let t = Task::load("recover").unwrap();
+    let problem = Problem::new(&t).unwrap();
+    let ranges = t.robust.clone().unwrap();
+    let worlds: Vec<_> = (0..13)
+        .map(|w| problem.world(&problem.draw_world(&ranges, 5, w)).unwrap())
+        .collect();
+    let candidates = problem.spread_candidates(2, 0.1);
+    let ends = CpuBackend::with_lanes(0, LaneWidth::One)
+        .unwrap()
+        .evaluate_worlds(&problem, &worlds, &candidates)
+        .unwrap();
+    (problem, worlds, ends)
+}
+
+#[test]
+fn balance_holds_in_lanes_equal_each_hold_alone() {
+    let (problem, worlds, ends) = recover_rollouts_in_worlds();
+    let k = worlds.len();
+    let jobs: Vec<_> = ends
+        .iter()
+        .enumerate()
+        .map(|(r, (_, state))| (&worlds[r % k], state))
+        .collect();
+    // 0.6 s of recover's 2 s hold: long enough for the holds to differ from world to world.
+    let seconds = 0.6;
+    let one: Vec<_> = jobs
+        .iter()
+        .map(|&(w, s)| balance(&problem, w, s, seconds, None))
+        .collect();
+    let pitches: std::collections::BTreeSet<u64> =
+        one.iter().map(|b| b.max_pitch_deg.to_bits()).collect();
+    assert!(pitches.len() > jobs.len() / 2, "{one:?}");
+    for width in [LaneWidth::Four, LaneWidth::Eight, LaneWidth::Sixteen]
+        .into_iter()
+        .filter(|w| w.supported())
+    {
+        // 26 holds: full groups and a padded remainder.
+        for (range, w) in width.groups(jobs.len()) {
+            let held = w.balances(&problem, &jobs[range.clone()], seconds);
+            for (i, b) in range.zip(&held) {
+                assert_eq!(b.finite, one[i].finite, "{width} lanes, hold {i}");
+                assert_eq!(
+                    b.max_roll_deg.to_bits(),
+                    one[i].max_roll_deg.to_bits(),
+                    "{width} lanes, hold {i}"
+                );
+                assert_eq!(
+                    b.max_pitch_deg.to_bits(),
+                    one[i].max_pitch_deg.to_bits(),
+                    "{width} lanes, hold {i}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn judging_many_rollouts_with_holds_in_lanes_gives_each_rollouts_own_report() {
+    let (mut problem, worlds, ends) = recover_rollouts_in_worlds();
+    // Checks that some of these rollouts pass at T and some do not (they end at 26.5 to 29.4 deg of
+    // roll, on the step), and a hold that some of those pass.
+    problem.task.success = hyq_gpu::task::SuccessSpec {
+        roll_tolerance_deg: Some(28.0),
+        joint_limits: false,
+        balance_seconds: Some(0.4),
+        balance_tilt_deg: Some(26.7),
+        ..Default::default()
+    };
+    problem.goal_feet.clear();
+    let k = worlds.len();
+    let jobs: Vec<_> = ends
+        .iter()
+        .enumerate()
+        .map(|(r, (summary, state))| (&worlds[r % k], summary, state))
+        .collect();
+    let one: Vec<_> = jobs
+        .iter()
+        .map(|&(w, summary, state)| judge_with_balance(&problem, w, summary, state))
+        .collect();
+    let held = one.iter().filter(|r| passes_before_balance(r)).count();
+    let passed = one.iter().filter(|r| r.success).count();
+    assert!(
+        held > 0 && held < jobs.len(),
+        "{held} of {} held: {:?}",
+        jobs.len(),
+        one[0]
+    );
+    assert!(
+        passed > 0 && passed < held,
+        "{passed} of {held} held upright"
+    );
+    let lanes = hyq_gpu::run::judge_all(&problem, &jobs, LaneWidth::detect());
+    assert_eq!(lanes, one);
 }

@@ -8,10 +8,11 @@ use std::fmt;
 use crate::dynamics::State;
 use crate::spatial::{F32x4, F32x8, F32x16};
 use crate::task::TaskError;
-use crate::task::lanes::{LaneJob, rollout_lanes};
+use crate::task::lanes::{LaneJob, balance_lanes, rollout_lanes};
 use crate::task::problem::Problem;
 use crate::task::robust::WorldParams;
 use crate::task::rollout::{RolloutSummary, rollout_in};
+use crate::task::success::{BalanceOutcome, balance};
 use crate::task::system::System;
 
 /// Rollouts stepped together on one core.
@@ -217,6 +218,35 @@ impl LaneWidth {
     }
 }
 
+impl LaneWidth {
+    /// The balance hold of `seconds` after each of `jobs` (at most [`LaneWidth::count`]: a world
+    /// and the state its rollout ended in), stepped together: what one hold at a time gives, bit
+    /// for bit.
+    pub fn balances(
+        self,
+        problem: &Problem,
+        jobs: &[(&System, &State<f32>)],
+        seconds: f64,
+    ) -> Vec<BalanceOutcome> {
+        assert!(self.supported(), "{self} lanes on a processor without them");
+        match self {
+            Self::One => jobs
+                .iter()
+                .map(|&(world, from)| balance(problem, world, from, seconds, None))
+                .collect(),
+            Self::Four => balance_lanes::<F32x4>(problem, jobs, seconds),
+            // SAFETY: `supported()` checked that the processor has the instructions.
+            #[cfg(target_arch = "x86_64")]
+            Self::Eight => unsafe { balances_avx2(problem, jobs, seconds) },
+            #[cfg(target_arch = "x86_64")]
+            Self::Sixteen => unsafe { balances_avx512(problem, jobs, seconds) },
+            // Not supported elsewhere (the assert above).
+            #[cfg(not(target_arch = "x86_64"))]
+            Self::Eight | Self::Sixteen => unreachable!(),
+        }
+    }
+}
+
 /// `--lanes N` (0: the widest this processor has).
 impl std::str::FromStr for LaneWidth {
     type Err = LaneError;
@@ -257,4 +287,24 @@ fn worlds_avx2(problem: &Problem, params: &[WorldParams]) -> Vec<Result<System, 
 #[target_feature(enable = "avx,avx2,avx512f")]
 fn worlds_avx512(problem: &Problem, params: &[WorldParams]) -> Vec<Result<System, TaskError>> {
     problem.worlds_in_lanes::<F32x16>(params)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+fn balances_avx2(
+    problem: &Problem,
+    jobs: &[(&System, &State<f32>)],
+    seconds: f64,
+) -> Vec<BalanceOutcome> {
+    balance_lanes::<F32x8>(problem, jobs, seconds)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+fn balances_avx512(
+    problem: &Problem,
+    jobs: &[(&System, &State<f32>)],
+    seconds: f64,
+) -> Vec<BalanceOutcome> {
+    balance_lanes::<F32x16>(problem, jobs, seconds)
 }

@@ -41,7 +41,9 @@ pub use files::{
 pub use lock::RunLock;
 pub use replay::{Replay, replay_in_world, replay_params};
 pub use robustness::{RobustnessReport, evaluate_robustness};
-pub use worlds::{build_worlds, draw_worlds, generation_worlds, success_rates, world_lanes};
+pub use worlds::{
+    build_worlds, draw_worlds, generation_worlds, judge_all, success_rates, world_lanes,
+};
 
 use replay::write_best;
 use robustness::{holdout_ranges, write_holdout};

@@ -92,6 +92,9 @@ pub struct Plan {
     /// physics steps of each one's phases before the policy.
     pub worlds_built: usize,
     pub phase_steps: u64,
+    /// Physics steps of the balance hold after a rollout whose checks at T pass (0: the task has
+    /// none), the share of rollouts that pass unknown beforehand.
+    pub hold_steps: u64,
     /// Memory the largest generation takes, bytes (CMA-ES's samples and matrices, the rollouts'
     /// states and results).
     pub memory_bytes: u64,
@@ -172,6 +175,10 @@ impl Plan {
             steps_per_rollout: problem.system.steps as u64 * substeps,
             worlds_built,
             phase_steps,
+            hold_steps: task
+                .success
+                .balance_seconds
+                .map_or(0, |s| (s / dt).round() as u64 * substeps),
             memory_bytes: cma.saturating_add(rollouts),
         }
     }
@@ -187,6 +194,7 @@ impl Plan {
             steps_per_rollout: self.steps_per_rollout,
             worlds_built: self.worlds_built.saturating_mul(runs),
             phase_steps: self.phase_steps,
+            hold_steps: self.hold_steps,
             memory_bytes: self.memory_bytes.saturating_mul(runs as u64),
         }
     }
@@ -198,7 +206,14 @@ impl Plan {
             + self.worlds_built as f64 * self.phase_steps as f64
     }
 
-    /// Estimated seconds of the largest generation and of the run at `cpu`'s speed.
+    /// Physics steps of the balance holds if every rollout passed at T (none passes at first,
+    /// most do once a search is near its goal).
+    pub fn hold_steps_at_most(&self) -> f64 {
+        (self.rollouts + self.holdout) as f64 * self.hold_steps as f64
+    }
+
+    /// Estimated seconds of the largest generation and of the run at `cpu`'s speed (the balance
+    /// holds not counted).
     pub fn cpu_seconds(&self, cpu: &CpuSpeed) -> (f64, f64) {
         let rate = cpu.steps_per_second();
         (
@@ -212,8 +227,20 @@ impl Plan {
     pub fn describe(&self, cpu: Option<&CpuSpeed>) -> String {
         let time = match cpu {
             Some(c) => format!(
-                ", about {} on {} CPU thread{} ({} lane{}, {:.2e} steps/s a thread{})",
+                ", about {}{} on {} CPU thread{} ({} lane{}, {:.2e} steps/s a thread{})",
                 duration(self.cpu_seconds(c).1),
+                if self.hold_steps > 0 {
+                    format!(
+                        ", up to {} with a balance hold of {} steps after each rollout that passes at T,",
+                        duration(
+                            self.cpu_seconds(c).1
+                                + self.hold_steps_at_most() / c.steps_per_second()
+                        ),
+                        self.hold_steps
+                    )
+                } else {
+                    String::new()
+                },
                 c.threads,
                 if c.threads == 1 { "" } else { "s" },
                 c.lanes,

@@ -9,12 +9,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::Backend;
 use crate::run::files::{Checkpoint, RunMeta};
-use crate::run::worlds::{build_worlds, world_lanes};
+use crate::run::worlds::{build_worlds, judge_all, world_lanes};
 use crate::run::{RunError, write_atomic};
 use crate::task::Task;
 use crate::task::problem::Problem;
 use crate::task::robust::{RobustSpec, WorldParams, aggregate, ranges_of};
-use crate::task::success::{NOT_RUN, judge_with_balance};
+use crate::task::success::NOT_RUN;
 
 /// Worlds per backend call (bounds memory for large held-out sets).
 const WORLDS_PER_BATCH: usize = 64;
@@ -128,24 +128,19 @@ pub fn evaluate_robustness(
             .collect();
         let worlds = build_worlds(problem, &batch, world_lanes(backend))?;
         let results = backend.evaluate_worlds(problem, &worlds, &[params.to_vec()])?;
-        let judged: Vec<_> = {
-            use rayon::prelude::*;
-            results
-                .par_iter()
-                .zip(worlds.par_iter())
-                .map(|((summary, state), world)| {
-                    (
-                        summary.cost,
-                        judge_with_balance(problem, world, summary, state),
-                    )
-                })
-                .collect()
-        };
-        for (w, ((cost, report), p)) in judged.into_iter().zip(batch).enumerate() {
+        let jobs: Vec<_> = results
+            .iter()
+            .zip(&worlds)
+            .map(|((summary, state), world)| (world, summary, state))
+            .collect();
+        let reports = judge_all(problem, &jobs, world_lanes(backend));
+        for (w, ((report, (summary, _)), p)) in
+            reports.into_iter().zip(&results).zip(batch).enumerate()
+        {
             outcomes.push(WorldOutcome {
                 index: first + w,
                 success: report.success,
-                cost,
+                cost: summary.cost,
                 failed: report
                     .checks
                     .iter()

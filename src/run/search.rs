@@ -249,7 +249,13 @@ fn generation(
         .chunks(k)
         .map(|c| c.iter().map(|r| r.cost).collect())
         .collect();
-    let rates = success_rates(problem, &worlds, &results, &final_states);
+    let rates = success_rates(
+        problem,
+        &worlds,
+        &results,
+        &final_states,
+        worlds::world_lanes(backend),
+    );
     // What CMA-ES ranks: the aggregate of the K costs, plus the penalty per share failed.
     let costs: Vec<f64> = world_costs
         .iter()

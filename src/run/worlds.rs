@@ -10,7 +10,7 @@ use crate::run::files::RunError;
 use crate::task::problem::Problem;
 use crate::task::robust::{self, RobustSpec, WorldParams};
 use crate::task::rollout::RolloutSummary;
-use crate::task::success::judge_with_balance;
+use crate::task::success::{SuccessReport, judge, passes_before_balance};
 use crate::task::system::System;
 
 /// The worlds of generation `generation`: K drawn from the run's seed and the generation's epoch
@@ -74,7 +74,7 @@ pub(crate) fn success_rate_in(
         .evaluate_worlds(problem, worlds, &[candidate.to_vec()])?
         .into_iter()
         .unzip();
-    Ok(success_rates(problem, worlds, &results, &states)[0])
+    Ok(success_rates(problem, worlds, &results, &states, world_lanes(backend))[0])
 }
 
 /// `n` worlds drawn from `ranges` with `seed`, built in parallel in groups of `lanes` (each
@@ -117,19 +117,73 @@ pub fn world_lanes(backend: &dyn Backend) -> LaneWidth {
     backend.cpu_lanes().unwrap_or_else(LaneWidth::detect)
 }
 
-/// Each candidate's share of worlds in which every check holds (the balance hold, where the task
-/// has one, simulated in the world for the rollouts whose checks at T pass). `results` and
+/// The task's checks on each of `jobs` (a world, a rollout's summary in it and its final state):
+/// the checks at T, then, where the task has a balance hold, the hold in the world after each
+/// rollout whose checks at T pass, in groups of `lanes` on every core. The reports
+/// [`crate::task::success::judge_with_balance`] gives one by one.
+pub fn judge_all(
+    problem: &Problem,
+    jobs: &[(&System, &RolloutSummary, &State<f32>)],
+    lanes: LaneWidth,
+) -> Vec<SuccessReport> {
+    let mut reports: Vec<SuccessReport> = jobs
+        .par_iter()
+        .map(|&(_, summary, _)| judge(problem, summary, None))
+        .collect();
+    let Some(seconds) = problem.task.success.balance_seconds else {
+        return reports;
+    };
+    let held: Vec<usize> = (0..jobs.len())
+        .filter(|&i| passes_before_balance(&reports[i]))
+        .collect();
+    let outcomes: Vec<Vec<_>> = hold_groups(held.len(), lanes)
+        .into_par_iter()
+        .map(|(range, width)| {
+            let group: Vec<_> = held[range]
+                .iter()
+                .map(|&i| (jobs[i].0, jobs[i].2))
+                .collect();
+            width.balances(problem, &group, seconds)
+        })
+        .collect();
+    for (&i, outcome) in held.iter().zip(outcomes.iter().flatten()) {
+        reports[i] = judge(problem, jobs[i].1, Some(outcome));
+    }
+    reports
+}
+
+/// Groups of lanes for `n` balance holds: an even share for each core, each share in the groups
+/// [`LaneWidth::groups`] gives (5 holds on 2 cores are two groups of 4 lanes side by side, not one
+/// of 8 on one core while the other waits).
+fn hold_groups(n: usize, lanes: LaneWidth) -> Vec<(std::ops::Range<usize>, LaneWidth)> {
+    let share = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+    (0..n)
+        .step_by(share)
+        .flat_map(|first| {
+            lanes
+                .groups(share.min(n - first))
+                .into_iter()
+                .map(move |(r, w)| (first + r.start..first + r.end, w))
+        })
+        .collect()
+}
+
+/// Each candidate's share of worlds in which every check holds ([`judge_all`]). `results` and
 /// `final_states` are candidate-major over `worlds`.
 pub fn success_rates(
     problem: &Problem,
     worlds: &[System],
     results: &[RolloutSummary],
     final_states: &[State<f32>],
+    lanes: LaneWidth,
 ) -> Vec<f64> {
     let k = worlds.len();
-    let passed: Vec<bool> = (0..results.len())
-        .into_par_iter()
-        .map(|r| judge_with_balance(problem, &worlds[r % k], &results[r], &final_states[r]).success)
+    let jobs: Vec<_> = (0..results.len())
+        .map(|r| (&worlds[r % k], &results[r], &final_states[r]))
+        .collect();
+    let passed: Vec<bool> = judge_all(problem, &jobs, lanes)
+        .into_iter()
+        .map(|r| r.success)
         .collect();
     passed
         .chunks(k)

@@ -2,12 +2,13 @@
 //! world of its own (or all in one): the same stage chain as [`crate::task::rollout`], stepped for
 //! all lanes together, with the running cost and the summary taken lane by lane from the same
 //! functions. Lane `i` gives the bits the one-lane rollout of the same candidate in the same world
-//! gives.
+//! gives. The balance holds after the policy (recover's) are stepped in lanes the same way.
 
 use crate::dynamics::{Control, Data, State, World, advance};
-use crate::spatial::{Lane, gather};
+use crate::spatial::{Lane, Vec3Ext, gather};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, joint_weights_f32, summarize};
+use crate::task::success::BalanceOutcome;
 use crate::task::system::System;
 
 /// One lane's rollout: a candidate's parameters in one world of the problem (`problem.world(..)`
@@ -181,4 +182,66 @@ pub fn rollout_steps_lanes<L: Lane<Elem = f32>>(
         .map(|(lane, s)| s.unwrap_or_else(|| (running.lane(lane), state.lane(lane))))
         .unzip();
     (running, states)
+}
+
+/// [`crate::task::success::balance`] of each of `jobs` (at most `L::LANES`: a world and the state
+/// its rollout ended in), held together, one per lane: the same outcomes, bit for bit.
+#[inline(always)]
+pub fn balance_lanes<L: Lane<Elem = f32>>(
+    problem: &Problem,
+    jobs: &[(&System, &State<f32>)],
+    seconds: f64,
+) -> Vec<BalanceOutcome> {
+    let n = jobs.len();
+    assert!(
+        (1..=L::LANES).contains(&n),
+        "{n} holds for {} lanes",
+        L::LANES
+    );
+    let (model, cfg) = (&jobs[0].0.model, &jobs[0].0.cfg);
+    let physics = World::<L>::from_lanes(
+        &jobs
+            .iter()
+            .map(|(w, _)| World::of(&w.model, &w.cfg))
+            .collect::<Vec<_>>(),
+    );
+    let starts: Vec<State<f32>> = jobs.iter().map(|&(_, s)| s.clone()).collect();
+    let mut state = State::<L>::from_lanes(&starts);
+    let b = &problem.task.balance;
+    // f32 products per lane, as one hold forms them.
+    let gain: L = gather(n, |l| jobs[l].0.gain_scale);
+    let control = Control::pd(
+        state.q.clone(),
+        L::splat(b.kp as f32) * gain,
+        L::splat(b.kd as f32) * gain,
+    );
+    let mut data = Data::<L>::new(model, cfg.terrain.ngeom());
+    let mut out = vec![
+        BalanceOutcome {
+            seconds,
+            finite: true,
+            ..Default::default()
+        };
+        n
+    ];
+    let mut one = starts[0].clone();
+    let steps = (seconds / cfg.dt as f64).round() as usize;
+    for _ in 0..steps {
+        advance(model, cfg, &physics, &mut state, &control, &mut data);
+        let finite = state.finite_mask();
+        for (lane, o) in out.iter_mut().enumerate().filter(|(_, o)| o.finite) {
+            if !L::mask_lane(finite, lane) {
+                o.finite = false;
+                continue;
+            }
+            state.lane_into(lane, &mut one);
+            let rpy = one.base_rpy().to_f64();
+            o.max_roll_deg = o.max_roll_deg.max(rpy[0].to_degrees().abs());
+            o.max_pitch_deg = o.max_pitch_deg.max(rpy[1].to_degrees().abs());
+        }
+        if out.iter().all(|o| !o.finite) {
+            break;
+        }
+    }
+    out
 }

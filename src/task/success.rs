@@ -329,16 +329,21 @@ pub fn judge_with_balance(
     let Some(secs) = problem.task.success.balance_seconds else {
         return first;
     };
-    let at_t_ok = first
-        .checks
-        .iter()
-        .filter(|c| !c.name.starts_with("upright"))
-        .all(|c| c.pass);
-    if !at_t_ok {
+    if !passes_before_balance(&first) {
         return first;
     }
     let b = balance(problem, world, final_state, secs, None);
     judge(problem, summary, Some(&b))
+}
+
+/// Whether every check of `report` but the balance hold passes: the rollouts whose hold is
+/// simulated.
+pub fn passes_before_balance(report: &SuccessReport) -> bool {
+    report
+        .checks
+        .iter()
+        .filter(|c| !c.name.starts_with("upright"))
+        .all(|c| c.pass)
 }
 
 /// A requirement's number as written, not as f64 arithmetic left it (a stage's
