@@ -14,6 +14,7 @@ use hyq_gpu::gpu::{AdapterChoice, GpuBackend};
 use hyq_gpu::run::build_worlds;
 use hyq_gpu::task::Task;
 use hyq_gpu::task::problem::Problem;
+use hyq_gpu::task::robust::WorldParams;
 
 const BATCH: usize = 256;
 const STEPS: usize = 100;
@@ -69,13 +70,19 @@ fn bench_backends(c: &mut Criterion) {
 
 const WORLDS: usize = 16;
 
-fn bench_worlds(c: &mut Criterion) {
+/// The recover task and `WORLDS` worlds drawn from its ranges.
+fn recover_worlds() -> (Task, Problem, Vec<WorldParams>) {
     let task = Task::load("recover").unwrap();
     let problem = Problem::new(&task).unwrap();
     let ranges = task.robust.clone().expect("recover randomises its worlds");
-    let params: Vec<_> = (0..WORLDS)
+    let params = (0..WORLDS)
         .map(|w| problem.draw_world(&ranges, 1, w))
         .collect();
+    (task, problem, params)
+}
+
+fn bench_worlds(c: &mut Criterion) {
+    let (_, problem, params) = recover_worlds();
     let candidate = vec![problem.initial_params()];
     let one_core = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -98,12 +105,7 @@ fn bench_worlds(c: &mut Criterion) {
 }
 
 fn bench_holds(c: &mut Criterion) {
-    let task = Task::load("recover").unwrap();
-    let problem = Problem::new(&task).unwrap();
-    let ranges = task.robust.clone().expect("recover randomises its worlds");
-    let params: Vec<_> = (0..WORLDS)
-        .map(|w| problem.draw_world(&ranges, 1, w))
-        .collect();
+    let (task, problem, params) = recover_worlds();
     let worlds = build_worlds(&problem, &params, LaneWidth::detect()).unwrap();
     // Each hold from where its world's fall left the robot (on the step, its feet and body in
     // contact): a hold's cost is its steps, whatever the pose.
