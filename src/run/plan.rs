@@ -226,28 +226,28 @@ impl Plan {
     /// (None: a GPU backend, whose speed is not estimated).
     pub fn describe(&self, cpu: Option<&CpuSpeed>) -> String {
         let time = match cpu {
-            Some(c) => format!(
-                ", about {}{} on {} CPU thread{} ({} lane{}, {:.2e} steps/s a thread{})",
-                duration(self.cpu_seconds(c).1),
-                if self.hold_steps > 0 {
-                    format!(
-                        ", up to {} with a balance hold of {} steps after each rollout that passes at T,",
-                        duration(
-                            self.cpu_seconds(c).1
-                                + self.hold_steps_at_most() / c.steps_per_second()
-                        ),
-                        self.hold_steps
-                    )
-                } else {
-                    String::new()
-                },
-                c.threads,
-                if c.threads == 1 { "" } else { "s" },
-                c.lanes,
-                if c.lanes == LaneWidth::One { "" } else { "s" },
-                c.steps_per_second_per_thread,
-                if c.measured { " measured" } else { "" }
-            ),
+            Some(c) => {
+                let run = self.cpu_seconds(c).1;
+                format!(
+                    ", about {}{} on {} CPU thread{} ({} lane{}, {:.2e} steps/s a thread{})",
+                    duration(run),
+                    if self.hold_steps > 0 {
+                        format!(
+                            ", up to {} with a balance hold of {} steps after each rollout that passes at T,",
+                            duration(run + self.hold_steps_at_most() / c.steps_per_second()),
+                            self.hold_steps
+                        )
+                    } else {
+                        String::new()
+                    },
+                    c.threads,
+                    if c.threads == 1 { "" } else { "s" },
+                    c.lanes,
+                    if c.lanes == LaneWidth::One { "" } else { "s" },
+                    c.steps_per_second_per_thread,
+                    if c.measured { " measured" } else { "" }
+                )
+            }
             None => String::new(),
         };
         format!(

@@ -5,7 +5,7 @@
 //! gives. The balance holds after the policy (recover's) are stepped in lanes the same way.
 
 use crate::dynamics::{Control, Data, State, World, advance};
-use crate::spatial::{Lane, Vec3Ext, gather};
+use crate::spatial::{Lane, gather};
 use crate::task::problem::Problem;
 use crate::task::rollout::{RolloutSummary, RunningCost, joint_weights_f32, summarize};
 use crate::task::success::BalanceOutcome;
@@ -235,9 +235,7 @@ pub fn balance_lanes<L: Lane<Elem = f32>>(
                 continue;
             }
             state.lane_into(lane, &mut one);
-            let rpy = one.base_rpy().to_f64();
-            o.max_roll_deg = o.max_roll_deg.max(rpy[0].to_degrees().abs());
-            o.max_pitch_deg = o.max_pitch_deg.max(rpy[1].to_degrees().abs());
+            o.record_tilt(&one);
         }
         if out.iter().all(|o| !o.finite) {
             break;

@@ -63,6 +63,15 @@ pub struct BalanceOutcome {
     pub finite: bool,
 }
 
+impl BalanceOutcome {
+    /// Keeps the largest |roll| and |pitch| the trunk has had, with `state`'s.
+    pub fn record_tilt(&mut self, state: &State<f32>) {
+        let rpy = state.base_rpy().to_f64();
+        self.max_roll_deg = self.max_roll_deg.max(rpy[0].to_degrees().abs());
+        self.max_pitch_deg = self.max_pitch_deg.max(rpy[1].to_degrees().abs());
+    }
+}
+
 /// Holds the final measured joint angles under the task's balancing PD for `seconds`, in `world`
 /// (the problem's system or one of its worlds: its model, contact, and gain scale).
 pub fn balance(
@@ -94,9 +103,7 @@ pub fn balance(
             out.finite = false;
             break;
         }
-        let rpy = state.base_rpy().to_f64();
-        out.max_roll_deg = out.max_roll_deg.max(rpy[0].to_degrees().abs());
-        out.max_pitch_deg = out.max_pitch_deg.max(rpy[1].to_degrees().abs());
+        out.record_tilt(&state);
         if let Some(t) = record.as_deref_mut() {
             t.samples.push(Sample::record_with(
                 &state,
