@@ -27,6 +27,7 @@ mod robots;
 mod robust;
 mod run_dir;
 mod safe_files;
+mod sampling;
 mod slurm;
 mod stages;
 mod stance;

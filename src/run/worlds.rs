@@ -27,7 +27,9 @@ pub fn generation_worlds(
         return Ok(vec![problem.system.clone()]);
     }
     let seed = robust::world_seed(seed, robust.world_epoch(generation));
-    draw_worlds(problem, robust, seed, robust.scenarios, lanes)
+    let m = &problem.system.model;
+    let params = robust.draw_generation(seed, &problem.task.sim, m.nbody(), m.nq());
+    build_worlds(problem, &params, lanes)
 }
 
 /// The seed of a run's validation worlds (apart from its generations' and its held-out ones).

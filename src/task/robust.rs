@@ -22,6 +22,26 @@ pub enum Aggregate {
     Worst,
 }
 
+/// How the K worlds of a generation are drawn from the ranges.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampling {
+    /// Each world on its own: every value uniform in its range.
+    #[default]
+    Independent,
+    /// Latin hypercube: every range cut into K equal strata, and each stratum of each value met
+    /// by exactly one of the K worlds (which world meets which stratum drawn at random, value by
+    /// value). Every value stays uniform in its range, but every generation meets both ends of
+    /// every range, and the mean over K worlds varies less from generation to generation.
+    Stratified,
+}
+
+impl Sampling {
+    fn is_independent(&self) -> bool {
+        *self == Sampling::Independent
+    }
+}
+
 /// A uniform range `[min, max]`.
 pub type Range = [f64; 2];
 
@@ -53,6 +73,10 @@ pub struct RobustSpec {
     /// worlds is as often lucky as good; the mean averages what the generations' worlds favoured.
     #[serde(default)]
     pub keep_mean: bool,
+    /// How each generation's K worlds are drawn (the validation, confirmation and held-out worlds
+    /// are always drawn each on its own, as a real robot's world would be).
+    #[serde(default, skip_serializing_if = "Sampling::is_independent")]
+    pub sampling: Sampling,
     /// Coulomb friction coefficient.
     #[serde(default)]
     pub friction: Option<Range>,
@@ -142,6 +166,7 @@ impl RobustSpec {
             failure_penalty: 0.0,
             redraw_every: default_redraw_every(),
             keep_mean: false,
+            sampling: Sampling::Independent,
             friction: None,
             contact_stiffness: None,
             contact_damping: None,
@@ -279,7 +304,46 @@ impl RobustSpec {
         nq: usize,
     ) -> WorldParams {
         let mut rng = StdRng::seed_from_u64(mix(seed, index as u64));
-        let mut u = move || rng.random::<f64>();
+        self.draw_with(move || rng.random::<f64>(), sim, nbody, nq)
+    }
+
+    /// The K worlds of the generation whose seed is `seed` ([`world_seed`]), drawn as `sampling`
+    /// says: [`Sampling::Independent`], world `i` is [`RobustSpec::draw`]'s `i`;
+    /// [`Sampling::Stratified`], the same uniform draw of each value is moved into the stratum
+    /// a random permutation per value gives world `i`: (stratum + u) / K.
+    pub fn draw_generation(
+        &self,
+        seed: u64,
+        sim: &SimSpec,
+        nbody: usize,
+        nq: usize,
+    ) -> Vec<WorldParams> {
+        let k = self.scenarios;
+        (0..k)
+            .map(|index| match self.sampling {
+                Sampling::Independent => self.draw(seed, index, sim, nbody, nq),
+                Sampling::Stratified => {
+                    let mut rng = StdRng::seed_from_u64(mix(seed, index as u64));
+                    let mut slot = 0u64;
+                    let u = move || {
+                        let stratum = stratum_of(seed, slot, index, k);
+                        slot += 1;
+                        (stratum as f64 + rng.random::<f64>()) / k as f64
+                    };
+                    self.draw_with(u, sim, nbody, nq)
+                }
+            })
+            .collect()
+    }
+
+    /// One world from `u`, a source of uniform numbers in [0, 1): one for each slot, in order.
+    fn draw_with(
+        &self,
+        mut u: impl FnMut() -> f64,
+        sim: &SimSpec,
+        nbody: usize,
+        nq: usize,
+    ) -> WorldParams {
         let mut pick = |range: Option<Range>, nominal: f64| {
             let t = u();
             match range {
@@ -329,6 +393,17 @@ impl RobustSpec {
             pitch_offset_deg,
         }
     }
+}
+
+/// The stratum world `index` of `k` meets in value slot `slot` of a stratified draw from `seed`:
+/// its place in a random permutation of 0..k, one permutation per slot (Fisher-Yates).
+fn stratum_of(seed: u64, slot: u64, index: usize, k: usize) -> usize {
+    let mut rng = StdRng::seed_from_u64(mix(seed ^ 0x0057_4A7A_0000_0000, slot));
+    let mut order: Vec<usize> = (0..k).collect();
+    for i in (1..k).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    order[index]
 }
 
 /// The most worlds per candidate a task may ask for.
