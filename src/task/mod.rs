@@ -14,6 +14,7 @@ mod phases;
 pub mod problem;
 pub mod robust;
 pub mod rollout;
+mod sampling;
 pub mod stages;
 pub mod step_check;
 pub mod success;

@@ -8,6 +8,8 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::task::SimSpec;
+pub use crate::task::sampling::Sampling;
+use crate::task::sampling::stratum_of;
 
 /// How a candidate's costs over its K worlds become the one cost CMA-ES ranks.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -20,26 +22,6 @@ pub enum Aggregate {
     Cvar,
     /// The highest cost.
     Worst,
-}
-
-/// How the K worlds of a generation are drawn from the ranges.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Sampling {
-    /// Each world on its own: every value uniform in its range.
-    #[default]
-    Independent,
-    /// Latin hypercube: every range cut into K equal strata, and each stratum of each value met
-    /// by exactly one of the K worlds (which world meets which stratum drawn at random, value by
-    /// value). Every value stays uniform in its range, but every generation meets both ends of
-    /// every range, and the mean over K worlds varies less from generation to generation.
-    Stratified,
-}
-
-impl Sampling {
-    fn is_independent(&self) -> bool {
-        *self == Sampling::Independent
-    }
 }
 
 /// A uniform range `[min, max]`.
@@ -326,7 +308,7 @@ impl RobustSpec {
                     let mut rng = StdRng::seed_from_u64(mix(seed, index as u64));
                     let mut slot = 0u64;
                     let u = move || {
-                        let stratum = stratum_of(seed, slot, index, k);
+                        let stratum = stratum_of(mix(seed ^ 0x0057_4A7A_0000_0000, slot), index, k);
                         slot += 1;
                         (stratum as f64 + rng.random::<f64>()) / k as f64
                     };
@@ -393,17 +375,6 @@ impl RobustSpec {
             pitch_offset_deg,
         }
     }
-}
-
-/// The stratum world `index` of `k` meets in value slot `slot` of a stratified draw from `seed`:
-/// its place in a random permutation of 0..k, one permutation per slot (Fisher-Yates).
-fn stratum_of(seed: u64, slot: u64, index: usize, k: usize) -> usize {
-    let mut rng = StdRng::seed_from_u64(mix(seed ^ 0x0057_4A7A_0000_0000, slot));
-    let mut order: Vec<usize> = (0..k).collect();
-    for i in (1..k).rev() {
-        order.swap(i, rng.random_range(0..=i));
-    }
-    order[index]
 }
 
 /// The most worlds per candidate a task may ask for.
