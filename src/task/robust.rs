@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::task::SimSpec;
 pub use crate::task::sampling::Sampling;
-use crate::task::sampling::stratum_of;
+use crate::task::sampling::strata;
 
 /// How a candidate's costs over its K worlds become the one cost CMA-ES ranks.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -301,19 +301,34 @@ impl RobustSpec {
         nq: usize,
     ) -> Vec<WorldParams> {
         let k = self.scenarios;
+        if self.sampling == Sampling::Independent {
+            return (0..k)
+                .map(|index| self.draw(seed, index, sim, nbody, nq))
+                .collect();
+        }
+        // One permutation per value slot, drawn once for all K worlds.
+        let mut slots = 0u64;
+        self.draw_with(
+            || {
+                slots += 1;
+                0.0
+            },
+            sim,
+            nbody,
+            nq,
+        );
+        let order: Vec<Vec<usize>> = (0..slots)
+            .map(|slot| strata(mix(seed ^ 0x0057_4A7A_0000_0000, slot), k))
+            .collect();
         (0..k)
-            .map(|index| match self.sampling {
-                Sampling::Independent => self.draw(seed, index, sim, nbody, nq),
-                Sampling::Stratified => {
-                    let mut rng = StdRng::seed_from_u64(mix(seed, index as u64));
-                    let mut slot = 0u64;
-                    let u = move || {
-                        let stratum = stratum_of(mix(seed ^ 0x0057_4A7A_0000_0000, slot), index, k);
-                        slot += 1;
-                        (stratum as f64 + rng.random::<f64>()) / k as f64
-                    };
-                    self.draw_with(u, sim, nbody, nq)
-                }
+            .map(|index| {
+                let mut rng = StdRng::seed_from_u64(mix(seed, index as u64));
+                let mut slot = order.iter();
+                let u = move || {
+                    let stratum = slot.next().expect("a permutation per slot")[index];
+                    (stratum as f64 + rng.random::<f64>()) / k as f64
+                };
+                self.draw_with(u, sim, nbody, nq)
             })
             .collect()
     }

@@ -25,14 +25,13 @@ impl Sampling {
     }
 }
 
-/// The stratum world `index` of `k` meets in one value slot of a stratified draw: its place in a
-/// random permutation of 0..k drawn from `slot_seed` (one seed, so one permutation, per slot;
-/// Fisher-Yates).
-pub(crate) fn stratum_of(slot_seed: u64, index: usize, k: usize) -> usize {
+/// The strata the `k` worlds of a stratified draw meet in one value slot: world `i` meets
+/// stratum `order[i]`, a random permutation of 0..k drawn from `slot_seed` (Fisher-Yates).
+pub(crate) fn strata(slot_seed: u64, k: usize) -> Vec<usize> {
     let mut rng = StdRng::seed_from_u64(slot_seed);
     let mut order: Vec<usize> = (0..k).collect();
     for i in (1..k).rev() {
         order.swap(i, rng.random_range(0..=i));
     }
-    order[index]
+    order
 }
