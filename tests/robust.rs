@@ -375,6 +375,33 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
             .arg(&wide),
     );
     assert!(out.contains("robustness-wide.json"), "{out}");
+    // --substeps judges the same worlds at another physics step, and the report names the step
+    // (a world whose verdict changes with the step is the integrator's, not the motion's).
+    let sim = run::load_run_task(&dir).unwrap().sim;
+    assert_eq!(
+        report.physics_step,
+        Some(sim.dt / sim.substeps as f64),
+        "the run's own step"
+    );
+    let fine = d.join("fine.json");
+    let out = stdout_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--worlds", "6", "--backend", "cpu", "--substeps"])
+            .arg((4 * sim.substeps).to_string())
+            .arg("--out")
+            .arg(&fine),
+    );
+    assert!(out.contains("physics step"), "{out}");
+    let fine = run::robustness::load_report(&fine).unwrap();
+    assert_eq!(fine.physics_step, Some(sim.dt / (4 * sim.substeps) as f64));
+    for (a, b) in fine.outcomes.iter().zip(&report.outcomes) {
+        assert_eq!(a.params, b.params, "the same worlds");
+    }
+    let (code, err) = failure_of(hyq().arg("evaluate").arg(&dir).args(["--substeps", "0"]));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--substeps"), "{err}");
     let w = run::robustness::load_report(&dir.join("robustness-wide.json")).unwrap();
     assert_eq!(w.worlds, 5);
     assert_eq!(w.bins.len(), 2);

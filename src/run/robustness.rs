@@ -71,6 +71,10 @@ pub struct RobustnessReport {
     pub bins: Vec<ParameterBins>,
     /// The ranges the worlds were drawn from.
     pub ranges: RobustSpec,
+    /// The physics step the worlds were simulated at, s (`sim.dt / sim.substeps`, or
+    /// `evaluate --substeps`'s; absent from reports written before it was recorded).
+    #[serde(default)]
+    pub physics_step: Option<f64>,
     /// Every world, in order.
     pub outcomes: Vec<WorldOutcome>,
 }
@@ -79,11 +83,14 @@ impl std::fmt::Display for RobustnessReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "held-out worlds: {} of {} succeed ({:.1}%), seed {}",
+            "held-out worlds: {} of {} succeed ({:.1}%), seed {}{}",
             self.successes,
             self.worlds,
             self.success_rate * 100.0,
-            self.seed
+            self.seed,
+            self.physics_step
+                .map(|h| format!(", physics step {:.3} ms", h * 1e3))
+                .unwrap_or_default()
         )?;
         for (check, n) in &self.failures_per_check {
             writeln!(f, "  {check:<28} failed in {n} worlds")?;
@@ -241,6 +248,7 @@ fn report_of(
         worst_world,
         bins,
         ranges: ranges.clone(),
+        physics_step: Some(problem.task.sim.dt / problem.task.sim.substeps.max(1) as f64),
         outcomes,
     }
 }

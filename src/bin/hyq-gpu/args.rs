@@ -299,6 +299,11 @@ pub struct EvaluateArgs {
     /// Report to write (default: DIR/robustness.json, or DIR/robustness-STEM.json with --ranges).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Physics substeps per control step to judge with instead of the task's [sim] (a finer
+    /// step, say: a world whose verdict changes with the step is the integrator's verdict, not
+    /// the motion's). The report names the step it judged at.
+    #[arg(long, value_parser = substeps)]
+    pub substeps: Option<usize>,
     /// Backend that simulates the worlds.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,

@@ -107,7 +107,10 @@ fn load_ranges(
 }
 
 pub fn run(args: EvaluateArgs) -> Result<()> {
-    let task = run::load_run_task(&args.dir).map_err(classify_run_error)?;
+    let mut task = run::load_run_task(&args.dir).map_err(classify_run_error)?;
+    if let Some(n) = args.substeps {
+        task.sim.substeps = n;
+    }
     let meta = run::load_meta(&args.dir).map_err(classify_run_error)?;
     let problem = Problem::new(&task).map_err(bad_input)?;
     let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
