@@ -377,7 +377,8 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     assert!(out.contains("robustness-wide.json"), "{out}");
     // --substeps judges the same worlds at another physics step, and the report names the step
     // (a world whose verdict changes with the step is the integrator's, not the motion's).
-    let sim = run::load_run_task(&dir).unwrap().sim;
+    let run_task = run::load_run_task(&dir).unwrap();
+    let sim = run_task.sim.clone();
     assert_eq!(
         report.physics_step,
         Some(sim.dt / sim.substeps as f64),
@@ -402,6 +403,27 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     let (code, err) = failure_of(hyq().arg("evaluate").arg(&dir).args(["--substeps", "0"]));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--substeps"), "{err}");
+    // A step past the stable one is refused as the task's would be, naming the flag.
+    let limit =
+        hyq_gpu::task::step_check::task_step_limit(&run_task, &run_task.load_model().unwrap());
+    let coarse = ((sim.dt / limit.step).ceil() as usize)
+        .saturating_sub(1)
+        .max(1);
+    assert!(
+        sim.dt / coarse as f64 > limit.step,
+        "{coarse} substeps, {limit:?}"
+    );
+    let (code, err) = failure_of(
+        hyq()
+            .arg("evaluate")
+            .arg(&dir)
+            .args(["--substeps", &coarse.to_string()]),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--substeps") && err.contains("past the largest stable"),
+        "{err}"
+    );
     let w = run::robustness::load_report(&dir.join("robustness-wide.json")).unwrap();
     assert_eq!(w.worlds, 5);
     assert_eq!(w.bins.len(), 2);

@@ -112,7 +112,11 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         task.sim.substeps = n;
     }
     let meta = run::load_meta(&args.dir).map_err(classify_run_error)?;
-    let problem = Problem::new(&task).map_err(bad_input)?;
+    let problem = Problem::new(&task).map_err(|e| match args.substeps {
+        // A step past the stable one: the flag set it, not the run's task.
+        Some(n) => bad_input(anyhow::Error::new(e).context(format!("--substeps {n}"))),
+        None => bad_input(e),
+    })?;
     let best = run::load_best_checked(&args.dir, &problem).map_err(classify_run_error)?;
     let ranges = match &args.ranges {
         Some(path) => load_ranges(path, &task, problem.system.steps)?,
