@@ -412,13 +412,16 @@ fn twenty_random_kill_9_of_a_run_resume_to_the_uninterrupted_result() {
                 "the second Ctrl-C took {:?} to exit",
                 second.elapsed()
             );
+            // Interrupted: the directory resumes to the end. (Exit 0: the run finished before
+            // the signals landed, near its end on a fast machine, and a finished run refuses
+            // `--resume`: nothing is left to resume. CI of 2026-12-25 met that race.)
+            let resumed = resume(&killed);
+            assert!(
+                resumed.status.success(),
+                "{}",
+                String::from_utf8_lossy(&resumed.stderr)
+            );
         }
-        let resumed = resume(&killed);
-        assert!(
-            resumed.status.success(),
-            "{}",
-            String::from_utf8_lossy(&resumed.stderr)
-        );
     }
     assert!(
         kills >= 10,
