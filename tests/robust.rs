@@ -378,7 +378,7 @@ fn a_finished_robust_run_writes_its_held_out_report_and_evaluate_and_plot_read_i
     // --substeps judges the same worlds at another physics step, and the report names the step
     // (a world whose verdict changes with the step is the integrator's, not the motion's).
     let run_task = run::load_run_task(&dir).unwrap();
-    let sim = run_task.sim.clone();
+    let sim = &run_task.sim;
     assert_eq!(
         report.physics_step,
         Some(sim.dt / sim.substeps as f64),

@@ -248,7 +248,7 @@ fn report_of(
         worst_world,
         bins,
         ranges: ranges.clone(),
-        physics_step: Some(problem.task.sim.dt / problem.task.sim.substeps.max(1) as f64),
+        physics_step: Some(problem.task.sim.physics_dt()),
         outcomes,
     }
 }

@@ -354,6 +354,11 @@ impl Default for SimSpec {
 pub const MAX_SUBSTEPS: usize = 1000;
 
 impl SimSpec {
+    /// Physics time step, s: `dt / substeps` (as `SimConfig::physics_dt`).
+    pub fn physics_dt(&self) -> f64 {
+        self.dt / self.substeps.max(1) as f64
+    }
+
     /// The settings on flat ground (the task adds its boxes).
     pub fn config(&self) -> SimConfig<f64> {
         SimConfig {

@@ -62,7 +62,7 @@ fn phase_blew_up(task: &Task, phase: &str) -> TaskError {
              [sim] table (`hyq-gpu simulate --urdf ... --substeps N` shows which step stands it)",
         task.sim.dt,
         task.sim.substeps,
-        task.sim.dt / task.sim.substeps as f64
+        task.sim.physics_dt()
     ))
 }
 

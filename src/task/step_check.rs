@@ -68,7 +68,7 @@ pub fn task_step_limit(task: &Task, model: &Model<f64>) -> StepLimit {
 /// The refusal when the task's physics step exceeds the limit, naming what to set.
 pub fn check_step(task: &Task, model: &Model<f64>) -> Result<(), String> {
     let limit = task_step_limit(task, model);
-    let step = task.sim.dt / task.sim.substeps as f64;
+    let step = task.sim.physics_dt();
     if step <= limit.step {
         return Ok(());
     }

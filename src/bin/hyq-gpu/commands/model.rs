@@ -93,7 +93,7 @@ pub fn run(args: ModelArgs) -> Result<()> {
         };
         let task = Task::load_on(name, &choice).map_err(bad_input)?;
         let limit = task_step_limit(&task, &m);
-        let step = task.sim.dt / task.sim.substeps as f64;
+        let step = task.sim.physics_dt();
         println!(
             "task '{}': physics step {:.3e} s (sim.dt {} s / {} substeps); the largest stable one in \
              the stiffest world of its ranges is {:.3e} s, set by {}: {}",
