@@ -35,7 +35,7 @@ fn hyq2max_description_is_the_models_own() {
 
 use std::path::PathBuf;
 
-use hyq_gpu::dynamics::{Control, Data, SimConfig, step};
+use hyq_gpu::dynamics::{Control, Data, JointStopParams, SimConfig, step};
 use hyq_gpu::robot::RobotSpec;
 use hyq_gpu::robot::stability::{Springs, stable_step};
 use hyq_gpu::sim::{Scenario, initial_state};
@@ -109,6 +109,64 @@ fn a_description_names_what_it_gets_wrong_with_the_valid_names() {
         s.pose.insert("lf_kfe_joint".into(), 0.5);
     });
     assert!(err.contains("outside the joint's limits"), "{err}");
+    let err = hyq2max_description_error(|s| {
+        s.limits.insert("lf_knee".into(), [-2.0, 0.0]);
+    });
+    assert!(
+        err.contains("limits names joint 'lf_knee'") && err.contains("its joints: lf_haa_joint"),
+        "{err}"
+    );
+    let err = hyq2max_description_error(|s| {
+        s.limits.insert("lf_kfe_joint".into(), [0.0, -2.0]);
+    });
+    assert!(
+        err.contains("limits.lf_kfe_joint = [0, -2]") && err.contains("lower < upper"),
+        "{err}"
+    );
+    // Limits that leave the nominal pose outside: the pose is checked against the new ones.
+    let err = hyq2max_description_error(|s| {
+        s.limits.insert("lf_kfe_joint".into(), [-1.0, 0.0]);
+    });
+    assert!(
+        err.contains("pose.lf_kfe_joint") && err.contains("outside the joint's limits [-1, 0]"),
+        "{err}"
+    );
+}
+
+/// Solo12's URDF gives every joint +-10 rad: the kept recovers of its description without
+/// limits folded the knees to 4.1 rad, the lower leg through the thigh (no self-collision in the
+/// simulation). Its description stops the knees at +-3.14 rad; the URDF's other limits stay.
+#[test]
+#[allow(clippy::approx_constant)] // 3.14 rad is the description's number, not pi
+fn solo12_knees_do_not_fold_through_the_thigh() {
+    let Some(urdf) = example("solo12") else {
+        return;
+    };
+    let spec = RobotSpec::builtin("solo12").unwrap();
+    let mut model = hyq_gpu::urdf::load_from_file(&urdf).unwrap();
+    spec.apply(&mut model).unwrap();
+    for j in &model.joints {
+        let (lower, upper) = if j.name.ends_with("_KFE") {
+            (-3.14, 3.14)
+        } else {
+            (-10.0, 10.0)
+        };
+        assert_eq!((j.lower, j.upper), (lower, upper), "{}", j.name);
+    }
+    // And on the command line: a description file whose limits are reversed is refused.
+    let d = tmpdir("solo-limits");
+    let mut bad = spec.clone();
+    bad.limits.insert("HL_KFE".into(), [1.0, -1.0]);
+    std::fs::write(d.join("solo.toml"), toml::to_string(&bad).unwrap()).unwrap();
+    let (code, err) = failure_of(
+        hyq()
+            .arg("model")
+            .arg(&urdf)
+            .arg("--robot")
+            .arg(d.join("solo.toml")),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("limits.HL_KFE = [1, -1]"), "{err}");
 }
 
 /// The mirror signs: the parameters that hold the nominal pose give every joint its nominal
@@ -170,16 +228,24 @@ fn anymal_feet_are_its_foot_balls_not_its_shank_adapter() {
     }
 }
 
-/// The stable-step estimate against the simulation itself: Solo12 (its light feet set the limit)
-/// comes to rest at 95% of the estimated step and chatters at 150% of it.
+/// The stable-step estimate against the simulation itself: Solo12 (its light feet set the limit;
+/// its knee stops as stiff as the built-in tasks make them, in proportion to its gains) comes to
+/// rest at 95% of the estimated step and chatters at 150% of it.
 #[test]
 fn the_stable_step_estimate_separates_steps_at_rest_from_steps_that_chatter() {
     let Some(choice) = example_choice("solo12") else {
         return;
     };
     let model = choice.load_model().unwrap();
-    let cfg = SimConfig::<f64>::default();
     let gains = (model.gains.kp, model.gains.kd);
+    let joint_stop = JointStopParams {
+        stiffness: 16.6667 * gains.0,
+        damping: 5.0 * gains.1,
+    };
+    let cfg = SimConfig::<f64> {
+        joint_stop,
+        ..SimConfig::default()
+    };
     let limit = stable_step(
         &model,
         &Springs {
@@ -197,6 +263,7 @@ fn the_stable_step_estimate_separates_steps_at_rest_from_steps_that_chatter() {
         let cfg = SimConfig::<f64> {
             dt: h,
             substeps: 1,
+            joint_stop,
             ..SimConfig::default()
         };
         let (mut state, pose) = initial_state(&model, &cfg, Scenario::Drop { height: 0.005 });

@@ -100,6 +100,10 @@ pub struct RobotSpec {
     /// Every joint's effort limit, N m, in place of the URDF's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub effort_limit: Option<f64>,
+    /// Joint position limits `[lower, upper]`, rad, in place of the URDF's for the joints named
+    /// (where its limits are placeholders: Solo12's say +-10 rad, a knee folding through itself).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub limits: BTreeMap<String, [f64; 2]>,
     /// Contact spheres added to the URDF's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub spheres: Vec<SphereSpec>,
@@ -229,6 +233,7 @@ impl RobotSpec {
             mirror,
             gains: None,
             effort_limit: None,
+            limits: BTreeMap::new(),
             spheres: vec![],
             collision_meshes: true,
         }
@@ -295,8 +300,8 @@ impl RobotSpec {
         Ok(pose)
     }
 
-    /// Applies the description to the model loaded from its URDF: effort limits, added spheres,
-    /// nominal pose, foot contacts, mirror pairs and gains.
+    /// Applies the description to the model loaded from its URDF: effort and position limits,
+    /// added spheres, nominal pose, foot contacts, mirror pairs and gains.
     pub fn apply(&self, model: &mut Model<f64>) -> Result<(), RobotError> {
         if let Some(effort) = self.effort_limit {
             if !(effort.is_finite() && effort > 0.0 && effort <= 1e6) {
@@ -307,6 +312,22 @@ impl RobotSpec {
             for j in &mut model.joints {
                 j.effort = effort;
             }
+        }
+        for (name, &[lower, upper]) in &self.limits {
+            let j = self.joint(model, "limits", name)?;
+            if !(lower.is_finite()
+                && upper.is_finite()
+                && lower < upper
+                && lower.abs().max(upper.abs()) <= 100.0)
+            {
+                return Err(self.invalid(format!(
+                    "limits.{name} = [{lower}, {upper}]: give [lower, upper] in rad with lower < upper, within +-100"
+                )));
+            }
+            let joint = &mut model.joints[j];
+            joint.lower = lower;
+            joint.upper = upper;
+            joint.kind = crate::model::JointKind::Revolute;
         }
         if !self.collision_meshes {
             model.spheres.retain(|s| !s.from_mesh);

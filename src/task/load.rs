@@ -3,7 +3,10 @@
 //! before the task is deserialised:
 //! - `{ stand = x }`: x times the robot's standing height (m, to 0.1 mm);
 //! - `{ weight = x }`: x times the robot's weight m g (N, to 0.1 N);
-//! - `{ robot = x }` in a `kp` or `kd` field: x times the robot description's gain.
+//! - `{ robot = x }` in a `kp` or `kd` field: x times the robot description's gain; in
+//!   `[sim] joint_stop_stiffness` or `joint_stop_damping`: x times its kp or kd (to 4
+//!   significant digits), so that a joint stop is as stiff against the robot's actuators on
+//!   every robot.
 //!
 //! So one task file serves every robot, and the task a run directory stores holds the numbers
 //! its robot gave.
@@ -276,10 +279,12 @@ fn resolve(v: &mut Value, key: &str, path: &str, scales: &RobotScales) -> Result
                     ("weight", _) => round(x * scales.weight, 10.0),
                     ("robot", "kp") => x * scales.kp,
                     ("robot", "kd") => x * scales.kd,
+                    ("robot", "joint_stop_stiffness") => significant(x * scales.kp, 4),
+                    ("robot", "joint_stop_damping") => significant(x * scales.kd, 4),
                     _ => {
                         return Err(format!(
                             "{path} = {{ robot = {x} }}: a gain relative to the robot's goes in a \
-                             kp or kd field only"
+                             kp, kd, joint_stop_stiffness or joint_stop_damping field only"
                         ));
                     }
                 });
@@ -305,6 +310,22 @@ fn resolve(v: &mut Value, key: &str, path: &str, scales: &RobotScales) -> Result
         _ => {}
     }
     Ok(())
+}
+
+/// `value` to `digits` significant decimal digits (0 stays 0).
+fn significant(value: f64, digits: i32) -> f64 {
+    if value == 0.0 || !value.is_finite() {
+        return value;
+    }
+    // Powers of ten below 1e22 are exact, so only one rounding happens either way.
+    let exponent = digits - 1 - value.abs().log10().floor() as i32;
+    if exponent >= 0 {
+        let scale = 10f64.powi(exponent);
+        (value * scale).round() / scale
+    } else {
+        let scale = 10f64.powi(-exponent);
+        (value / scale).round() * scale
+    }
 }
 
 impl Task {
