@@ -685,6 +685,18 @@ fn a_simulate_csv_records_its_robot_for_the_view() {
     for (v, s) in visuals.iter().zip(&solo.spheres) {
         assert_eq!(v["shape"]["radius"].as_f64().unwrap(), s.radius);
     }
+    // Regression: the goal's ghost box was HyQ2Max's trunk (1.22 x 0.29 x 0.30 m) on a robot
+    // whose trunk mesh is not at hand; it is the box about Solo12's three trunk spheres (0.05 m
+    // at x = -0.15, 0, 0.15).
+    let ghost: Vec<f64> = data["trunk_size"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (got, want) in ghost.iter().zip([0.4, 0.1, 0.1]) {
+        assert!((got - want).abs() < 1e-9, "ghost {ghost:?}");
+    }
     // HyQ2Max over the same file: the record goes, and the page draws HyQ2Max's boxes again.
     let csv = moved.join("solo.csv");
     stdout_of(

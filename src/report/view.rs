@@ -442,7 +442,8 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
                 },
             }),
     );
-    // The goal's ghost: the trunk's largest box or drawn mesh (its bounding box), else HyQ2Max's.
+    // The goal's ghost: the trunk's largest box or drawn mesh (its bounding box), else the
+    // bounding box of the trunk's contact spheres (Solo12 without its meshes), else HyQ2Max's.
     let trunk_size = (0..model.visuals.len())
         .filter(|&i| model.visuals[i].body == 0)
         .filter_map(|i| match model.visuals[i].shape {
@@ -451,6 +452,7 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
             _ => None,
         })
         .max_by(|a, b| (a[0] * a[1] * a[2]).total_cmp(&(b[0] * b[1] * b[2])))
+        .or_else(|| trunk_spheres_size(&model))
         .unwrap_or([1.22, 0.29, 0.30]);
     let last = table.rows.last().expect("a table has rows");
     let goal_pose = goal.as_ref().map(|g| {
@@ -476,4 +478,18 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
     })
     .expect("view data serialises");
     Ok(json)
+}
+
+/// The size of the box that bounds the trunk's contact spheres (its frame), if it has any.
+fn trunk_spheres_size(model: &Model<f64>) -> Option<[f64; 3]> {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for s in model.spheres.iter().filter(|s| s.body == 0) {
+        for (a, c) in [s.center.x, s.center.y, s.center.z].into_iter().enumerate() {
+            lo[a] = lo[a].min(c - s.radius);
+            hi[a] = hi[a].max(c + s.radius);
+        }
+    }
+    lo[0]
+        .is_finite()
+        .then(|| [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]])
 }
