@@ -12,6 +12,7 @@ pub mod lanes;
 mod load;
 mod phases;
 pub mod problem;
+mod relative;
 pub mod robust;
 pub mod rollout;
 mod sampling;
