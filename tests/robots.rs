@@ -35,7 +35,7 @@ fn hyq2max_description_is_the_models_own() {
 
 use std::path::PathBuf;
 
-use hyq_gpu::dynamics::{Control, Data, JointStopParams, SimConfig, step};
+use hyq_gpu::dynamics::{Control, Data, SimConfig, step};
 use hyq_gpu::robot::RobotSpec;
 use hyq_gpu::robot::stability::{Springs, stable_step};
 use hyq_gpu::sim::{Scenario, initial_state};
@@ -238,10 +238,11 @@ fn the_stable_step_estimate_separates_steps_at_rest_from_steps_that_chatter() {
     };
     let model = choice.load_model().unwrap();
     let gains = (model.gains.kp, model.gains.kd);
-    let joint_stop = JointStopParams {
-        stiffness: 16.6667 * gains.0,
-        damping: 5.0 * gains.1,
-    };
+    let joint_stop = Task::load_on("recover", &choice)
+        .unwrap()
+        .sim
+        .config()
+        .joint_stop;
     let cfg = SimConfig::<f64> {
         joint_stop,
         ..SimConfig::default()

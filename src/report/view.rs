@@ -343,16 +343,8 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
             .or_insert_with(|| {
                 let mesh = mesh::read(file, *scale).ok()?;
                 meshes.push(MeshJson::of(&mesh));
-                let (lo, hi) = mesh.vertices.iter().fold(
-                    ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-                    |(lo, hi), v| {
-                        (
-                            [lo[0].min(v.x), lo[1].min(v.y), lo[2].min(v.z)],
-                            [hi[0].max(v.x), hi[1].max(v.y), hi[2].max(v.z)],
-                        )
-                    },
-                );
-                mesh_sizes.push([hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]);
+                let size = bounding_size(mesh.vertices.iter().map(|v| (*v, 0.0)));
+                mesh_sizes.push(size.expect("a mesh read has triangles"));
                 Some(meshes.len() - 1)
             })
     };
@@ -452,7 +444,15 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
             _ => None,
         })
         .max_by(|a, b| (a[0] * a[1] * a[2]).total_cmp(&(b[0] * b[1] * b[2])))
-        .or_else(|| trunk_spheres_size(&model))
+        .or_else(|| {
+            bounding_size(
+                model
+                    .spheres
+                    .iter()
+                    .filter(|s| s.body == 0)
+                    .map(|s| (s.center, s.radius)),
+            )
+        })
         .unwrap_or([1.22, 0.29, 0.30]);
     let last = table.rows.last().expect("a table has rows");
     let goal_pose = goal.as_ref().map(|g| {
@@ -480,16 +480,11 @@ pub fn view_json(path: &Path) -> Result<String, ReportError> {
     Ok(json)
 }
 
-/// The size of the box that bounds the trunk's contact spheres (its frame), if it has any.
-fn trunk_spheres_size(model: &Model<f64>) -> Option<[f64; 3]> {
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for s in model.spheres.iter().filter(|s| s.body == 0) {
-        for (a, c) in [s.center.x, s.center.y, s.center.z].into_iter().enumerate() {
-            lo[a] = lo[a].min(c - s.radius);
-            hi[a] = hi[a].max(c + s.radius);
-        }
-    }
-    lo[0]
-        .is_finite()
-        .then(|| [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]])
+/// The size of the box that bounds balls (centre, radius) in one frame; None for no balls.
+fn bounding_size(balls: impl Iterator<Item = (Vec3<f64>, f64)>) -> Option<[f64; 3]> {
+    let bounds = balls.fold(None, |bounds: Option<(Vec3<f64>, Vec3<f64>)>, (c, r)| {
+        let (lo, hi) = (c.add_scalar(-r), c.add_scalar(r));
+        Some(bounds.map_or((lo, hi), |(l, h)| (l.inf(&lo), h.sup(&hi))))
+    });
+    bounds.map(|(lo, hi)| (hi - lo).into())
 }
